@@ -1,0 +1,46 @@
+# The project's habits, one target each. `make train` and `make test` set up .venv when missing.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+PY     := $(BIN)/python
+STAMP  := $(VENV)/.installed
+ALGO   ?= q
+ENV    ?= maze:random-10x10
+SEED   ?= 0
+
+.PHONY: help setup train test lint format bench bench-quick mazes clean
+
+help:
+	@echo "make train   train ALGO=$(ALGO) on ENV=$(ENV) (SEED=$(SEED)), print the evaluation"
+	@echo "make test    lint + the test suite"
+	@echo "make lint    ruff check"
+	@echo "make format  ruff format + import sort"
+	@echo "make mazes   regenerate the bundled mazes from their recipes"
+	@echo "make clean   remove checkpoints/ runs (keeps .venv)"
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	touch $(STAMP)
+
+train: $(STAMP)
+	$(PY) train.py --algo $(ALGO) --env $(ENV) --seed $(SEED) --progress
+	@echo "TensorBoard: $(BIN)/tensorboard --logdir checkpoints"
+
+test: $(STAMP) lint
+	$(PY) -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+format: $(STAMP)
+	$(BIN)/ruff check --select I --fix .
+	$(BIN)/ruff format .
+
+mazes: $(STAMP)
+	$(PY) -m envs.generators
+
+clean:
+	find checkpoints -mindepth 1 ! -name .gitkeep -exec rm -rf {} +

@@ -1,0 +1,125 @@
+"""The training monitor: what every learner reports to, like an SB3 callback.
+
+Learners call `on_episode(return, length)` after each episode (SB3 adapters call it from their
+callback). Every `eval_every` environment steps the monitor scores the greedy policy with the
+world's own evaluator, logs DESIGN.md's TensorBoard tags through SB3's logger (so tabular and SB3
+curves share one x axis: environment steps), and checkpoints the learner atomically.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+
+from stable_baselines3.common.logger import Logger, configure
+from tqdm import tqdm
+
+from agents.base import Budget, Learner
+
+# eval metric -> TensorBoard tag (the same for every learner)
+EVAL_TAGS = {
+    "mean_return": "eval/mean_reward",
+    "success_rate": "eval/success_rate",
+    "optimality_ratio": "eval/optimality_ratio",
+    "cost_ratio": "eval/cost_ratio",
+    "amplitude_deg": "eval/amplitude_deg",
+}
+EPISODE_WINDOW = 100  # SB3's rollout/ep_rew_mean averages the last 100 episodes
+
+
+def is_optimal(metrics: dict) -> bool:
+    return (
+        metrics.get("optimality_ratio", 0.0) >= 1.0 - 1e-12
+        and metrics.get("cost_ratio", 1.0) >= 1.0 - 1e-12
+    )
+
+
+class TrainingMonitor:
+    def __init__(
+        self,
+        run_dir: Path,
+        learner: Learner,
+        evaluate: Callable[[object], dict],
+        budget: Budget,
+        eval_every: int,
+        stop_at_optimal: bool = False,
+        progress: bool = False,
+        logger: Logger | None = None,
+    ):
+        self.run_dir = Path(run_dir)
+        self.learner = learner
+        self.evaluate_fn = evaluate
+        self.budget = budget
+        self.eval_every = eval_every
+        self.stop_at_optimal = stop_at_optimal
+        self.logger = logger or configure(str(self.run_dir), ["csv", "tensorboard"])
+        self.episodes = 0
+        self.timesteps = 0
+        self.returns: deque[float] = deque(maxlen=EPISODE_WINDOW)
+        self.lengths: deque[int] = deque(maxlen=EPISODE_WINDOW)
+        self.last_eval_step: int | None = None
+        self.last_metrics: dict = {}
+        self.stop = False
+        self.started = time.perf_counter()
+        by_episodes = budget.episodes is not None
+        self.bar = tqdm(
+            total=budget.episodes if by_episodes else budget.timesteps,
+            unit="ep" if by_episodes else "step",
+            disable=not progress,
+            dynamic_ncols=True,
+        )
+
+    # -- hooks the learners call ------------------------------------------------------------
+    def on_episode(self, episode_return: float, length: int) -> bool:
+        """Record a finished episode; returns False when training should stop."""
+        self.episodes += 1
+        self.timesteps += length
+        self.returns.append(float(episode_return))
+        self.lengths.append(int(length))
+        self.bar.update(1 if self.budget.episodes is not None else length)
+        if self.last_eval_step is None or self.timesteps - self.last_eval_step >= self.eval_every:
+            self.evaluate()
+        return not (self.stop or self.budget.exhausted(self.episodes, self.timesteps))
+
+    def evaluate(self) -> dict:
+        """Score the greedy policy now, log it and checkpoint the learner."""
+        metrics = self.evaluate_fn(self.learner.policy())
+        self.last_metrics, self.last_eval_step = metrics, self.timesteps
+        if self.returns:
+            self.logger.record("rollout/ep_rew_mean", sum(self.returns) / len(self.returns))
+            self.logger.record("rollout/ep_len_mean", sum(self.lengths) / len(self.lengths))
+        for key, tag in EVAL_TAGS.items():
+            if key in metrics:
+                self.logger.record(tag, metrics[key])
+        for tag, value in self.learner_stats().items():
+            self.logger.record(tag, value)
+        elapsed = max(time.perf_counter() - self.started, 1e-9)
+        self.logger.record("time/episodes", self.episodes)
+        self.logger.record("time/total_timesteps", self.timesteps)
+        self.logger.record("time/fps", int(self.timesteps / elapsed))
+        self.logger.dump(step=self.timesteps)
+        self.learner.save(self.run_dir)
+        if self.stop_at_optimal and is_optimal(metrics):
+            self.stop = True
+        if self.bar is not None and not self.bar.disable:
+            self.bar.set_postfix(
+                {
+                    k: f"{metrics[k]:.3f}"
+                    for k in ("optimality_ratio", "success_rate")
+                    if k in metrics
+                }
+            )
+        return metrics
+
+    def learner_stats(self) -> dict[str, float]:
+        stats = getattr(self.learner, "stats", None)
+        return stats() if callable(stats) else {}
+
+    def close(self) -> None:
+        """Evaluate the final policy if the last evaluation is stale, then close the logs."""
+        if self.last_eval_step != self.timesteps:
+            self.evaluate()
+        self.bar.close()
+        self.logger.close()

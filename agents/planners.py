@@ -1,0 +1,59 @@
+"""Exact planners as learners: value iteration and policy iteration on the world's model.
+
+They read `env.unwrapped.model` (the `P` table in array form), take no environment steps, and
+save Q* as a Q-table, so `evaluate.py` and exports treat them like any tabular run.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from typing import Any
+
+import gymnasium as gym
+
+from agents.base import Budget
+from agents.monitor import TrainingMonitor
+from agents.tabular import QTableAgent
+from envs.errors import InputError
+from envs.planning import policy_iteration, q_from_v, value_iteration
+
+
+class Planner(QTableAgent):
+    default_hyperparams = {"gamma": 0.99}
+
+    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+        super().__init__(env, hyperparams, seed)
+        self.model = getattr(env.unwrapped, "model", None)
+        if self.model is None:
+            raise InputError(f"--algo {self.algo}: needs a world with a known model (a maze)")
+        self.gamma = float(self.hp["gamma"])
+        if not 0.0 < self.gamma < 1.0:
+            raise InputError(f"--hp gamma={self.gamma}: planners need 0 < gamma < 1")
+        self.iterations = 0
+
+    def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
+        self.Q = self.solve()
+        monitor.evaluate()
+
+    @abstractmethod
+    def solve(self):
+        """Q* of the world's model."""
+
+    def stats(self) -> dict[str, float]:
+        return {"train/iterations": self.iterations}
+
+
+class ValueIteration(Planner):
+    algo = "vi"
+
+    def solve(self):
+        _, q, self.iterations = value_iteration(self.model, self.gamma)
+        return q
+
+
+class PolicyIteration(Planner):
+    algo = "pi"
+
+    def solve(self):
+        v, _, self.iterations = policy_iteration(self.model, self.gamma)
+        return q_from_v(self.model, v, self.gamma)

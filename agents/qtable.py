@@ -1,0 +1,39 @@
+"""Q-tables on disk: `qtable.npz` with the table and its shape check (never pickle)."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from envs import atomic
+from envs.errors import InputError
+
+QTABLE_FILE = "qtable.npz"
+
+
+def new_qtable(n_states: int, n_actions: int, q_init: float) -> np.ndarray:
+    return np.full((n_states, n_actions), float(q_init))
+
+
+def save_qtable(run_dir: Path, q: np.ndarray, **extra: np.ndarray) -> None:
+    atomic.save_npz(Path(run_dir) / QTABLE_FILE, q=q, **extra)
+
+
+def load_qtable(run_dir: Path, shape: tuple[int, int]) -> dict[str, np.ndarray]:
+    path = Path(run_dir) / QTABLE_FILE
+    if not path.is_file():
+        raise InputError(f"{path}: no Q-table in this run")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise InputError(f"{path}: corrupt Q-table ({exc})") from None
+    q = arrays.get("q")
+    if q is None or q.shape != tuple(shape):
+        got = None if q is None else q.shape
+        raise InputError(f"{path}: Q-table shape {got} does not fit the world {tuple(shape)}")
+    if not np.isfinite(q).all():
+        raise InputError(f"{path}: Q-table holds NaN or infinite values")
+    return arrays

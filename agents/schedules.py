@@ -1,0 +1,40 @@
+"""Schedules of a value over episodes (exploration rate, temperature): constant, linear,
+exponential. Built from hyperparameters `<name>`, `<name>_schedule`, `<name>_end`,
+`<name>_decay` so every learner and exploration rule reads them the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from envs.errors import InputError
+
+Schedule = Callable[[int], float]  # episode index (0-based) -> value
+
+KINDS = ("constant", "linear", "exponential")
+
+
+def make_schedule(kind: str, start: float, end: float, decay: float) -> Schedule:
+    """`linear`: from start to end over `decay` episodes, then end.
+    `exponential`: start * decay**episode, never below end (seed 002 decays e at a constant
+    rate per episode this way)."""
+    if kind == "constant":
+        return lambda episode: start
+    if kind == "linear":
+        if decay <= 0:
+            raise InputError(f"linear schedule needs decay > 0 episodes, got {decay}")
+        return lambda episode: start + (end - start) * min(1.0, episode / decay)
+    if kind == "exponential":
+        if not 0.0 < decay <= 1.0:
+            raise InputError(f"exponential schedule needs 0 < decay <= 1, got {decay}")
+        return lambda episode: max(end, start * decay**episode)
+    raise InputError(f"schedule '{kind}': expected one of {', '.join(KINDS)}")
+
+
+def schedule_from(hp: dict, name: str) -> Schedule:
+    return make_schedule(
+        hp[f"{name}_schedule"],
+        float(hp[name]),
+        float(hp[f"{name}_end"]),
+        float(hp[f"{name}_decay"]),
+    )

@@ -1,0 +1,48 @@
+"""swingmaze worlds. `import envs` registers Maze-v0 (and the other worlds) with Gymnasium.
+
+`envs.make(spec, **kwargs)` builds a world from the `--env` spec string of the CLIs:
+`maze:<name-or-path>`, and more kinds as they land.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import gymnasium as gym
+
+from envs.errors import InputError
+
+ENV_IDS = {"maze": "Maze-v0"}
+DEFAULT_ENV = "maze:random-10x10"
+
+gym.register("Maze-v0", entry_point="envs.maze:MazeEnv")
+
+
+def parse_spec(spec: str) -> tuple[str, dict]:
+    """`maze:random-10x10` -> ("Maze-v0", {"maze": "random-10x10"})."""
+    kind, _, arg = spec.partition(":")
+    if kind not in ENV_IDS:
+        raise InputError(f"--env {spec!r}: unknown world '{kind}' (known: {', '.join(ENV_IDS)})")
+    if kind == "maze":
+        if not arg:
+            raise InputError(f"--env {spec!r}: name a maze, e.g. maze:random-10x10")
+        return ENV_IDS[kind], {"maze": arg}
+    return ENV_IDS[kind], {}
+
+
+def make(spec: str, **kwargs) -> gym.Env:
+    """The world for a spec string, with extra constructor arguments (`random_start=True`...)."""
+    env_id, spec_kwargs = parse_spec(spec)
+    try:
+        return gym.make(env_id, disable_env_checker=True, **spec_kwargs, **kwargs)
+    except TypeError as exc:
+        raise InputError(f"--env {spec!r}: bad environment option ({exc})") from None
+
+
+def slug(spec: str) -> str:
+    """A directory name for a spec: `maze:random-10x10` -> `maze-random-10x10`."""
+    kind, _, arg = spec.partition(":")
+    if arg:
+        arg = Path(arg).stem if ("/" in arg or "." in arg) else arg
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", f"{kind}-{arg}" if arg else kind).strip("-")

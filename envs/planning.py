@@ -1,0 +1,137 @@
+"""Exact solutions of a finite deterministic world: shortest paths, value and policy iteration.
+
+All of them read the world's `FiniteModel` (its `P` table in array form). They must agree:
+the BFS distance d(s) to the nearest goal, the Dijkstra cost, and the optimal values of value
+iteration and policy iteration (for a constant step reward r and goal reward g,
+V*(s) = r (1 - gamma^(d-1)) / (1 - gamma) + gamma^(d-1) g). The tests check it on generated mazes.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections import deque
+
+import numpy as np
+
+from envs.finite import FiniteModel
+
+UNREACHABLE = -1
+
+
+def _predecessors(model: FiniteModel) -> list[list[int]]:
+    """For each state, the states one action away from it (the reverse graph)."""
+    preds: list[list[int]] = [[] for _ in range(model.n_states)]
+    moving = model.next_state != np.arange(model.n_states)[:, None]
+    moving[model.goals] = False  # nothing leaves a goal
+    next_state = model.next_state.tolist()
+    for s, a in zip(*(x.tolist() for x in np.nonzero(moving)), strict=True):
+        preds[next_state[s][a]].append(s)
+    return preds
+
+
+def shortest_steps(model: FiniteModel) -> np.ndarray:
+    """Fewest actions from each state to a goal (BFS backwards from the goals); -1 if none."""
+    dist = np.full(model.n_states, UNREACHABLE, dtype=np.int64)
+    preds = _predecessors(model)
+    dist_list = dist.tolist()
+    queue = deque(int(g) for g in model.goals)
+    for g in queue:
+        dist_list[g] = 0
+    while queue:
+        s = queue.popleft()
+        for p in preds[s]:
+            if dist_list[p] == UNREACHABLE:
+                dist_list[p] = dist_list[s] + 1
+                queue.append(p)
+    return np.array(dist_list, dtype=np.int64)
+
+
+def cheapest_costs(model: FiniteModel) -> np.ndarray:
+    """Least total action cost from each state to a goal (Dijkstra backwards); inf if none."""
+    best = np.full(model.n_states, np.inf)
+    heap = [(0.0, int(g)) for g in model.goals]
+    # Edge costs of the reverse graph: the cheapest action from s that lands on s'.
+    into: list[list[tuple[int, float]]] = [[] for _ in range(model.n_states)]
+    for s in range(model.n_states):
+        if model.is_goal[s]:
+            continue
+        for a in range(model.n_actions):
+            t = int(model.next_state[s, a])
+            if t != s:
+                into[t].append((s, float(model.cost[s, a])))
+    while heap:
+        c, s = heapq.heappop(heap)
+        if c >= best[s]:
+            continue
+        best[s] = c
+        for p, w in into[s]:
+            if c + w < best[p]:
+                heapq.heappush(heap, (c + w, p))
+    return best
+
+
+def q_from_v(model: FiniteModel, v: np.ndarray, gamma: float) -> np.ndarray:
+    """One Bellman backup: Q(s, a) = r(s, a) + gamma * V(s') (0 after termination)."""
+    return model.reward + gamma * np.where(model.terminated, 0.0, v[model.next_state])
+
+
+def value_iteration(
+    model: FiniteModel, gamma: float, tol: float = 1e-12, max_iters: int = 1_000_000
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """V_{n} = max_a [r + gamma V_{n-1}(s')] until the largest change is below `tol`.
+
+    Returns (V, Q, iterations).
+    """
+    v = np.zeros(model.n_states)
+    for it in range(1, max_iters + 1):
+        q = q_from_v(model, v, gamma)
+        v_new = q.max(axis=1)
+        if np.max(np.abs(v_new - v)) <= tol * max(1.0, np.max(np.abs(v_new))):
+            return v_new, q_from_v(model, v_new, gamma), it
+        v = v_new
+    return v, q_from_v(model, v, gamma), max_iters
+
+
+def evaluate_deterministic_policy(
+    model: FiniteModel, policy: np.ndarray, gamma: float
+) -> np.ndarray:
+    """Solve V = r_pi + gamma V(next_pi) exactly for a deterministic policy.
+
+    In a deterministic world a policy makes each state point to one successor, so the linear
+    system is solved by pointer jumping: after k rounds, (acc, disc, ptr) sum the discounted
+    rewards over the next 2^k steps, hold the discount left and the state reached. The discount
+    left falls to zero (gamma^(2^k), or 0 once an episode terminates) within ~60 rounds.
+    """
+    s = np.arange(model.n_states)
+    acc = model.reward[s, policy].astype(np.float64)
+    disc = np.where(model.terminated[s, policy], 0.0, gamma)
+    ptr = model.next_state[s, policy].copy()
+    for _ in range(128):
+        if disc.max() * max(1.0, np.abs(acc).max()) < 1e-300:
+            break
+        acc = acc + disc * acc[ptr]
+        disc = disc * disc[ptr]
+        ptr = ptr[ptr]
+    return acc
+
+
+def policy_iteration(
+    model: FiniteModel, gamma: float, max_iters: int = 100_000
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Alternate exact policy evaluation and greedy improvement until the policy is stable.
+
+    Starts from the all-zeros policy; improvement keeps the current action unless another is
+    strictly better (by more than rounding), so the loop cannot cycle between equal actions.
+    Returns (V, policy, iterations).
+    """
+    policy = np.zeros(model.n_states, dtype=np.int64)
+    s = np.arange(model.n_states)
+    for it in range(1, max_iters + 1):
+        v = evaluate_deterministic_policy(model, policy, gamma)
+        q = q_from_v(model, v, gamma)
+        best = q.argmax(axis=1)
+        improves = q[s, best] > q[s, policy] + 1e-12 * np.maximum(1.0, np.abs(v))
+        if not improves.any():
+            return v, policy, it
+        policy = np.where(improves, best, policy)
+    return v, policy, max_iters

@@ -1,0 +1,209 @@
+"""Score runs against their world's optimum, print a world's optimum, compare runs.
+
+python evaluate.py RUN_DIR [--json] [--render FILE.png]
+python evaluate.py --optimum --env ENV [--json] [--render FILE.png]
+python evaluate.py --compare RUN_DIR... [--plot FILE.png]
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import envs
+from agents import ALGOS
+from agents.cli import EVAL_FILE, Parser, read_config, run_main
+from envs import atomic
+from envs.errors import InputError
+from envs.evaluation import finite_world, optimal_costs, toward_goal, world_evaluator, world_optimum
+from envs.render import grid_rgb
+from train import print_metrics
+
+CURVE_METRICS = ("eval/optimality_ratio", "eval/mean_reward", "eval/amplitude_deg")
+X_KEY = "time/total_timesteps"
+
+
+def build_parser() -> Parser:
+    p = Parser(prog="evaluate.py", description=__doc__.splitlines()[0])
+    p.add_argument("run_dir", nargs="?", type=Path, help="a run directory written by train.py")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--optimum", action="store_true", help="print the optimum of --env")
+    p.add_argument("--env", help="world spec for --optimum")
+    p.add_argument("--compare", nargs="+", type=Path, metavar="RUN_DIR", help="compare runs")
+    p.add_argument("--plot", type=Path, help="with --compare: write the curves to a PNG")
+    p.add_argument("--render", type=Path, help="write the maze with the policy's arrows to a PNG")
+    return p
+
+
+def load_run(run_dir: Path):
+    """(config, env, learner) of a run, the model loaded from its files."""
+    config = read_config(run_dir)
+    if config["algo"] not in ALGOS:
+        raise InputError(f"{run_dir}: unknown algo {config['algo']!r} in config.yml")
+    env = envs.make(config["env"], **(config.get("env_kwargs") or {}))
+    learner = ALGOS[config["algo"]](env, config.get("hyperparams") or {}, int(config["seed"]))
+    learner.load(Path(run_dir))
+    return config, env, learner
+
+
+def save_png(path: Path, image: np.ndarray) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    buffer = io.BytesIO()
+    plt.imsave(buffer, image, format="png")
+    atomic.write_bytes(path, buffer.getvalue())
+
+
+def policy_arrows(env, actions: np.ndarray) -> dict:
+    model = env.unwrapped.model
+    return {model.cell(s): int(a) for s, a in enumerate(actions)}
+
+
+def render_policy(path: Path, env, actions: np.ndarray) -> None:
+    world = finite_world(env)
+    if world is None:
+        raise InputError(f"--render: {env.unwrapped.__class__.__name__} is not a grid world")
+    save_png(path, grid_rgb(world.grid, arrows=policy_arrows(env, actions)))
+
+
+def show(result: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(result))
+    else:
+        print_metrics(result)
+
+
+def cmd_score(args) -> int:
+    config, env, learner = load_run(args.run_dir)
+    metrics = world_evaluator(env)(learner.policy())
+    if args.render:
+        n = env.observation_space.n
+        render_policy(args.render, env, np.asarray(learner.policy()(np.arange(n))))
+    if not args.json:
+        print(f"{args.run_dir}: {config['algo']} on {config['env']} (seed {config['seed']})")
+    show(metrics, args.json)
+    return 0
+
+
+def cmd_optimum(args) -> int:
+    if not args.env:
+        raise InputError("--optimum needs --env ENV")
+    env = envs.make(args.env)
+    result = world_optimum(env)
+    if args.render:
+        model = env.unwrapped.model
+        render_policy(args.render, env, toward_goal(model, optimal_costs(model)))
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for i, start in enumerate(result["starts"]):
+            extra = {k: v[i] for k, v in result.items() if k != "starts"}
+            print(f"start {tuple(start)}: " + ", ".join(f"{k} {v:g}" for k, v in extra.items()))
+    return 0
+
+
+def read_curves(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
+    path = Path(run_dir) / "progress.csv"
+    if not path.is_file():
+        raise InputError(f"{path}: missing (not a run directory?)")
+    curves: dict[str, list[tuple[float, float]]] = {}
+    with path.open(newline="") as f:
+        for row in csv.DictReader(f):
+            if not row.get(X_KEY):
+                continue
+            for key in CURVE_METRICS:
+                if row.get(key):
+                    curves.setdefault(key, []).append((float(row[X_KEY]), float(row[key])))
+    return curves
+
+
+def cmd_compare(args) -> int:
+    rows, curves = [], {}
+    for run_dir in args.compare:
+        config = read_config(run_dir)
+        eval_path = Path(run_dir) / EVAL_FILE
+        try:
+            result = json.loads(eval_path.read_text())
+        except (OSError, ValueError):
+            raise InputError(f"{eval_path}: missing or corrupt") from None
+        rows.append((str(run_dir), config["algo"], config["env"], config["seed"], result))
+        curves[str(run_dir)] = read_curves(run_dir)
+    keys = [
+        k
+        for k in (
+            "optimality_ratio",
+            "cost_ratio",
+            "success_rate",
+            "mean_return",
+            "amplitude_deg",
+            "timesteps",
+            "wall_seconds",
+        )
+        if k in rows[0][4]
+    ]
+    if args.json:
+        print(
+            json.dumps(
+                [{"run": r, "algo": a, "env": e, "seed": s, **res} for r, a, e, s, res in rows]
+            )
+        )
+    else:
+        header = ["run", "algo", "env", "seed", *keys]
+        table = [[r, a, e, str(s), *(_fmt(res.get(k)) for k in keys)] for r, a, e, s, res in rows]
+        widths = [max(len(x) for x in col) for col in zip(header, *table, strict=True)]
+        for line in [header, *table]:
+            print("  ".join(x.ljust(w) for x, w in zip(line, widths, strict=True)))
+    if args.plot:
+        plot_curves(args.plot, curves)
+    return 0
+
+
+def _fmt(value) -> str:
+    return f"{value:.4f}" if isinstance(value, float) else str(value)
+
+
+def plot_curves(path: Path, curves: dict[str, dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = [m for m in CURVE_METRICS if any(m in c for c in curves.values())]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(6 * len(metrics), 4), squeeze=False)
+    for ax, metric in zip(axes[0], metrics, strict=True):
+        for run, run_curves in curves.items():
+            if metric in run_curves:
+                x, y = zip(*run_curves[metric], strict=True)
+                ax.plot(x, y, label=run, drawstyle="steps-post", marker=".")
+        ax.set_xlabel("environment steps")
+        ax.set_title(metric)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize="small")
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100)
+    plt.close(fig)
+    atomic.write_bytes(path, buffer.getvalue())
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.compare:
+        return cmd_compare(args)
+    if args.optimum:
+        return cmd_optimum(args)
+    if args.run_dir is None:
+        raise InputError("give a RUN_DIR, --optimum --env ENV, or --compare RUN_DIR...")
+    return cmd_score(args)
+
+
+if __name__ == "__main__":
+    sys.exit(run_main(main))

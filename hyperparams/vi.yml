@@ -1,0 +1,2 @@
+default:
+  gamma: 0.99

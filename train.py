@@ -1,0 +1,160 @@
+"""Train a learner on a world: `python train.py --algo q --env maze:random-10x10`.
+
+Writes a run directory (config.yml, the model, progress.csv, TensorBoard events, eval.json),
+prints the evaluation, and as its last stdout line `run: <run directory>`.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import envs
+from agents import ALGOS, Budget
+from agents.cli import (
+    CONFIG_FILE,
+    EVAL_FILE,
+    RUN_KEYS,
+    Parser,
+    load_preset,
+    new_run_dir,
+    parse_hp,
+    run_main,
+    write_json,
+    write_yaml,
+)
+from agents.monitor import TrainingMonitor
+from envs.errors import InputError
+from envs.evaluation import world_evaluator
+
+DEFAULT_EVAL_EVERY = 1000
+
+
+def build_parser() -> Parser:
+    p = Parser(prog="train.py", description=__doc__.splitlines()[0])
+    p.add_argument("--algo", required=True, choices=sorted(ALGOS), help="the learner")
+    p.add_argument("--env", default=envs.DEFAULT_ENV, help="world spec, e.g. maze:random-10x10")
+    budget = p.add_mutually_exclusive_group()
+    budget.add_argument("--episodes", type=int, help="episode budget")
+    budget.add_argument("--timesteps", type=int, help="environment-step budget")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--hp",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="hyperparameter override (repeatable); env.KEY=VALUE sets a world option",
+    )
+    p.add_argument("--run-dir", type=Path, help="default: checkpoints/<env>/<algo>-s<seed>[-N]")
+    p.add_argument(
+        "--eval-every",
+        type=int,
+        help=f"env steps between evaluations (default: the preset's, else {DEFAULT_EVAL_EVERY})",
+    )
+    p.add_argument("--progress", action="store_true", help="show a progress bar")
+    return p
+
+
+def resolve(args) -> dict:
+    """Preset + overrides -> the fully resolved configuration (validated, nothing written)."""
+    preset = load_preset(args.algo, args.env)
+    hp_over, env_over = parse_hp(args.hp)
+    run_over = {k: hp_over.pop(k) for k in RUN_KEYS if k in hp_over}
+    merged = {**preset, **run_over}
+    env_kwargs = {**merged.get("env_kwargs", {}), **env_over}
+    hyperparams = {k: v for k, v in {**preset, **hp_over}.items() if k not in RUN_KEYS}
+    episodes = args.episodes if args.episodes is not None else None
+    timesteps = args.timesteps if args.timesteps is not None else None
+    if episodes is None and timesteps is None:
+        episodes, timesteps = merged.get("n_episodes"), merged.get("n_timesteps")
+    for name, value in (
+        ("--episodes", episodes),
+        ("--timesteps", timesteps),
+        ("--eval-every", args.eval_every),
+    ):
+        if value is not None and (not isinstance(value, int) or value < 1):
+            raise InputError(f"{name} {value}: must be a positive integer")
+    eval_every = args.eval_every or merged.get("eval_every") or DEFAULT_EVAL_EVERY
+    ALGOS[args.algo].check_hyperparams(hyperparams)
+    return {
+        "algo": args.algo,
+        "env": args.env,
+        "env_kwargs": env_kwargs,
+        "seed": args.seed,
+        "budget": {"episodes": episodes, "timesteps": timesteps},
+        "eval_every": int(eval_every),
+        "stop_at_optimal": bool(merged.get("stop_at_optimal", False)),
+        "hyperparams": {**ALGOS[args.algo].default_hyperparams, **hyperparams},
+    }
+
+
+def print_metrics(metrics: dict, file=sys.stdout) -> None:
+    width = max(len(k) for k in metrics)
+    for key, value in metrics.items():
+        shown = f"{value:.4f}" if isinstance(value, float) else str(value)
+        print(f"  {key:<{width}}  {shown}", file=file)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    config = resolve(args)
+    env = envs.make(config["env"], **config["env_kwargs"])
+    learner = ALGOS[config["algo"]](env, config["hyperparams"], config["seed"])
+    evaluate = world_evaluator(env)
+
+    if args.run_dir is not None:
+        if args.run_dir.exists() and any(args.run_dir.iterdir()):
+            raise InputError(f"--run-dir {args.run_dir}: exists and is not empty")
+        args.run_dir.mkdir(parents=True, exist_ok=True)
+        run_dir = args.run_dir
+    else:
+        run_dir = new_run_dir(
+            Path("checkpoints") / envs.slug(config["env"]) / f"{config['algo']}-s{config['seed']}"
+        )
+    write_yaml(run_dir / CONFIG_FILE, config)
+    print(f"training {config['algo']} on {config['env']} (seed {config['seed']}) -> {run_dir}")
+
+    budget = Budget(**config["budget"])
+    monitor = TrainingMonitor(
+        run_dir,
+        learner,
+        evaluate,
+        budget,
+        config["eval_every"],
+        stop_at_optimal=config["stop_at_optimal"],
+        progress=args.progress,
+    )
+    started = time.perf_counter()
+    interrupted = False
+    try:
+        learner.learn(budget, monitor)
+        monitor.close()
+    except KeyboardInterrupt:
+        # Keep the last checkpoint (written atomically at the last evaluation): the learner's
+        # in-memory state may be mid-update.
+        interrupted = True
+        monitor.bar.close()
+        monitor.logger.close()
+        if monitor.last_eval_step is None:
+            learner.save(run_dir)
+        learner.load(run_dir)
+        print(f"\ninterrupted: kept the checkpoint of step {monitor.last_eval_step or 0}")
+    metrics = evaluate(learner.policy())
+    result = {
+        **metrics,
+        "timesteps": monitor.last_eval_step if interrupted else monitor.timesteps,
+        "episodes": monitor.episodes,
+        "wall_seconds": round(time.perf_counter() - started, 3),
+        "interrupted": interrupted,
+    }
+    write_json(run_dir / EVAL_FILE, result)
+    print("evaluation (greedy policy, every start):")
+    print_metrics(metrics)
+    print(f"tensorboard --logdir {run_dir.parent.parent if args.run_dir is None else run_dir}")
+    print(f"run: {run_dir}")
+    return 130 if interrupted else 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_main(main))
