@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import importlib
 import re
 from pathlib import Path
 
@@ -13,10 +14,11 @@ import gymnasium as gym
 
 from envs.errors import InputError
 
-ENV_IDS = {"maze": "Maze-v0"}
+ENV_IDS = {"maze": "Maze-v0", "compound": "CompoundMaze-v0"}
 DEFAULT_ENV = "maze:random-10x10"
 
 gym.register("Maze-v0", entry_point="envs.maze:MazeEnv")
+gym.register("CompoundMaze-v0", entry_point="envs.compound:CompoundMazeEnv")
 
 
 def parse_spec(spec: str) -> tuple[str, dict]:
@@ -28,14 +30,25 @@ def parse_spec(spec: str) -> tuple[str, dict]:
         if not arg:
             raise InputError(f"--env {spec!r}: name a maze, e.g. maze:random-10x10")
         return ENV_IDS[kind], {"maze": arg}
+    if kind == "compound":
+        # `compound` is the bundled 22x17 layout; `compound:<name-or-path>` another one.
+        return ENV_IDS[kind], {"layout": arg} if arg else {}
     return ENV_IDS[kind], {}
 
 
 def make(spec: str, **kwargs) -> gym.Env:
-    """The world for a spec string, with extra constructor arguments (`random_start=True`...)."""
+    """The world for a spec string, with extra constructor arguments (`random_start=True`...).
+
+    It calls the registered class directly rather than `gym.make`, because `gym.make` takes
+    `max_episode_steps` for its own TimeLimit wrapper instead of passing it to the world, whose
+    evaluator must know the same cap.
+    """
     env_id, spec_kwargs = parse_spec(spec)
+    entry_point = gym.spec(env_id).entry_point
+    module, _, name = entry_point.partition(":")
+    env_class = getattr(importlib.import_module(module), name)
     try:
-        return gym.make(env_id, disable_env_checker=True, **spec_kwargs, **kwargs)
+        return env_class(**spec_kwargs, **kwargs)
     except TypeError as exc:
         raise InputError(f"--env {spec!r}: bad environment option ({exc})") from None
 

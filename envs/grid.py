@@ -28,7 +28,7 @@ from envs.errors import InputError
 NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3
 DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))
 
-# 1000x1000 must load; 2**20 cells (1024x1024) keeps the model arrays under ~100 MB.
+# The size limit: 2**20 cells (1024x1024; 1000x1000 loads) keeps the model arrays ~100 MB.
 MAX_CELLS = 1 << 20
 MAX_FILE_BYTES = 64 << 20
 
@@ -94,14 +94,14 @@ def check_markers(grid: Grid) -> None:
                 raise InputError(f"{grid.source}: {kind} ({r}, {c}) is on a wall")
 
 
-def _check_file_size(path: Path) -> None:
+def check_file_size(path: Path) -> None:
     size = path.stat().st_size
     if size > MAX_FILE_BYTES:
         raise InputError(f"{path}: file is {size} bytes, limit is {MAX_FILE_BYTES}")
 
 
-def _read_text(path: Path) -> str:
-    _check_file_size(path)
+def read_text_file(path: Path) -> str:
+    check_file_size(path)
     data = path.read_bytes()
     if b"\0" in data:
         raise InputError(f"{path}: not a text file")
@@ -111,7 +111,7 @@ def _read_text(path: Path) -> str:
         raise InputError(f"{path}: not a text file (not UTF-8)") from None
 
 
-def _check_size(rows: int, cols: int, source: str) -> None:
+def check_size(rows: int, cols: int, source: str) -> None:
     if rows * cols > MAX_CELLS:
         raise InputError(
             f"{source}: maze has {rows}x{cols} = {rows * cols} cells, limit is {MAX_CELLS}"
@@ -147,7 +147,7 @@ def parse_csv(text: str, source: str) -> Grid:
         elif len(tokens) != width:
             raise InputError(f"{where}: row has {len(tokens)} cells, expected {width}")
         rows.append([t.upper() for t in tokens])
-        _check_size(len(rows), width, source)
+    check_size(len(rows), width, source)
     cells = np.array(rows)
     free = ~np.isin(cells, list(WALL_TOKENS))
     starts = [tuple(map(int, rc)) for rc in np.argwhere(cells == "S")]
@@ -164,7 +164,7 @@ def parse_csv(text: str, source: str) -> Grid:
 
 def read_npy(path: Path) -> Grid:
     """Read a gym-maze cell maze (`maze2d_*.npy`)."""
-    _check_file_size(path)
+    check_file_size(path)
     try:
         cells = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
@@ -176,7 +176,7 @@ def read_npy(path: Path) -> Grid:
     if cells.min() < 0 or cells.max() > 15:
         raise InputError(f"{path}: cell values must be 0..15 (passage bits N=1 E=2 S=4 W=8)")
     bits = cells.T.astype(np.int64)  # [x, y] -> [row, col]
-    _check_size(*bits.shape, str(path))
+    check_size(*bits.shape, str(path))
     rows, cols = bits.shape
     free = np.ones((rows, cols), dtype=bool)
     own = np.stack([(bits >> k) & 1 for k in range(4)], axis=-1).astype(bool)  # N E S W
@@ -199,7 +199,7 @@ def load_grid(path: str | os.PathLike) -> Grid:
         raise InputError(f"{path}: no such maze file")
     if path.suffix.lower() == ".npy":
         return read_npy(path)
-    return parse_csv(_read_text(path), str(path))
+    return parse_csv(read_text_file(path), str(path))
 
 
 def to_csv(free: np.ndarray) -> str:

@@ -56,11 +56,22 @@ def _thin_wall_ansi(grid: Grid, agent, arrows) -> str:
         mid = "|" if not grid.open[r, 0, WEST] else " "
         for c in range(cols):
             top += ("  " if grid.open[r, c, NORTH] else "--") + "+"
-            char = _cell_char(grid, (r, c), agent, arrows)
-            mid += f"{char} " + ("|" if not grid.open[r, c, EAST] else " ")
+            mid += _cell_text(grid, (r, c), agent, arrows)
+            mid += "|" if not grid.open[r, c, EAST] else " "
         out += [top, mid]
     out.append("+" + "--+" * cols)
     return "\n".join(out) + "\n"
+
+
+def _cell_text(grid: Grid, cell: Cell, agent, arrows) -> str:
+    """A cell of the `+--+` drawing is two characters wide, room to show the compound maze's
+    long moves: a run to the wall doubles its arrow (`>>`), a wall-following run adds `~`."""
+    char = _cell_char(grid, cell, agent, arrows)
+    if char == "*":  # an action >= 4, which the one-character block drawing cannot tell apart
+        action = arrows[cell]
+        arrow = ARROW_CHARS[action % 4]
+        return arrow * 2 if action < 8 else arrow + "~"
+    return f"{char} "
 
 
 def grid_rgb(

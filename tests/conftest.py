@@ -1,0 +1,77 @@
+"""Shared test helpers: paths, an independent BFS, and a CLI runner."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+ANCHORS = ROOT.parent / "shared" / "anchors"
+MAZES = ROOT / "envs" / "mazes"
+
+
+def anchor(relative: str) -> Path:
+    """A file of ../shared/anchors/, or skip the test when the reference data is absent."""
+    path = ANCHORS / relative
+    if not path.is_file():
+        pytest.skip(f"reference data {path} not present")
+    return path
+
+
+def read_01_csv(path: Path) -> np.ndarray:
+    """Independent reader for the reference study's plain 0/1 files: True = free."""
+    rows = [
+        line.replace(" ", "").split(",") for line in path.read_text().splitlines() if line.strip()
+    ]
+    return np.array([[tok == "0" for tok in row] for row in rows])
+
+
+def bfs_block(free: np.ndarray, start=(0, 0), goal=None) -> int:
+    """Fewest 4-neighbour moves from start to goal over free cells (-1 if unreachable)."""
+    rows, cols = free.shape
+    goal = goal or (rows - 1, cols - 1)
+    dist = {start: 0}
+    queue = deque([start])
+    while queue:
+        r, c = queue.popleft()
+        if (r, c) == goal:
+            return dist[(r, c)]
+        for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+            if 0 <= nr < rows and 0 <= nc < cols and free[nr, nc] and (nr, nc) not in dist:
+                dist[(nr, nc)] = dist[(r, c)] + 1
+                queue.append((nr, nc))
+    return -1
+
+
+def bfs_gym_maze(cells: np.ndarray) -> int:
+    """Fewest moves from (0, 0) to (W-1, H-1) in a gym-maze array indexed [x, y]; a passage is
+    open when either cell sets its bit (1 N, 2 E, 4 S, 8 W)."""
+    width, height = cells.shape
+    steps = {1: (0, -1), 2: (1, 0), 4: (0, 1), 8: (-1, 0)}
+    opposite = {1: 4, 4: 1, 2: 8, 8: 2}
+    goal = (width - 1, height - 1)
+    dist = {(0, 0): 0}
+    queue = deque([(0, 0)])
+    while queue:
+        x, y = queue.popleft()
+        if (x, y) == goal:
+            return dist[(x, y)]
+        for bit, (dx, dy) in steps.items():
+            nx, ny = x + dx, y + dy
+            if not (0 <= nx < width and 0 <= ny < height) or (nx, ny) in dist:
+                continue
+            if cells[x, y] & bit or cells[nx, ny] & opposite[bit]:
+                dist[(nx, ny)] = dist[(x, y)] + 1
+                queue.append((nx, ny))
+    return -1
+
+
+def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
