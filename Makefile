@@ -8,7 +8,7 @@ ALGO   ?= q
 ENV    ?= maze:random-10x10
 SEED   ?= 0
 
-.PHONY: help setup train test lint format bench bench-quick mazes clean
+.PHONY: help setup train test lint format mazes docs clean
 
 help:
 	@echo "make train   train ALGO=$(ALGO) on ENV=$(ENV) (SEED=$(SEED)), print the evaluation"
@@ -16,6 +16,7 @@ help:
 	@echo "make lint    ruff check"
 	@echo "make format  ruff format + import sort"
 	@echo "make mazes   regenerate the bundled mazes from their recipes"
+	@echo "make docs    redraw the pictures in docs/"
 	@echo "make clean   remove checkpoints/ runs (keeps .venv)"
 
 setup: $(STAMP)
@@ -41,6 +42,10 @@ format: $(STAMP)
 
 mazes: $(STAMP)
 	$(PY) -m envs.generators
+
+docs: $(STAMP)
+	$(PY) evaluate.py --optimum --env maze:perfect-21x21 --render docs/perfect-21x21.png > /dev/null
+	$(PY) evaluate.py --optimum --env compound --render docs/compound.png > /dev/null
 
 clean:
 	find checkpoints -mindepth 1 ! -name .gitkeep -exec rm -rf {} +

@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from rich.console import Console
+from rich.table import Table
 
 import envs
 from agents import ALGOS
@@ -156,11 +158,10 @@ def cmd_compare(args) -> int:
             )
         )
     else:
-        header = ["run", "algo", "env", "seed", *keys]
-        table = [[r, a, e, str(s), *(_fmt(res.get(k)) for k in keys)] for r, a, e, s, res in rows]
-        widths = [max(len(x) for x in col) for col in zip(header, *table, strict=True)]
-        for line in [header, *table]:
-            print("  ".join(x.ljust(w) for x, w in zip(line, widths, strict=True)))
+        table = Table(*["run", "algo", "env", "seed", *keys], box=None, header_style="bold")
+        for r, a, e, s, res in rows:
+            table.add_row(r, a, e, str(s), *(_fmt(res.get(k)) for k in keys))
+        Console(width=max(120, sum(len(r[0]) + 60 for r in rows[:1]))).print(table)
     if args.plot:
         plot_curves(args.plot, curves)
     return 0

@@ -76,17 +76,19 @@ def q_from_v(model: FiniteModel, v: np.ndarray, gamma: float) -> np.ndarray:
 
 
 def value_iteration(
-    model: FiniteModel, gamma: float, tol: float = 1e-12, max_iters: int = 1_000_000
+    model: FiniteModel, gamma: float, tol: float = 0.0, max_iters: int = 1_000_000
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """V_{n} = max_a [r + gamma V_{n-1}(s')] until the largest change is below `tol`.
+    """V_n = max_a [r + gamma V_{n-1}(s')] until no value changes by more than `tol`.
 
-    Returns (V, Q, iterations).
+    The default tol = 0 iterates to the floating-point fixed point. A looser tolerance stops too
+    early on long mazes: news of the goal reaches a state d moves away only after d iterations
+    and moves its value by about gamma^d, which for gym-maze's 100x100 (d = 2844, gamma 0.99) is
+    4e-13. Returns (V, Q, iterations).
     """
     v = np.zeros(model.n_states)
     for it in range(1, max_iters + 1):
-        q = q_from_v(model, v, gamma)
-        v_new = q.max(axis=1)
-        if np.max(np.abs(v_new - v)) <= tol * max(1.0, np.max(np.abs(v_new))):
+        v_new = q_from_v(model, v, gamma).max(axis=1)
+        if np.max(np.abs(v_new - v)) <= tol:
             return v_new, q_from_v(model, v_new, gamma), it
         v = v_new
     return v, q_from_v(model, v, gamma), max_iters
@@ -121,8 +123,8 @@ def policy_iteration(
     """Alternate exact policy evaluation and greedy improvement until the policy is stable.
 
     Starts from the all-zeros policy; improvement keeps the current action unless another is
-    strictly better (by more than rounding), so the loop cannot cycle between equal actions.
-    Returns (V, policy, iterations).
+    better by more than rounding (a few ulps of V), so the loop cannot cycle between equal
+    actions, yet still sees the gamma^d-sized gains of long mazes. Returns (V, policy, iters).
     """
     policy = np.zeros(model.n_states, dtype=np.int64)
     s = np.arange(model.n_states)
@@ -130,7 +132,8 @@ def policy_iteration(
         v = evaluate_deterministic_policy(model, policy, gamma)
         q = q_from_v(model, v, gamma)
         best = q.argmax(axis=1)
-        improves = q[s, best] > q[s, policy] + 1e-12 * np.maximum(1.0, np.abs(v))
+        rounding = 16 * np.finfo(np.float64).eps * np.maximum(np.abs(v), 1e-300)
+        improves = q[s, best] > q[s, policy] + rounding
         if not improves.any():
             return v, policy, it
         policy = np.where(improves, best, policy)

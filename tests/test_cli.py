@@ -1,0 +1,312 @@
+"""The spine end to end: train.py and evaluate.py flags, run directories, TensorBoard tags,
+errors, Ctrl-C, reproducibility, and the issue's learning targets."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import evaluate
+import train
+from envs.generators import BUNDLED
+from tests.conftest import ROOT, anchor, run_cli
+
+DESIGN_TAGS = {
+    "rollout/ep_rew_mean",
+    "rollout/ep_len_mean",
+    "eval/mean_reward",
+    "eval/success_rate",
+    "eval/optimality_ratio",
+    "time/episodes",
+    "time/fps",
+}
+
+
+def train_run(tmp_path: Path, *args: str) -> tuple[Path, dict]:
+    run_dir = tmp_path / "run"
+    assert train.main([*args, "--run-dir", str(run_dir)]) == 0
+    return run_dir, json.loads((run_dir / "eval.json").read_text())
+
+
+def anchor_specs() -> list[str]:
+    names = [
+        "prml-csv/maze-sample-3x3.csv",
+        "prml-csv/maze-sample-5x5.csv",
+        "prml-csv/maze-sample-10x10.csv",
+        "gym-maze/maze2d_3x3.npy",
+        "gym-maze/maze2d_5x5.npy",
+        "gym-maze/maze2d_10x10.npy",
+        "gym-maze/maze2d_100x100.npy",
+    ]
+    return names
+
+
+@pytest.mark.parametrize("algo", ["vi", "pi"])
+@pytest.mark.parametrize("maze", sorted(BUNDLED))
+def test_planners_are_optimal_on_bundled_mazes(tmp_path, algo, maze):
+    _, result = train_run(tmp_path, "--algo", algo, "--env", f"maze:{maze}")
+    assert result["optimality_ratio"] == 1.0 and result["success_rate"] == 1.0
+
+
+@pytest.mark.parametrize("algo", ["vi", "pi"])
+@pytest.mark.parametrize("name", anchor_specs())
+def test_planners_are_optimal_on_anchor_mazes(tmp_path, algo, name):
+    path = anchor(name)
+    _, result = train_run(tmp_path, "--algo", algo, "--env", f"maze:{path}")
+    assert result["optimality_ratio"] == 1.0
+
+
+@pytest.mark.parametrize(
+    "spec", ["maze:random-10x10", "prml-csv/maze-sample-10x10.csv", "gym-maze/maze2d_10x10.npy"]
+)
+def test_q_learning_is_optimal_on_10x10_mazes_within_500_episodes(tmp_path, spec):
+    if not spec.startswith("maze:"):
+        spec = f"maze:{anchor(spec)}"
+    run_dir, result = train_run(tmp_path, "--algo", "q", "--env", spec, "--episodes", "500")
+    assert result["optimality_ratio"] == 1.0
+    assert result["episodes"] <= 500
+
+
+def test_run_directory_layout_and_last_line(tmp_path):
+    run_dir = tmp_path / "r"
+    proc = run_cli(
+        "train.py",
+        "--algo",
+        "q",
+        "--env",
+        "maze:regular-5x5",
+        "--episodes",
+        "50",
+        "--eval-every",
+        "100",
+        "--run-dir",
+        str(run_dir),
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == f"run: {run_dir}"
+    names = {p.name for p in run_dir.iterdir()}
+    assert {"config.yml", "qtable.npz", "progress.csv", "eval.json"} <= names
+    assert any(n.startswith("events.out.tfevents") for n in names)
+    config = yaml.safe_load((run_dir / "config.yml").read_text())
+    assert config["algo"] == "q" and config["env"] == "maze:regular-5x5" and config["seed"] == 0
+    assert config["hyperparams"]["alpha"] == 0.5  # fully resolved: the preset's values are there
+    assert config["budget"] == {"episodes": 50, "timesteps": None}
+    # evaluate.py scores the run the same way train.py did
+    scored = run_cli("evaluate.py", str(run_dir), "--json")
+    assert scored.returncode == 0, scored.stderr
+    saved = json.loads((run_dir / "eval.json").read_text())
+    for key, value in json.loads(scored.stdout).items():
+        assert saved[key] == value
+
+
+def test_default_run_dir_gets_a_suffix_when_taken(tmp_path):
+    for expected in ("q-s3", "q-s3-1"):
+        proc = run_cli(
+            str(ROOT / "train.py"),
+            "--algo",
+            "q",
+            "--env",
+            "maze:regular-3x3",
+            "--episodes",
+            "5",
+            "--seed",
+            "3",
+            cwd=tmp_path,
+        )
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout.strip().endswith(f"checkpoints/maze-regular-3x3/{expected}")
+
+
+def test_tensorboard_events_have_the_design_tags(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run_dir, _ = train_run(
+        tmp_path,
+        "--algo",
+        "q",
+        "--env",
+        "maze:random-7x7",
+        "--episodes",
+        "100",
+        "--eval-every",
+        "200",
+    )
+    events = EventAccumulator(str(run_dir))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    assert DESIGN_TAGS <= tags
+    steps = [e.step for e in events.Scalars("eval/optimality_ratio")]
+    assert steps == sorted(steps) and steps[-1] > 0  # x axis: environment steps
+
+
+def test_same_seed_same_q_table(tmp_path):
+    tables = []
+    for k in range(2):
+        run_dir = tmp_path / f"r{k}"
+        train.main(
+            [
+                "--algo",
+                "q",
+                "--env",
+                "maze:perfect-11x11",
+                "--episodes",
+                "80",
+                "--seed",
+                "5",
+                "--hp",
+                "env.random_start=true",
+                "--run-dir",
+                str(run_dir),
+            ]
+        )
+        tables.append(np.load(run_dir / "qtable.npz")["q"])
+    assert np.array_equal(tables[0], tables[1])
+    other = tmp_path / "other"
+    train.main(
+        [
+            "--algo",
+            "q",
+            "--env",
+            "maze:perfect-11x11",
+            "--episodes",
+            "80",
+            "--seed",
+            "6",
+            "--hp",
+            "env.random_start=true",
+            "--run-dir",
+            str(other),
+        ]
+    )
+    assert not np.array_equal(tables[0], np.load(other / "qtable.npz")["q"])
+
+
+def test_optimum_json_contract(capsys):
+    assert evaluate.main(["--optimum", "--env", "maze:regular-5x5", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result == {
+        "starts": [[0, 0]],
+        "optimal_steps": [16],
+        "optimal_return": [pytest.approx(1 - 15 * 0.1 / 25)],
+    }
+
+
+def test_compare_prints_a_table_and_plots(tmp_path, capsys):
+    runs = []
+    for algo in ("q", "vi"):
+        run_dir = tmp_path / algo
+        train.main(
+            [
+                "--algo",
+                algo,
+                "--env",
+                "maze:random-7x7",
+                "--episodes",
+                "60",
+                "--run-dir",
+                str(run_dir),
+            ]
+        )
+        runs.append(str(run_dir))
+    capsys.readouterr()
+    plot = tmp_path / "curves.png"
+    assert evaluate.main(["--compare", *runs, "--plot", str(plot)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].split()[:4] == ["run", "algo", "env", "seed"] and len(table) == 3
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_render_writes_png(tmp_path):
+    out = tmp_path / "maze.png"
+    proc = run_cli("evaluate.py", "--optimum", "--env", "maze:perfect-11x11", "--render", str(out))
+    assert proc.returncode == 0 and out.read_bytes()[:4] == b"\x89PNG"
+
+
+BAD_COMMANDS = {
+    "unknown algo": (["train.py", "--algo", "nope"], "--algo"),
+    "unknown world": (["train.py", "--algo", "q", "--env", "moon:x"], "unknown world 'moon'"),
+    "unknown hp": (["train.py", "--algo", "q", "--hp", "alpah=0.1"], "--hp alpah"),
+    "hp without =": (["train.py", "--algo", "q", "--hp", "alpha"], "expected key=value"),
+    "bad alpha": (["train.py", "--algo", "q", "--hp", "alpha=3"], "alpha=3.0"),
+    "bad env option": (["train.py", "--algo", "q", "--hp", "env.colour=red"], "bad environment"),
+    "bad episodes": (["train.py", "--algo", "q", "--episodes", "0"], "--episodes 0"),
+    "bad explore": (["train.py", "--algo", "q", "--hp", "explore=psychic"], "explore=psychic"),
+    "vi bad gamma": (["train.py", "--algo", "vi", "--hp", "gamma=1"], "gamma=1"),
+    "missing run": (["evaluate.py", "no/such/run"], "no/such/run"),
+    "optimum without env": (["evaluate.py", "--optimum"], "--optimum needs --env"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_COMMANDS))
+def test_bad_commands_get_one_error_line(tmp_path, case):
+    args, expected = BAD_COMMANDS[case]
+    proc = run_cli(*(str(ROOT / args[0]), *args[1:]), cwd=tmp_path)
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and expected in lines[0], lines
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "checkpoints").exists()
+
+
+@pytest.mark.parametrize("damage", ["qtable", "config", "missing-model"])
+def test_corrupt_run_gets_one_error_line(tmp_path, damage):
+    run_dir, _ = train_run(tmp_path, "--algo", "q", "--env", "maze:regular-3x3", "--episodes", "5")
+    if damage == "qtable":
+        (run_dir / "qtable.npz").write_bytes(b"not a zip")
+    elif damage == "config":
+        (run_dir / "config.yml").write_text("algo: [unclosed")
+    else:
+        (run_dir / "qtable.npz").unlink()
+    proc = run_cli("evaluate.py", str(run_dir), "--json")
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and str(run_dir) in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path):
+    run_dir = tmp_path / "long"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "train.py",
+            "--algo",
+            "q",
+            "--env",
+            "maze:perfect-29x29",
+            "--episodes",
+            "10000000",
+            "--eval-every",
+            "2000",
+            "--hp",
+            "env.random_start=true",
+            "--run-dir",
+            str(run_dir),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while not (run_dir / "qtable.npz").exists() and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert "interrupted" in out and out.strip().splitlines()[-1] == f"run: {run_dir}"
+    result = json.loads((run_dir / "eval.json").read_text())
+    assert result["interrupted"] is True
+    assert not [p for p in os.listdir(run_dir) if p.endswith(".tmp")]  # nothing half-written
+    assert run_cli("evaluate.py", str(run_dir), "--json").returncode == 0
