@@ -105,6 +105,8 @@ def cmd_optimum(args) -> int:
         render_policy(args.render, env, toward_goal(model, optimal_costs(model)))
     if args.json:
         print(json.dumps(result))
+    elif "starts" not in result:
+        print_metrics(result)
     else:
         for i, start in enumerate(result["starts"]):
             extra = {k: v[i] for k, v in result.items() if k != "starts"}

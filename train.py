@@ -93,6 +93,8 @@ def print_metrics(metrics: dict, file=sys.stdout) -> None:
     width = max(len(k) for k in metrics)
     for key, value in metrics.items():
         shown = f"{value:.4f}" if isinstance(value, float) else str(value)
+        if isinstance(value, dict):
+            shown = ", ".join(f"{k}={v}" for k, v in value.items()) or "{}"
         print(f"  {key:<{width}}  {shown}", file=file)
 
 
@@ -149,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         "interrupted": interrupted,
     }
     write_json(run_dir / EVAL_FILE, result)
-    print("evaluation (greedy policy, every start):")
+    print("evaluation of the greedy policy:")
     print_metrics(metrics)
     print(f"tensorboard --logdir {run_dir.parent.parent if args.run_dir is None else run_dir}")
     print(f"run: {run_dir}")

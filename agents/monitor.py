@@ -1,9 +1,10 @@
 """The training monitor: what every learner reports to, like an SB3 callback.
 
-Learners call `on_episode(return, length)` after each episode (SB3 adapters call it from their
-callback). Every `eval_every` environment steps the monitor scores the greedy policy with the
-world's own evaluator, logs DESIGN.md's TensorBoard tags through SB3's logger (so tabular and SB3
-curves share one x axis: environment steps), and checkpoints the learner atomically.
+Tabular learners call `on_episode(return, length)` after each episode; SB3 adapters call
+`record_episode` and `at_step` from their callback. Every `eval_every` environment steps the
+monitor scores the greedy policy with the world's own evaluator, logs DESIGN.md's TensorBoard
+tags through SB3's logger (so tabular and SB3 curves share one x axis: environment steps), and
+checkpoints the learner atomically; it also keeps the best model if the learner can save one.
 """
 
 from __future__ import annotations
@@ -12,11 +13,14 @@ import time
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from stable_baselines3.common.logger import Logger, configure
 from tqdm import tqdm
 
 from agents.base import Budget, Learner
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.logger import Logger
 
 # eval metric -> TensorBoard tag (the same for every learner)
 EVAL_TAGS = {
@@ -34,6 +38,15 @@ def is_optimal(metrics: dict) -> bool:
         metrics.get("optimality_ratio", 0.0) >= 1.0 - 1e-12
         and metrics.get("cost_ratio", 1.0) >= 1.0 - 1e-12
     )
+
+
+def score_of(metrics: dict) -> tuple:
+    """What "better" means for keeping the best model: the optimality measure of the world,
+    then the return."""
+    quality = metrics.get(
+        "cost_ratio", metrics.get("optimality_ratio", metrics.get("amplitude_ratio", 0.0))
+    )
+    return (quality, metrics.get("mean_return", 0.0))
 
 
 class TrainingMonitor:
@@ -54,13 +67,18 @@ class TrainingMonitor:
         self.budget = budget
         self.eval_every = eval_every
         self.stop_at_optimal = stop_at_optimal
-        self.logger = logger or configure(str(self.run_dir), ["csv", "tensorboard"])
+        if logger is None:
+            from stable_baselines3.common.logger import configure  # imports torch: only here
+
+            logger = configure(str(self.run_dir), ["csv", "tensorboard"])
+        self.logger = logger
         self.episodes = 0
         self.timesteps = 0
         self.returns: deque[float] = deque(maxlen=EPISODE_WINDOW)
         self.lengths: deque[int] = deque(maxlen=EPISODE_WINDOW)
         self.last_eval_step: int | None = None
         self.last_metrics: dict = {}
+        self.best_score: tuple | None = None
         self.stop = False
         self.started = time.perf_counter()
         by_episodes = budget.episodes is not None
@@ -73,12 +91,24 @@ class TrainingMonitor:
 
     # -- hooks the learners call ------------------------------------------------------------
     def on_episode(self, episode_return: float, length: int) -> bool:
-        """Record a finished episode; returns False when training should stop."""
+        """A tabular learner finished an episode; returns False when training should stop."""
+        self.record_episode(episode_return, length)
+        return self.at_step(self.timesteps + length)
+
+    def record_episode(self, episode_return: float, length: int) -> None:
+        """Count a finished episode (SB3 adapters call this for each `info["episode"]`)."""
         self.episodes += 1
-        self.timesteps += length
         self.returns.append(float(episode_return))
         self.lengths.append(int(length))
-        self.bar.update(1 if self.budget.episodes is not None else length)
+        if self.budget.episodes is not None:
+            self.bar.update(1)
+
+    def at_step(self, timesteps: int) -> bool:
+        """Training has taken `timesteps` environment steps in all; evaluate when due.
+        Returns False when training should stop (budget spent or optimal)."""
+        if self.budget.episodes is None:
+            self.bar.update(timesteps - self.timesteps)
+        self.timesteps = timesteps
         if self.last_eval_step is None or self.timesteps - self.last_eval_step >= self.eval_every:
             self.evaluate()
         return not (self.stop or self.budget.exhausted(self.episodes, self.timesteps))
@@ -101,6 +131,11 @@ class TrainingMonitor:
         self.logger.record("time/fps", int(self.timesteps / elapsed))
         self.logger.dump(step=self.timesteps)
         self.learner.save(self.run_dir)
+        score = score_of(metrics)
+        save_best = getattr(self.learner, "save_best", None)
+        if save_best is not None and (self.best_score is None or score > self.best_score):
+            self.best_score = score
+            save_best(self.run_dir)
         if self.stop_at_optimal and is_optimal(metrics):
             self.stop = True
         if self.bar is not None and not self.bar.disable:

@@ -1,7 +1,7 @@
 """swingmaze worlds. `import envs` registers Maze-v0 (and the other worlds) with Gymnasium.
 
 `envs.make(spec, **kwargs)` builds a world from the `--env` spec string of the CLIs:
-`maze:<name-or-path>`, and more kinds as they land.
+`maze:<name-or-path>`, `compound[:<layout>]`, `swing:rotational|parametric|combined`.
 """
 
 from __future__ import annotations
@@ -11,14 +11,17 @@ import re
 from pathlib import Path
 
 import gymnasium as gym
+from gymnasium.envs.registration import EnvSpec
 
 from envs.errors import InputError
 
-ENV_IDS = {"maze": "Maze-v0", "compound": "CompoundMaze-v0"}
+ENV_IDS = {"maze": "Maze-v0", "compound": "CompoundMaze-v0", "swing": "Swing-v0"}
+SWING_MODES = ("rotational", "parametric", "combined")
 DEFAULT_ENV = "maze:random-10x10"
 
 gym.register("Maze-v0", entry_point="envs.maze:MazeEnv")
 gym.register("CompoundMaze-v0", entry_point="envs.compound:CompoundMazeEnv")
+gym.register("Swing-v0", entry_point="envs.swing:SwingEnv")
 
 
 def parse_spec(spec: str) -> tuple[str, dict]:
@@ -33,7 +36,10 @@ def parse_spec(spec: str) -> tuple[str, dict]:
     if kind == "compound":
         # `compound` is the bundled 22x17 layout; `compound:<name-or-path>` another one.
         return ENV_IDS[kind], {"layout": arg} if arg else {}
-    return ENV_IDS[kind], {}
+    mode = arg or "rotational"
+    if mode not in SWING_MODES:
+        raise InputError(f"--env {spec!r}: swing mode must be one of {', '.join(SWING_MODES)}")
+    return ENV_IDS[kind], {"mode": mode}
 
 
 def make(spec: str, **kwargs) -> gym.Env:
@@ -48,9 +54,22 @@ def make(spec: str, **kwargs) -> gym.Env:
     module, _, name = entry_point.partition(":")
     env_class = getattr(importlib.import_module(module), name)
     try:
-        return env_class(**spec_kwargs, **kwargs)
+        env = env_class(**spec_kwargs, **kwargs)
     except TypeError as exc:
         raise InputError(f"--env {spec!r}: bad environment option ({exc})") from None
+    # A spec with the arguments, so `remake` (and `gym.make(env.spec)`) can build copies.
+    env.spec = EnvSpec(env_id, entry_point=entry_point, kwargs={**spec_kwargs, **kwargs})
+    return env
+
+
+def remake(env: gym.Env) -> gym.Env:
+    """A fresh copy of a world built by `make` (e.g. for vectorized training)."""
+    spec = env.unwrapped.spec
+    module, _, name = spec.entry_point.partition(":")
+    env_class = getattr(importlib.import_module(module), name)
+    copy = env_class(**spec.kwargs)
+    copy.spec = spec
+    return copy
 
 
 def slug(spec: str) -> str:

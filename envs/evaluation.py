@@ -111,15 +111,30 @@ def evaluate_finite(world, policy: Policy) -> dict:
 
 
 def world_evaluator(env) -> Callable[[Policy], dict]:
-    """The evaluator of the world family `env` belongs to: policy -> metrics."""
+    """The evaluator of the world family `env` belongs to: policy -> metrics.
+
+    Finite worlds score paths from every start against the shortest path; the swing scores the
+    amplitude of one deterministic episode against its reference pumping controller."""
     world = finite_world(env)
-    if world is None:
-        raise TypeError(f"no evaluator for {env.unwrapped.__class__.__name__}")
-    return lambda policy: evaluate_finite(world, policy)
+    if world is not None:
+        return lambda policy: evaluate_finite(world, policy)
+    from envs.swing_control import evaluate_swing_policy
+
+    kwargs = dict(env.unwrapped.spec.kwargs)
+
+    def evaluate_swing(policy: Policy) -> dict:
+        metrics = evaluate_swing_policy(policy, **kwargs)
+        metrics["mean_return"] = metrics.pop("mean_reward")
+        return metrics
+
+    return evaluate_swing
 
 
 def world_optimum(env) -> dict:
+    """`--optimum`: the optimum from every start, or the swing's reference amplitude."""
     world = finite_world(env)
-    if world is None:
-        raise TypeError(f"no optimum for {env.unwrapped.__class__.__name__}")
-    return optimum(world)
+    if world is not None:
+        return optimum(world)
+    from envs.swing_control import reference_amplitude
+
+    return reference_amplitude(**env.unwrapped.spec.kwargs)

@@ -171,6 +171,7 @@ BAD_FILES = {
     "goalwall.csv": ("0, 0\n0, 1\n", "goal (1, 1) is on a wall"),
     "gap.csv": ("0, 0\n\n0, 0\n", ":2: empty row"),
     "bad.npy": (b"\x93NUMPY garbage", "not a readable .npy array"),
+    "huge.csv": ("\n".join(["." * 1025] * 1025), "cells, limit is 1048576"),
 }
 
 

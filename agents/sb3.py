@@ -1,0 +1,162 @@
+"""Stable-Baselines3 DQN and PPO as learners of the common protocol.
+
+The adapter builds the (vectorized) training env with the chosen observation encoding and
+exploration aids, hands SB3 our logger so its `train/*` tags land in the same event file, and
+reports episodes and steps to the `TrainingMonitor` through an SB3 callback, which evaluates
+the deterministic policy with the world's own evaluator every `eval_every` steps.
+
+Hyperparameters: the adapter's own (`ADAPTER_DEFAULTS`) plus any constructor argument of the SB3
+class (`learning_rate`, `buffer_size`, `n_steps`, `policy_kwargs`, ...), checked against its
+signature.
+"""
+
+from __future__ import annotations
+
+import inspect
+import io
+import zipfile
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import DQN, PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import envs
+from agents.base import Budget, Learner
+from agents.monitor import TrainingMonitor
+from envs import atomic
+from envs.errors import InputError
+from envs.evaluation import finite_world
+from envs.observations import ENCODINGS, CountBonus, EncodeObservation, encode
+
+MODEL_FILE = "model.zip"
+BEST_MODEL_FILE = "best_model.zip"
+ADAPTER_DEFAULTS: dict[str, Any] = {
+    "policy": "MlpPolicy",
+    "obs": "onehot",  # grid worlds only; the swing's Box observation is used as it is
+    "n_envs": 1,
+    "count_bonus": 0.0,  # beta of the count-based bonus beta / sqrt(N(s')); 0 = off
+    "torch_threads": 1,  # about 10% faster than the default for small MLPs on these CPUs
+}
+# Arguments the adapter itself passes to SB3; a preset cannot set them.
+RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model"}
+
+
+class MonitorCallback(BaseCallback):
+    """Feeds SB3's episodes and step count to the TrainingMonitor; stops when it says so."""
+
+    def __init__(self, monitor: TrainingMonitor):
+        super().__init__()
+        self.monitor = monitor
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            if "episode" in info:
+                self.monitor.record_episode(info["episode"]["r"], info["episode"]["l"])
+        return self.monitor.at_step(self.num_timesteps)
+
+
+class SB3Learner(Learner):
+    sb3_class: ClassVar[type[BaseAlgorithm]]
+    default_hyperparams = ADAPTER_DEFAULTS
+
+    @classmethod
+    def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
+        known = set(ADAPTER_DEFAULTS) | (
+            set(inspect.signature(cls.sb3_class.__init__).parameters) - RESERVED
+        )
+        unknown = sorted(set(hyperparams) - known)
+        if unknown:
+            raise InputError(
+                f"--hp {unknown[0]}: unknown hyperparameter for --algo {cls.algo} "
+                f"(known: {', '.join(sorted(known))})"
+            )
+
+    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+        super().__init__(env, hyperparams, seed)
+        self.check_hyperparams(hyperparams)
+        torch.set_num_threads(int(self.hp["torch_threads"]))
+        self.world = finite_world(env)
+        self.obs_kind = self.hp["obs"] if self.world is not None else None
+        if self.obs_kind is not None and self.obs_kind not in ENCODINGS:
+            raise InputError(f"--hp obs={self.obs_kind}: expected one of {', '.join(ENCODINGS)}")
+        if self.world is None and float(self.hp["count_bonus"]) > 0:
+            raise InputError("--hp count_bonus: needs a world with discrete states")
+        n_envs = int(self.hp["n_envs"])
+        if n_envs < 1:
+            raise InputError(f"--hp n_envs={n_envs}: must be at least 1")
+        self.vec_env = DummyVecEnv(
+            [lambda k=k: self._wrap(env if k == 0 else envs.remake(env)) for k in range(n_envs)]
+        )
+        sb3_kwargs = {k: v for k, v in self.hp.items() if k not in ADAPTER_DEFAULTS}
+        try:
+            self.model = self.sb3_class(
+                self.hp["policy"],
+                self.vec_env,
+                seed=seed,
+                verbose=0,
+                device="cpu",
+                **{k: v for k, v in sb3_kwargs.items() if k != "device"},
+            )
+        except (TypeError, ValueError, AssertionError) as exc:
+            raise InputError(f"--algo {self.algo}: bad hyperparameters ({exc})") from None
+
+    def _wrap(self, env: gym.Env) -> gym.Env:
+        """world -> Monitor (true returns) -> count bonus -> observation encoding."""
+        wrapped: gym.Env = Monitor(env)
+        if float(self.hp["count_bonus"]) > 0:
+            wrapped = CountBonus(wrapped, float(self.hp["count_bonus"]))
+        if self.obs_kind is not None:
+            wrapped = EncodeObservation(wrapped, self.obs_kind)
+        return wrapped
+
+    def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
+        self.model.set_logger(monitor.logger)
+        total = budget.timesteps if budget.timesteps is not None else 10**12
+        self.model.learn(total_timesteps=total, callback=MonitorCallback(monitor))
+
+    def policy(self):
+        model, world, kind = self.model, self.world, self.obs_kind
+
+        def act(obs):
+            if world is not None:
+                obs = encode(world, np.atleast_1d(obs), kind)
+            return model.predict(obs, deterministic=True)[0]
+
+        return act
+
+    def _write(self, path: Path) -> None:
+        buffer = io.BytesIO()
+        self.model.save(buffer)
+        atomic.write_bytes(path, buffer.getvalue())
+
+    def save(self, run_dir: Path) -> None:
+        self._write(Path(run_dir) / MODEL_FILE)
+
+    def save_best(self, run_dir: Path) -> None:
+        self._write(Path(run_dir) / BEST_MODEL_FILE)
+
+    def load(self, run_dir: Path) -> None:
+        path = Path(run_dir) / MODEL_FILE
+        if not path.is_file():
+            raise InputError(f"{path}: no model in this run")
+        try:
+            self.model = self.sb3_class.load(path, env=self.vec_env, device="cpu")
+        except (zipfile.BadZipFile, ValueError, KeyError, RuntimeError, EOFError) as exc:
+            raise InputError(f"{path}: corrupt model ({exc.__class__.__name__})") from None
+
+
+class DQNLearner(SB3Learner):
+    algo = "dqn"
+    sb3_class = DQN
+
+
+class PPOLearner(SB3Learner):
+    algo = "ppo"
+    sb3_class = PPO

@@ -1,0 +1,256 @@
+"""Reference pumping controllers for the swing, and the evaluator that scores a policy by them.
+
+The controllers are the classic bang-bang strategies (seed 002; issue 6):
+
+* rotational (seated): lean back with the legs out for the half swing that goes forward, sit
+  upright with the legs down for the one that goes back, switching ``lead_s`` before each turning
+  point (the study found 0.25 s before the peak best on the robot);
+* parametric (standing): stand up through the bottom of the swing and crouch at its ends,
+  each move centred on its moment (the stand-up takes 0.52 s, so it starts 0.26 s early);
+* combined: both at once.
+
+They act on the Box observation ``[angle, angular_velocity, *posture]`` only. The phase of the
+swing comes from the angle and rate, measured from where the swing would hang at rest in the
+current posture (a lean moves that by about a degree, as much as a small swing's amplitude).
+
+**Amplitude**, as every number here reports it: the mean, over the half swings that end in the
+last ``window_s`` seconds (default 10 s, about eight half swings) of one episode, of half the
+angle between two consecutive turning points of the swing. Turning points are where the swing's
+angular velocity changes sign, ignoring reversals smaller than 0.1 deg. Half the peak-to-peak
+angle does not move when the robot's posture shifts the swing's centre. An episode that ends
+over the top (``max_angle_deg``) scores that angle.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from envs.swing import (
+    KNEE_RANGE,
+    LEAN_RANGE,
+    LIFT_SPEED,
+    LIFT_STROKE,
+    MODES,
+    POSTURE_NAMES,
+    SwingEnv,
+    equilibrium_angle,
+    small_oscillation_omega,
+)
+
+ROTATIONAL_LEAD_S = 0.25  # s, the study's best kick time before the peak
+# Half the stand-up time: the move then straddles the bottom (and the crouch the turning point).
+PARAMETRIC_LEAD_S = 0.5 * LIFT_STROKE / LIFT_SPEED
+# Below this estimated amplitude the phase means nothing; the rotational controller then moves
+# to the other posture (a seated robot leans back), which starts the swing from rest.
+START_AMPLITUDE = math.radians(0.01)
+AMPLITUDE_WINDOW_S = 10.0
+# The controllers ask for the resting angle at every decision, mostly in a posture held at an end
+# (a seated robot's lean and knee settle exactly; a standing one's lift flexes a little).
+_resting_angle = functools.lru_cache(maxsize=1024)(equilibrium_angle)
+
+
+class ReferenceController:
+    """``policy(obs) -> action`` for ``SwingEnv``'s Box observation in ``mode``."""
+
+    def __init__(
+        self,
+        mode: str,
+        lead_s: float = ROTATIONAL_LEAD_S,
+        lift_lead_s: float = PARAMETRIC_LEAD_S,
+        omega: float | None = None,
+    ):
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
+        self.mode = mode
+        self.lead_s = lead_s
+        self.lift_lead_s = lift_lead_s
+        self.omega = small_oscillation_omega() if omega is None else omega
+        self._names = POSTURE_NAMES[mode]
+
+    def settings(self) -> dict[str, Any]:
+        """The controller's settings, for reports."""
+        out: dict[str, Any] = {"controller": f"bang-bang {self.mode}", "omega": self.omega}
+        if self.mode != "parametric":
+            out["lead_s"] = self.lead_s
+        if self.mode != "rotational":
+            out["lift_lead_s"] = self.lift_lead_s
+        return out
+
+    def __call__(self, obs) -> int:
+        obs = np.asarray(obs, dtype=float)
+        if obs.shape != (2 + len(self._names),):
+            raise ValueError(f"expected a Box observation of {self.mode!r}, got {obs!r}")
+        # Python floats: the same doubles as numpy's, and several times faster to compute with.
+        angle, rate, *values = obs.tolist()
+        posture = dict(zip(self._names, values, strict=True))
+        lean = posture.get("lean", 0.0) * LEAN_RANGE
+        knee = posture.get("knee", 0.0) * KNEE_RANGE
+        lift = posture.get("lift", 0.0) * LIFT_STROKE
+        # Phase p with angle - centre = A cos p and rate = -A w sin p.
+        offset = angle - _resting_angle(lean, knee, lift)
+        phase = math.atan2(-rate / self.omega, offset)
+        small = math.hypot(offset, rate / self.omega) < START_AMPLITUDE
+
+        extended = 0
+        if self.mode != "parametric":
+            if small:
+                extended = 1 if posture["lean"] < 0.5 else 0
+            else:
+                # Extended while the swing will be moving forward lead_s from now.
+                extended = int(-math.sin(phase + self.omega * self.lead_s) > 0.0)
+        raised = 0
+        if self.mode != "rotational":
+            # Raised while the swing will be moving away from the bottom lift_lead_s from now:
+            # angle * rate = -(A^2 w / 2) sin 2p > 0.
+            raised = int(math.sin(2.0 * (phase + self.omega * self.lift_lead_s)) < 0.0)
+        if self.mode == "rotational":
+            return extended
+        if self.mode == "parametric":
+            return raised
+        return extended + 2 * raised
+
+
+def rotational_policy(obs) -> int:
+    """The rotational reference controller with its default settings."""
+    return _DEFAULT["rotational"](obs)
+
+
+def parametric_policy(obs) -> int:
+    """The parametric reference controller with its default settings."""
+    return _DEFAULT["parametric"](obs)
+
+
+def combined_policy(obs) -> int:
+    """The combined reference controller with its default settings."""
+    return _DEFAULT["combined"](obs)
+
+
+_DEFAULT = {mode: ReferenceController(mode) for mode in MODES}
+REFERENCE_POLICIES: dict[str, Callable[[Any], int]] = {
+    "rotational": rotational_policy,
+    "parametric": parametric_policy,
+    "combined": combined_policy,
+}
+
+
+def settled_amplitude_deg(
+    half_swings: list[tuple[float, float]], end_time: float, window_s: float = AMPLITUDE_WINDOW_S
+) -> float:
+    """Mean amplitude (deg) of the half swings (time, amplitude rad) that end in the last
+    ``window_s`` seconds before ``end_time``; 0 if none does."""
+    recent = [a for t, a in half_swings if t >= end_time - window_s - 1e-9]
+    return math.degrees(sum(recent) / len(recent)) if recent else 0.0
+
+
+def rollout(
+    policy: Callable[[Any], Any],
+    mode: str,
+    seed: int = 0,
+    window_s: float = AMPLITUDE_WINDOW_S,
+    **env_kwargs: Any,
+) -> dict[str, Any]:
+    """One deterministic episode of ``policy`` from the env's default start (``reset(seed)``).
+
+    Returns ``amplitude_deg`` (see the module docstring), ``max_amplitude_deg`` (largest half
+    swing), ``episode_return`` (J), ``steps``, ``seconds`` (simulated) and ``over_the_top``.
+    """
+    env = SwingEnv(mode=mode, **env_kwargs)
+    obs, _ = env.reset(seed=seed)
+    episode_return = 0.0
+    steps = 0
+    over = False
+    while True:
+        action = policy(obs)
+        obs, reward, terminated, truncated, info = env.step(int(np.asarray(action).item()))
+        episode_return += reward
+        steps += 1
+        if terminated or truncated:
+            over = bool(info["over_the_top"])
+            break
+    world = env.world
+    assert world is not None
+    swings = world.half_swings()
+    if over:
+        amplitude = math.degrees(env.max_angle) if env.max_angle is not None else 180.0
+    else:
+        amplitude = settled_amplitude_deg(swings, world.time, window_s)
+    return {
+        "amplitude_deg": amplitude,
+        "max_amplitude_deg": max((math.degrees(a) for _, a in swings), default=0.0),
+        "episode_return": episode_return,
+        "steps": steps,
+        "seconds": world.time,
+        "over_the_top": over,
+    }
+
+
+_REFERENCE_CACHE: dict[str, dict[str, Any]] = {}
+
+
+def reference_amplitude(
+    mode: str,
+    lead_s: float = ROTATIONAL_LEAD_S,
+    lift_lead_s: float = PARAMETRIC_LEAD_S,
+    seed: int = 0,
+    window_s: float = AMPLITUDE_WINDOW_S,
+    **env_kwargs: Any,
+) -> dict[str, Any]:
+    """The settled amplitude of the reference controller of ``mode`` in the env built from
+    ``env_kwargs`` (its observation is always the Box one; a discrete learner's env kwargs can be
+    passed as they are).
+
+    Returns ``reference_amplitude_deg`` with the controller's settings (``controller``,
+    ``omega``, ``lead_s`` and/or ``lift_lead_s``), ``mode``, ``seed``, ``window_s``,
+    ``episode_return``, ``over_the_top`` and the ``env`` kwargs it ran with.
+    """
+    env_kwargs = {k: v for k, v in env_kwargs.items() if k not in ("observation", "grid")}
+    env_kwargs.pop("render_mode", None)
+    key = repr((mode, lead_s, lift_lead_s, seed, window_s, sorted(env_kwargs.items())))
+    if key not in _REFERENCE_CACHE:
+        controller = ReferenceController(mode, lead_s=lead_s, lift_lead_s=lift_lead_s)
+        result = rollout(controller, mode, seed=seed, window_s=window_s, **env_kwargs)
+        _REFERENCE_CACHE[key] = {
+            "reference_amplitude_deg": result["amplitude_deg"],
+            "mode": mode,
+            **controller.settings(),
+            "seed": seed,
+            "window_s": window_s,
+            "episode_return": result["episode_return"],
+            "over_the_top": result["over_the_top"],
+            "env": dict(env_kwargs),
+        }
+    return dict(_REFERENCE_CACHE[key])
+
+
+def evaluate_swing_policy(
+    policy: Callable[[Any], Any],
+    mode: str,
+    seed: int = 0,
+    window_s: float = AMPLITUDE_WINDOW_S,
+    **env_kwargs: Any,
+) -> dict[str, Any]:
+    """Score ``policy(obs) -> action`` on the swing against the reference controller.
+
+    One deterministic episode from the env's default start (``reset(seed=seed)``) in the env
+    built from ``mode`` and ``env_kwargs`` (``observation="discrete"`` for a tabular policy).
+    Returns ``amplitude_deg``, ``reference_amplitude_deg``, ``amplitude_ratio`` (the first over
+    the second; 0 if the reference does not swing), ``mean_reward`` (the mean episode return, J:
+    here the one episode's), ``max_amplitude_deg``, ``over_the_top`` and ``seconds``.
+    """
+    result = rollout(policy, mode, seed=seed, window_s=window_s, **env_kwargs)
+    reference = reference_amplitude(mode, seed=seed, window_s=window_s, **env_kwargs)
+    ref = reference["reference_amplitude_deg"]
+    return {
+        "amplitude_deg": result["amplitude_deg"],
+        "reference_amplitude_deg": ref,
+        "amplitude_ratio": result["amplitude_deg"] / ref if ref > 0 else 0.0,
+        "mean_reward": result["episode_return"],
+        "max_amplitude_deg": result["max_amplitude_deg"],
+        "over_the_top": result["over_the_top"],
+        "seconds": result["seconds"],
+    }

@@ -1,0 +1,94 @@
+"""SB3 DQN and PPO through the common protocol: learning on a small maze, the observation
+encodings, the count bonus, run directories and evaluate.py."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import envs
+import train
+from envs.observations import CountBonus, encode, observation_space
+from tests.conftest import run_cli
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ppo"])
+def test_reaches_the_optimum_on_a_small_maze(tmp_path, algo):
+    run_dir = tmp_path / algo
+    assert (
+        train.main(
+            [
+                "--algo",
+                algo,
+                "--env",
+                "maze:random-7x7",
+                "--timesteps",
+                "30000",
+                "--run-dir",
+                str(run_dir),
+            ]
+        )
+        == 0
+    )
+    result = json.loads((run_dir / "eval.json").read_text())
+    assert result["optimality_ratio"] == 1.0
+    assert result["timesteps"] < 30000  # stop_at_optimal ended it early
+    assert (run_dir / "model.zip").is_file() and (run_dir / "best_model.zip").is_file()
+    scored = run_cli("evaluate.py", str(run_dir), "--json")
+    assert scored.returncode == 0, scored.stderr
+    assert json.loads(scored.stdout)["optimality_ratio"] == 1.0
+
+
+def test_encodings():
+    world = envs.make("maze:regular-5x5").unwrapped
+    states = np.arange(world.observation_space.n)
+    coords = encode(world, states, "coords")
+    assert coords.shape == (len(states), 2) and coords.min() == 0.0 and coords.max() == 1.0
+    np.testing.assert_allclose(coords * 4, world.model.cells)
+    images = encode(world, states, "image")
+    assert images.shape == (len(states), 3, 5, 5)
+    assert observation_space(world, "image").contains(images[0])
+    assert (images[:, 0] == ~world.grid.free).all()  # walls
+    assert images[:, 2].sum(axis=(1, 2)).tolist() == [1.0] * len(states)  # one agent each
+    r, c = world.model.cells[7]
+    assert images[7, 2, r, c] == 1.0
+
+
+def test_count_bonus_decays_with_visits():
+    env = CountBonus(envs.make("maze:regular-3x3", step_reward=-1.0), beta=0.5)
+    env.reset(seed=0)
+    rewards = [env.step(0)[1] for _ in range(4)]  # bump north: the same state every time
+    np.testing.assert_allclose(rewards, [-1 + 0.5 / np.sqrt(k) for k in (1, 2, 3, 4)])
+
+
+@pytest.mark.parametrize("obs", ["coords", "image"])
+def test_other_encodings_train_and_evaluate(tmp_path, obs):
+    run_dir = tmp_path / obs
+    assert (
+        train.main(
+            [
+                "--algo",
+                "ppo",
+                "--env",
+                "maze:regular-3x3",
+                "--timesteps",
+                "2048",
+                "--hp",
+                f"obs={obs}",
+                "--hp",
+                "count_bonus=0.1",
+                "--run-dir",
+                str(run_dir),
+            ]
+        )
+        == 0
+    )
+    scored = run_cli("evaluate.py", str(run_dir), "--json")
+    assert scored.returncode == 0 and "optimality_ratio" in json.loads(scored.stdout)
+
+
+def test_unknown_sb3_hyperparameter_is_an_error():
+    proc = run_cli("train.py", "--algo", "dqn", "--hp", "learning_rat=0.1")
+    assert proc.returncode == 2 and proc.stderr.startswith("error: --hp learning_rat")

@@ -1,0 +1,375 @@
+"""Physics checks of the swing world (issue 6), against formulas written out here."""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+import warnings
+
+import gymnasium
+import numpy as np
+import pymunk
+import pytest
+from gymnasium.utils.env_checker import check_env as gymnasium_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from envs import swing
+from envs.swing import SwingEnv, SwingWorld, passive, servo
+from envs.swing_control import (
+    ReferenceController,
+    evaluate_swing_policy,
+    reference_amplitude,
+    rollout,
+)
+
+G = 9.81
+
+
+def measured_omega(world: SwingWorld, seconds: float) -> float:
+    """Angular frequency from the time between the first and last turning points."""
+    world.advance(round(seconds / world.dt))
+    turns = world.extremes
+    periods = (len(turns) - 1) / 2
+    return 2 * math.pi * periods / (turns[-1][0] - turns[0][0])
+
+
+def compound_pendulum_omega(world: SwingWorld) -> float:
+    """sqrt(m g d / I) for the bodies as configured, hanging at rest about the origin."""
+    moment = sum(b.moment + b.mass * b.position.length_squared for b in world.bodies.values())
+    first_moment = sum((b.position * b.mass for b in world.bodies.values()), pymunk.Vec2d(0, 0))
+    return math.sqrt(G * first_moment.length / moment)
+
+
+# --- conservation, frequency, determinism -------------------------------------------------------
+
+
+def test_energy_is_conserved_without_damping_or_actuation():
+    rest = SwingWorld(damping=False).energy()
+    world = SwingWorld(angle=math.radians(30), damping=False)
+    start = world.energy()
+    swing_energy = start - rest  # the energy that swings: 0.5 % of it is the budget
+    worst = 0.0
+    for _ in range(1200):  # 60 s, sampled at every 0.05 s decision
+        world.advance(10)
+        worst = max(worst, abs(world.energy() - start))
+    assert worst < 0.005 * swing_energy
+    assert world.joint_error() < 1e-4  # the passive joints, with error correction off, hold
+
+
+def test_small_angle_period_is_the_compound_pendulums():
+    world = SwingWorld(angle=math.radians(1.0), damping=False)
+    expected = compound_pendulum_omega(SwingWorld(damping=False))
+    # The amplitude correction of a pendulum's period at 1 deg is (1 + theta^2/16): 2e-5.
+    assert measured_omega(world, 30.0) == pytest.approx(expected, rel=0.01)
+
+
+def test_small_oscillation_frequency_lies_in_the_studys_band():
+    omega = measured_omega(SwingWorld(angle=math.radians(1.0), damping=False), 30.0)
+    assert 2.48 <= omega <= 2.56
+
+
+def test_same_seed_same_trajectory_bit_for_bit():
+    def trajectory(seed: int):
+        env = SwingEnv(mode="combined")
+        obs, _ = env.reset(seed=seed)
+        actions = np.random.default_rng(7).integers(0, 4, size=200)
+        out = [obs]
+        for action in actions:
+            obs, reward, *_ = env.step(int(action))
+            out.append(np.append(obs, reward))
+        return out
+
+    first, again, other = trajectory(3), trajectory(3), trajectory(4)
+    assert all(np.array_equal(a, b) for a, b in zip(first, again, strict=True))
+    assert not all(np.array_equal(a, b) for a, b in zip(first, other, strict=True))
+
+
+def test_direct_chipmunk_calls_give_the_public_apis_numbers(monkeypatch):
+    # SwingWorld steps Chipmunk through its C functions (for speed); pymunk's public API must
+    # give the very same trajectory, observations, rewards and turning points.
+    def episode(mode: str, observation: str):
+        env = SwingEnv(mode=mode, observation=observation, episode_seconds=20.0)
+        obs, info = env.reset(seed=5)
+        actions = np.random.default_rng(11).integers(0, env.action_space.n, size=400)
+        out = [(obs, info)]
+        for action in actions:
+            obs, reward, terminated, truncated, info = env.step(int(action))
+            out.append((obs, reward, terminated, truncated, info))
+            if terminated or truncated:
+                break
+        world = env.world
+        assert world.energy(world.read_state()) == world.energy()
+        out.append((world.half_swings(), world.lean, world.knee, world.lift, world.energy()))
+        return out
+
+    for mode, observation in (("combined", "box"), ("parametric", "discrete")):
+        direct = episode(mode, observation)
+        monkeypatch.setattr(SwingWorld, "direct_chipmunk", False)
+        assert SwingWorld()._chipmunk.direct is False
+        public = episode(mode, observation)
+        monkeypatch.undo()
+        assert len(direct) == len(public)
+        for a, b in zip(direct, public, strict=True):
+            for x, y in zip(a, b, strict=True):
+                assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y
+
+
+def test_an_env_copies_and_pickles_mid_episode():
+    env = SwingEnv(mode="combined")
+    env.reset(seed=0)
+    for t in range(30):
+        env.step(t % 4)
+    for clone in (copy.deepcopy(env), pickle.loads(pickle.dumps(env))):
+        assert clone.world.read_state() == env.world.read_state()
+        assert clone.energy() == env.energy()
+        obs, reward, *_ = clone.step(3)
+        assert np.isfinite(obs).all() and math.isfinite(reward)
+
+
+# --- damping ---------------------------------------------------------------------------------
+
+
+def test_default_damping_halves_a_30_deg_swing_in_20_to_40_s():
+    world = SwingWorld(angle=math.radians(30))
+    world.advance(round(50 / world.dt))
+    half = [t for t, a in world.half_swings() if a <= math.radians(15)]
+    assert half and 20.0 <= half[0] <= 40.0
+
+
+def test_dry_friction_costs_the_coulomb_amplitude_per_half_swing():
+    # A pendulum of stiffness k = m g d under a friction torque T loses 2 T / k of amplitude
+    # every half swing, whatever the amplitude (drag off to see it alone).
+    damping = {"rod_drag_width": 0.0, "robot_drag_area": 0.0}
+    world = SwingWorld(angle=math.radians(10), damping=damping)
+    world.advance(round(10 / world.dt))
+    swings = [a for _, a in world.half_swings()]
+    loss = (swings[0] - swings[-1]) / (len(swings) - 1)
+    rest = SwingWorld(damping=False)
+    first_moment = sum((b.position * b.mass for b in rest.bodies.values()), pymunk.Vec2d(0, 0))
+    expected = 2 * swing.PIVOT_FRICTION_TORQUE / (G * first_moment.length)
+    assert loss == pytest.approx(expected, rel=0.05)
+
+
+# --- parametric pumping, idealized ----------------------------------------------------------
+
+
+def test_idealized_parametric_pumping_follows_the_cube_law():
+    # A point mass on a massless rope whose length a fast servo shortens at the bottom and
+    # lengthens at the turning points: 1 - cos(next) = (L_down / L_up)^3 (1 - cos(this)).
+    l_down, l_up, dt = 2.0, 1.8, 1.0 / 2000
+    space = pymunk.Space()
+    space.gravity = (0.0, -G)
+    mass = pymunk.Body(1.0, 1e-6)
+    start = math.radians(20)
+    mass.position = (l_down * math.sin(start), -l_down * math.cos(start))
+    space.add(mass)
+    rope = servo(pymunk.PinJoint(space.static_body, mass), speed=20.0, time_constant=0.002)
+    space.add(rope)
+
+    def angle() -> float:
+        return math.atan2(mass.position.x, -mass.position.y)
+
+    turning, last_w = [], 0.0
+    while len(turning) < 6:
+        before = angle()
+        space.step(dt)
+        x, y = mass.position
+        w = x * mass.velocity.y - y * mass.velocity.x  # angular momentum, sign of the rate
+        if (before > 0) != (angle() > 0):
+            rope.distance = l_up  # through the bottom: stand up
+        if last_w and (w > 0) != (last_w > 0):
+            turning.append(angle())
+            rope.distance = l_down  # at a turning point: crouch
+        last_w = w
+    expected = (l_down / l_up) ** 3
+    for this, following in zip(turning, turning[1:], strict=False):
+        ratio = (1 - math.cos(following)) / (1 - math.cos(this))
+        assert ratio == pytest.approx(expected, rel=0.02)
+
+
+def test_passive_joints_have_no_error_correction():
+    world = SwingWorld()
+    assert world.pivot.error_bias == 0.0 and world.hinge.error_bias == 0.0
+    joint = passive(pymunk.PivotJoint(world.space.static_body, world.bodies["rod"], (0, 0)))
+    assert joint.error_bias == 0.0
+
+
+# --- actuators -------------------------------------------------------------------------------
+
+
+def test_actuators_move_at_their_top_speed():
+    # Within 10 %: a servo starts a step late and the solver's iterations overshoot a little.
+    world = SwingWorld(damping=False)
+    world.set_targets(lean=swing.LEAN_RANGE, knee=swing.KNEE_RANGE, lift=swing.LIFT_STROKE)
+    world.advance(round(0.1 / world.dt))
+    assert world.lean == pytest.approx(0.1 * swing.LEAN_SPEED, rel=0.1)
+    assert world.knee == pytest.approx(0.1 * swing.KNEE_SPEED, rel=0.1)
+    assert world.lift == pytest.approx(0.1 * swing.LIFT_SPEED, rel=0.1)
+    world.advance(round(1.0 / world.dt))
+    assert world.lean == pytest.approx(swing.LEAN_RANGE, abs=1e-3)
+    assert world.knee == pytest.approx(swing.KNEE_RANGE, abs=1e-3)
+    assert world.lift == pytest.approx(swing.LIFT_STROKE, abs=1e-4)
+
+
+def test_a_held_posture_hangs_where_its_centre_of_mass_is_under_the_pivot():
+    world = SwingWorld(damping=False)
+    world.set_targets(lean=swing.LEAN_RANGE, knee=swing.KNEE_RANGE)
+    world.advance(round(1.0 / world.dt))
+    bodies = world.bodies.values()
+    com = sum((b.position * b.mass for b in bodies), pymunk.Vec2d(0, 0)) / sum(
+        b.mass for b in bodies
+    )
+    # Rotating the swing by the equilibrium angle must bring that centre under the pivot.
+    theta = swing.equilibrium_angle(world.lean, world.knee) - world.angle
+    assert com.rotated(theta).x == pytest.approx(0.0, abs=1e-4)
+
+
+# --- the reference controllers ------------------------------------------------------------
+
+
+def settled(mode: str, **env_kwargs) -> tuple[float, float]:
+    """Reference amplitude over the last 10 s of a 60 s and of a 50 s episode."""
+    controller = ReferenceController(mode)
+    at_60 = rollout(controller, mode, **env_kwargs)["amplitude_deg"]
+    at_50 = rollout(controller, mode, episode_seconds=50.0, **env_kwargs)["amplitude_deg"]
+    return at_60, at_50
+
+
+def test_parametric_reference_settles_after_a_push_and_stays_at_rest_without_one():
+    at_60, at_50 = settled("parametric")  # the default 30 deg push
+    assert at_60 > 20.0
+    assert at_60 == pytest.approx(at_50, rel=0.05)
+    still = rollout(ReferenceController("parametric"), "parametric", initial_push_deg=0.0)
+    assert still["max_amplitude_deg"] < 0.5
+
+
+def test_rotational_reference_settles_below_the_parametric_one():
+    at_60, at_50 = settled("rotational")  # from rest
+    assert at_60 == pytest.approx(at_50, abs=0.2)
+    assert at_60 < settled("parametric")[0]
+
+
+def test_rotational_pumping_self_starts_from_rest_but_cannot_outpump_dry_friction():
+    # The limiting element (SWING.md): with NAO's masses and a 33-deg lean, seated pumping gains
+    # about 0.1 deg per half swing, less than the 0.32 deg the bearings' dry friction takes.
+    controller = ReferenceController("rotational")
+    env = SwingEnv(mode="rotational", damping=False)
+    obs, _ = env.reset(seed=0)
+    for _ in range(1200):  # 60 s from rest
+        obs, *_ = env.step(controller(obs))
+    swings = [a for t, a in env.world.half_swings() if t > 20.0]
+    assert math.degrees(swings[-1]) > 2.0  # it starts itself
+    gain = (swings[-1] - swings[0]) / (len(swings) - 1)
+    rest = SwingWorld(damping=False)
+    first_moment = sum((b.position * b.mass for b in rest.bodies.values()), pymunk.Vec2d(0, 0))
+    friction_loss = 2 * swing.PIVOT_FRICTION_TORQUE / (G * first_moment.length)
+    assert 0.0 < gain < friction_loss / 2
+    assert rollout(controller, "rotational")["amplitude_deg"] < 1.0  # so, damped, it cannot
+
+
+def test_combined_reference_outpumps_parametric_alone():
+    combined = rollout(ReferenceController("combined"), "combined")["amplitude_deg"]
+    assert combined > settled("parametric")[0]
+
+
+def test_reference_policy_scores_a_ratio_of_one():
+    result = evaluate_swing_policy(ReferenceController("parametric"), "parametric")
+    assert set(result) >= {"amplitude_deg", "reference_amplitude_deg", "amplitude_ratio"}
+    assert "mean_reward" in result
+    assert result["amplitude_ratio"] == pytest.approx(1.0)
+    reference = reference_amplitude("parametric")
+    assert reference["reference_amplitude_deg"] == result["reference_amplitude_deg"]
+    assert reference["lift_lead_s"] == pytest.approx(swing.LIFT_STROKE / swing.LIFT_SPEED / 2)
+
+
+def test_a_tabular_policy_is_scored_on_the_discrete_observation():
+    # Raised while moving away from the bottom: states 0 (+, +) and 2 (-, -).
+    table = {0: 1, 1: 0, 2: 1, 3: 0}
+    result = evaluate_swing_policy(table.__getitem__, "parametric", observation="discrete")
+    assert 0.0 < result["amplitude_ratio"] <= 1.2
+
+
+# --- the Gymnasium surface -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("mode", swing.MODES)
+@pytest.mark.parametrize("observation", ["box", "discrete"])
+def test_env_checkers_pass(mode, observation):
+    env = SwingEnv(mode=mode, observation=observation)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no spec, cannot test other render modes"
+        gymnasium_check_env(env)
+    sb3_check_env(env, warn=True)
+
+
+def test_spaces_and_info():
+    env = SwingEnv(mode="combined")
+    assert env.action_space == gymnasium.spaces.Discrete(4)
+    assert env.observation_space.shape == (5,)
+    obs, info = env.reset(seed=0)
+    assert set(info) >= {"angle_deg", "amplitude_deg", "energy"}
+    assert obs[0] == pytest.approx(math.radians(30.0), abs=math.radians(0.05))
+    assert SwingEnv(mode="parametric").observation_space.shape == (3,)
+    assert SwingEnv(mode="rotational", observation="discrete").observation_space.n == 4
+    assert SwingEnv(observation="discrete", grid=(6, 5)).observation_space.n == 30
+
+
+def test_reward_is_the_change_of_energy():
+    env = SwingEnv(mode="parametric")
+    _, info = env.reset(seed=1)
+    energy, total = info["energy"], 0.0
+    for t in range(100):
+        _, reward, _, _, info = env.step(t % 2)
+        total += reward
+    assert total == pytest.approx(info["energy"] - energy, abs=1e-9)
+
+
+def test_discrete_states_follow_the_study():
+    assert [swing.discrete_state(a, w) for a, w in ((1, 1), (1, -1), (-1, -1), (-1, 1))] == [
+        0,
+        1,
+        2,
+        3,
+    ]
+    env = SwingEnv(mode="rotational", observation="discrete", initial_push_deg=10.0)
+    env.reset(seed=0)
+    seen = []
+    for _ in range(60):
+        state, *_ = env.step(0)
+        if not seen or seen[-1] != state:
+            seen.append(state)
+    # Released in front at rest, the swing passes (+,-), (-,-), (-,+), (+,+) in turn.
+    assert seen[:4] == [1, 2, 3, 0]
+
+
+def test_episode_length_and_going_over_the_top():
+    env = SwingEnv(decision_dt=0.1, episode_seconds=2.0)
+    env.reset(seed=0)
+    outcomes = [env.step(0)[2:4] for _ in range(20)]
+    assert outcomes[-1] == (False, True) and all(o == (False, False) for o in outcomes[:-1])
+    env = SwingEnv(initial_push_deg=91.0, damping=False)
+    env.reset(seed=0)
+    _, _, terminated, truncated, info = env.step(0)
+    assert terminated and not truncated and info["over_the_top"]
+
+
+def test_bad_arguments_are_refused():
+    for kwargs in (
+        {"mode": "standing"},
+        {"observation": "pixels"},
+        {"decision_dt": 0.0123},
+        {"render_mode": "human"},
+        {"damping": {"viscosity": 1.0}},
+    ):
+        with pytest.raises(ValueError):
+            SwingEnv(**kwargs)
+
+
+def test_rgb_array_render():
+    env = SwingEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
+    assert (frame != 255).any()
+    assert SwingEnv().render() is None
