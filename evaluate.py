@@ -43,11 +43,11 @@ def build_parser() -> Parser:
 
 
 def load_run(run_dir: Path):
-    """(config, env, learner) of a run, the model loaded from its files."""
+    """(config, evaluation env, learner) of a run, the model loaded from its files."""
     config = read_config(run_dir)
     if config["algo"] not in ALGOS:
         raise InputError(f"{run_dir}: unknown algo {config['algo']!r} in config.yml")
-    env = envs.make(config["env"], **(config.get("env_kwargs") or {}))
+    env = envs.make_for_evaluation(config["env"], **(config.get("env_kwargs") or {}))
     learner = ALGOS[config["algo"]](env, config.get("hyperparams") or {}, int(config["seed"]))
     learner.load(Path(run_dir))
     return config, env, learner

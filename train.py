@@ -76,6 +76,9 @@ def resolve(args) -> dict:
         if value is not None and (not isinstance(value, int) or value < 1):
             raise InputError(f"{name} {value}: must be a positive integer")
     eval_every = args.eval_every or merged.get("eval_every") or DEFAULT_EVAL_EVERY
+    max_seconds = merged.get("max_seconds")
+    if max_seconds is not None and (not isinstance(max_seconds, int | float) or max_seconds <= 0):
+        raise InputError(f"--hp max_seconds={max_seconds}: must be a positive number of seconds")
     ALGOS[args.algo].check_hyperparams(hyperparams)
     return {
         "algo": args.algo,
@@ -85,6 +88,7 @@ def resolve(args) -> dict:
         "budget": {"episodes": episodes, "timesteps": timesteps},
         "eval_every": int(eval_every),
         "stop_at_optimal": bool(merged.get("stop_at_optimal", False)),
+        "max_seconds": max_seconds,
         "hyperparams": {**ALGOS[args.algo].default_hyperparams, **hyperparams},
     }
 
@@ -103,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     config = resolve(args)
     env = envs.make(config["env"], **config["env_kwargs"])
     learner = ALGOS[config["algo"]](env, config["hyperparams"], config["seed"])
-    evaluate = world_evaluator(env)
+    evaluate = world_evaluator(envs.make_for_evaluation(config["env"], **config["env_kwargs"]))
 
     if args.run_dir is not None:
         if args.run_dir.exists() and any(args.run_dir.iterdir()):
@@ -125,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         budget,
         config["eval_every"],
         stop_at_optimal=config["stop_at_optimal"],
+        max_seconds=config["max_seconds"],
         progress=args.progress,
     )
     started = time.perf_counter()

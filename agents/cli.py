@@ -21,7 +21,9 @@ HYPERPARAMS_DIR = ROOT / "hyperparams"
 CONFIG_FILE = "config.yml"
 EVAL_FILE = "eval.json"
 # Preset keys that configure the run rather than the learner.
-RUN_KEYS = ("n_episodes", "n_timesteps", "eval_every", "stop_at_optimal", "env_kwargs")
+RUN_KEYS = (
+    "n_episodes", "n_timesteps", "eval_every", "stop_at_optimal", "max_seconds", "env_kwargs",
+)  # fmt: skip
 
 
 class Parser(argparse.ArgumentParser):

@@ -58,6 +58,7 @@ class TrainingMonitor:
         budget: Budget,
         eval_every: int,
         stop_at_optimal: bool = False,
+        max_seconds: float | None = None,
         progress: bool = False,
         logger: Logger | None = None,
     ):
@@ -67,6 +68,7 @@ class TrainingMonitor:
         self.budget = budget
         self.eval_every = eval_every
         self.stop_at_optimal = stop_at_optimal
+        self.max_seconds = max_seconds
         if logger is None:
             from stable_baselines3.common.logger import configure  # imports torch: only here
 
@@ -111,7 +113,12 @@ class TrainingMonitor:
         self.timesteps = timesteps
         if self.last_eval_step is None or self.timesteps - self.last_eval_step >= self.eval_every:
             self.evaluate()
+            if self.max_seconds is not None and self.elapsed() >= self.max_seconds:
+                self.stop = True  # checked at evaluations, so the run ends on a scored policy
         return not (self.stop or self.budget.exhausted(self.episodes, self.timesteps))
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
 
     def evaluate(self) -> dict:
         """Score the greedy policy now, log it and checkpoint the learner."""
@@ -125,7 +132,7 @@ class TrainingMonitor:
                 self.logger.record(tag, metrics[key])
         for tag, value in self.learner_stats().items():
             self.logger.record(tag, value)
-        elapsed = max(time.perf_counter() - self.started, 1e-9)
+        elapsed = max(self.elapsed(), 1e-9)
         self.logger.record("time/episodes", self.episodes)
         self.logger.record("time/total_timesteps", self.timesteps)
         self.logger.record("time/fps", int(self.timesteps / elapsed))

@@ -1,8 +1,8 @@
 """DQN and PPO on the reference study's mazes: steps and seconds until the greedy policy is
 optimal, beside the study's table (seed 001), and the effect of each exploration aid.
 
-    python benchmarks/deep.py            # the full table: 3 seeds per maze and learner
-    python benchmarks/deep.py --quick    # every row once on a tiny budget (a smoke test)
+    python benchmarks/deep.py            # 3 seeds per study maze, 60 s (120 s) per run at most
+    python benchmarks/deep.py --quick    # a few 2-second runs (a smoke test)
 
 Every number in the Markdown it writes (benchmarks/results/deep.md) comes from a run made by
 this script; each run's directory is kept under benchmarks/results/runs/deep/ (git-ignored).
@@ -14,6 +14,7 @@ import argparse
 import contextlib
 import io
 import json
+import os
 import shutil
 import statistics
 import sys
@@ -47,12 +48,12 @@ BUNDLED = ["regular-3x3", "regular-5x5", "regular-7x7", "regular-9x9",
 LARGE = ["perfect-15x15", "perfect-29x29"]
 # (label, extra --hp) for the aids ablation: each aid switched off from the preset in turn.
 AIDS = [
-    ("preset (exploring starts, no bonus)", []),
+    ("preset", []),
     ("no exploring starts", ["env.random_start=false"]),
-    ("no exploring starts + count bonus 0.1", ["env.random_start=false", "count_bonus=0.1"]),
-    ("exploring starts + count bonus 0.1", ["count_bonus=0.1"]),
-    ("exploring starts, truncation at 1x free cells",
-     ["env.max_episode_steps=FREE"]),
+    ("count bonus 0.1", ["count_bonus=0.1"]),
+    ("no count bonus", ["count_bonus=0"]),
+    ("training cap 100 steps", ["env.max_episode_steps=100"]),
+    ("default training cap (4 x free cells)", ["env.max_episode_steps=FREE4"]),
 ]  # fmt: skip
 ABLATION_MAZES = ["regular-9x9", "perfect-15x15"]
 
@@ -64,12 +65,13 @@ def maze_specs() -> list[tuple[str, str]]:
     return specs
 
 
-def run(algo: str, spec: str, seed: int, timesteps: int, hp: list[str], out: Path) -> dict:
-    """One training run (stop_at_optimal from the preset); its eval.json plus wall time."""
+def run(algo: str, spec: str, seed: int, seconds: float, hp: list[str], out: Path) -> dict:
+    """One training run with the preset (stop_at_optimal) under a wall-clock limit; its
+    eval.json plus the whole run's wall time."""
     if out.exists():
         shutil.rmtree(out)
-    args = ["--algo", algo, "--env", spec, "--seed", str(seed), "--timesteps", str(timesteps),
-            "--run-dir", str(out)]  # fmt: skip
+    args = ["--algo", algo, "--env", spec, "--seed", str(seed), "--run-dir", str(out),
+            "--hp", f"max_seconds={seconds}"]  # fmt: skip
     for item in hp:
         args += ["--hp", item]
     started = time.perf_counter()
@@ -89,76 +91,93 @@ def free_cells(spec: str) -> int:
 def summarize(results: list[dict]) -> dict:
     optimal = [r for r in results if r["optimality_ratio"] == 1.0]
     steps = [r["timesteps"] for r in optimal]
-    secs = [r["seconds"] for r in optimal]
+    secs = [r["wall_seconds"] for r in optimal]
     return {
         "optimal": f"{len(optimal)}/{len(results)}",
         "steps": f"{statistics.median(steps):,.0f}" if steps else "-",
         "seconds": f"{statistics.median(secs):.1f}" if secs else "-",
-        "moves": "/".join(f"{r['mean_steps']:g}" for r in results),
+        "moves": "/".join(f"{r['mean_steps']:g}" if r["success_rate"] == 1.0 else "no goal"
+                          for r in results),  # fmt: skip
         "optimum": f"{results[0]['optimal_steps']:g}",
     }
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="tiny budget, one seed (smoke test)")
-    p.add_argument("--seeds", type=int, default=3)
-    p.add_argument("--out", type=Path, default=RESULTS / "deep.md")
+    p.add_argument("--quick", action="store_true", help="2-second runs, one seed (smoke test)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per study maze")
+    p.add_argument("--large-seeds", type=int, default=1, help="seeds per perfect maze")
+    p.add_argument("--aid-seeds", type=int, default=1, help="seeds per aids setting")
+    p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
-    seeds = 1 if args.quick else args.seeds
-    budget = {"small": 300 if args.quick else 100_000, "large": 300 if args.quick else 300_000}
-    runs_dir = RESULTS / "runs" / "deep"
+    out = args.out or RESULTS / ("deep-quick.md" if args.quick else "deep.md")
+    seeds = {"study": args.seeds, "large": args.large_seeds, "aids": args.aid_seeds}
+    limit = {"study": 60, "large": 120, "aids": 60}  # the issue's targets, seconds per run
+    if args.quick:
+        seeds = dict.fromkeys(seeds, 1)
+        limit = dict.fromkeys(limit, 2)
+    runs_dir = RESULTS / "runs" / ("deep-quick" if args.quick else "deep")
     from tqdm import tqdm
 
-    jobs = [(name, spec, algo, "small") for name, spec in maze_specs() for algo in ("dqn", "ppo")]
+    jobs = [(name, spec, algo, "study") for name, spec in maze_specs() for algo in ("dqn", "ppo")]
     jobs += [(name, f"maze:{name}", algo, "large") for name in LARGE for algo in ("dqn", "ppo")]
+    if args.quick:
+        jobs = [job for job in jobs if job[0] in ("regular-3x3", "perfect-15x15")]
+    aid_jobs = [(name, k, algo) for name in ABLATION_MAZES for k in range(len(AIDS))
+                for algo in ("dqn", "ppo")]  # fmt: skip
+    if args.quick:
+        aid_jobs = aid_jobs[:2]
+    total = sum(seeds[g] for *_, g in jobs) + len(aid_jobs) * seeds["aids"]
+    load_before = os.getloadavg()[0]
+    bar = tqdm(total=total)
     rows = []
-    bar = tqdm(total=len(jobs) * seeds + len(AIDS) * len(ABLATION_MAZES) * 2 * seeds)
-    for name, spec, algo, size in jobs:
+    for name, spec, algo, group in jobs:
         results = []
-        for seed in range(seeds):
+        for seed in range(seeds[group]):
             bar.set_description(f"{algo} {name} s{seed}")
-            results.append(run(algo, spec, seed, budget[size], [],
+            results.append(run(algo, spec, seed, limit[group], [],
                                runs_dir / f"{name}-{algo}-s{seed}"))  # fmt: skip
             bar.update()
-        rows.append((name, algo, summarize(results)))
-
+        rows.append((name, algo, group, summarize(results)))
     ablation = []
-    for name in ABLATION_MAZES:
+    for name, k, algo in aid_jobs:
         spec = f"maze:{name}"
-        for k, (label, hp) in enumerate(AIDS):
-            hp = [h.replace("FREE", str(free_cells(spec))) for h in hp]
-            for algo in ("dqn", "ppo"):
-                results = []
-                for seed in range(seeds):
-                    bar.set_description(f"aids {algo} {name} s{seed}")
-                    results.append(run(algo, spec, seed, budget["small"], hp,
-                                       runs_dir / f"{name}-{algo}-aid{k}-s{seed}"))  # fmt: skip
-                    bar.update()
-                ablation.append((name, label, algo, summarize(results)))
+        label, hp = AIDS[k]
+        hp = [h.replace("FREE4", str(4 * free_cells(spec))) for h in hp]
+        results = []
+        for seed in range(seeds["aids"]):
+            bar.set_description(f"aids {algo} {name} {k} s{seed}")
+            results.append(run(algo, spec, seed, limit["aids"], hp,
+                               runs_dir / f"{name}-{algo}-aid{k}-s{seed}"))  # fmt: skip
+            bar.update()
+        ablation.append((name, label, algo, summarize(results)))
     bar.close()
-    write_report(args.out, rows, ablation, seeds, budget, args.quick)
-    print(f"wrote {args.out}")
+    load = (load_before, os.getloadavg()[0])
+    write_report(out, rows, ablation, seeds, limit, load, args.quick)
+    print(f"wrote {out}")
     return 0
 
 
-def write_report(path: Path, rows, ablation, seeds: int, budget: dict, quick: bool) -> None:
+def write_report(path: Path, rows, ablation, seeds, limit, load, quick: bool) -> None:
     lines = [
         "# DQN and PPO on the study's mazes",
         "",
-        f"Written by `python benchmarks/deep.py{' --quick' if quick else ''}`: {seeds} seed(s) "
-        f"per row, budget {budget['small']:,} steps ({budget['large']:,} for the perfect mazes), "
-        "presets of hyperparams/dqn.yml and ppo.yml (exploring starts, reward -1 per step and 0 "
-        "at the goal, stop at the first evaluation, every 1,000 steps, at which the greedy "
-        "policy is optimal from the maze's start). Steps and seconds are medians over the "
-        "optimal runs; seconds are wall-clock on this machine, including evaluation and "
-        "start-up of the run; moves are the final greedy path length of each seed.",
+        f"Written by `python benchmarks/deep.py{' --quick' if quick else ''}` "
+        f"(load average {load[0]:.1f} before, {load[1]:.1f} after, on 2 cores). Each run uses "
+        "the preset of hyperparams/dqn.yml or ppo.yml and stops at the first evaluation "
+        "(every 1,000 steps) at which the greedy policy is optimal from the maze's start, or "
+        f"after {limit['study']} s ({limit['large']} s for the perfect mazes), the issue's "
+        "targets. Seeds: "
+        f"{seeds['study']} per study maze, {seeds['large']} per perfect maze. Steps and "
+        "seconds are medians over the runs that reached the optimum; seconds are training "
+        "wall clock (evaluations included, start-up not); final moves are each seed's "
+        "greedy path length at the end.",
         "",
         "| maze | learner | optimal runs | env steps to optimal | seconds | final moves "
         "| optimum | study: moves | study: minutes |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, algo, s in rows:
+    for name, algo, _, s in rows:
         study = STUDY.get(name, ("-", "-"))
         lines.append(f"| {name} | {algo} | {s['optimal']} | {s['steps']} | {s['seconds']} "
                      f"| {s['moves']} | {s['optimum']} | {study[0]} | {study[1]} |")  # fmt: skip
@@ -166,7 +185,8 @@ def write_report(path: Path, rows, ablation, seeds: int, budget: dict, quick: bo
         "",
         "## Exploration aids",
         "",
-        "Each aid switched on or off against the preset, same budget and seeds.",
+        f"Each aid switched on or off against the preset, {seeds['aids']} seed(s), "
+        f"{limit['aids']} s per run.",
         "",
         "| maze | setting | learner | optimal runs | env steps to optimal | seconds |",
         "|---|---|---|---|---|---|",

@@ -62,6 +62,16 @@ def make(spec: str, **kwargs) -> gym.Env:
     return env
 
 
+# World options that shape training only: evaluation scores from the world's own starts with
+# its default step cap, whatever exploring starts or truncation a learner trained with.
+TRAINING_ONLY_OPTIONS = ("random_start", "max_episode_steps")
+
+
+def make_for_evaluation(spec: str, **kwargs) -> gym.Env:
+    """The world as the evaluator sees it: `make` without the training-only options."""
+    return make(spec, **{k: v for k, v in kwargs.items() if k not in TRAINING_ONLY_OPTIONS})
+
+
 def remake(env: gym.Env) -> gym.Env:
     """A fresh copy of a world built by `make` (e.g. for vectorized training)."""
     spec = env.unwrapped.spec

@@ -1,4 +1,5 @@
 # SB3 DQN presets (RL Zoo convention: exact --env spec, then world kind, then default).
+# Tuned on the bundled mazes with benchmarks/deep.py (results: benchmarks/results/deep.md).
 default:
   n_timesteps: 100000
   eval_every: 1000
@@ -9,11 +10,20 @@ default:
   learning_starts: 500
   batch_size: 64
   gamma: 0.99
-  train_freq: 1
-  gradient_steps: 1
+  train_freq: 1          # one gradient step per env step: fewer env steps than train_freq 4
+  gradient_steps: 1      # (regular-9x9: 20k steps against 81k), and fewer seconds too
   target_update_interval: 250
   exploration_fraction: 0.2
   exploration_final_eps: 0.05
   policy_kwargs: {net_arch: [64, 64]}
+# Mazes: exploring starts and the study's reward (-1 per step, 0 at the goal).
 maze:
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
+# Long perfect mazes: a 100-step training cap resets to a new random start sooner, so values
+# spread back from the goal faster (perfect-15x15: 24k steps against 38k with the default cap).
+maze:perfect-15x15:
+  n_timesteps: 300000
+  env_kwargs: {max_episode_steps: 100}
+maze:perfect-29x29:
+  n_timesteps: 300000
+  env_kwargs: {max_episode_steps: 100}

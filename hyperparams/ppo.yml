@@ -1,4 +1,5 @@
 # SB3 PPO presets (RL Zoo convention: exact --env spec, then world kind, then default).
+# Tuned on the bundled mazes with benchmarks/deep.py (results: benchmarks/results/deep.md).
 default:
   n_timesteps: 100000
   eval_every: 1000
@@ -12,5 +13,19 @@ default:
   gamma: 0.99
   ent_coef: 0.01
   policy_kwargs: {net_arch: [64, 64]}
+# Mazes: exploring starts and the study's reward (-1 per step, 0 at the goal).
 maze:
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
+# Long perfect mazes: longer rollouts and GAE horizon, and the count bonus.
+maze:perfect-15x15:
+  n_timesteps: 400000
+  n_steps: 512
+  batch_size: 256
+  gae_lambda: 0.98
+  count_bonus: 0.1
+maze:perfect-29x29:
+  n_timesteps: 400000
+  n_steps: 512
+  batch_size: 256
+  gae_lambda: 0.98
+  count_bonus: 0.1

@@ -149,45 +149,14 @@ def test_tensorboard_events_have_the_design_tags(tmp_path):
 
 
 def test_same_seed_same_q_table(tmp_path):
-    tables = []
-    for k in range(2):
-        run_dir = tmp_path / f"r{k}"
-        train.main(
-            [
-                "--algo",
-                "q",
-                "--env",
-                "maze:perfect-11x11",
-                "--episodes",
-                "80",
-                "--seed",
-                "5",
-                "--hp",
-                "env.random_start=true",
-                "--run-dir",
-                str(run_dir),
-            ]
-        )
-        tables.append(np.load(run_dir / "qtable.npz")["q"])
-    assert np.array_equal(tables[0], tables[1])
-    other = tmp_path / "other"
-    train.main(
-        [
-            "--algo",
-            "q",
-            "--env",
-            "maze:perfect-11x11",
-            "--episodes",
-            "80",
-            "--seed",
-            "6",
-            "--hp",
-            "env.random_start=true",
-            "--run-dir",
-            str(other),
-        ]
-    )
-    assert not np.array_equal(tables[0], np.load(other / "qtable.npz")["q"])
+    def q_table(seed: int, name: str) -> np.ndarray:
+        args = "--algo q --env maze:perfect-11x11 --episodes 80 --hp env.random_start=true"
+        run_dir = tmp_path / name
+        train.main([*args.split(), "--seed", str(seed), "--run-dir", str(run_dir)])
+        return np.load(run_dir / "qtable.npz")["q"]
+
+    assert np.array_equal(q_table(5, "a"), q_table(5, "b"))
+    assert not np.array_equal(q_table(5, "c"), q_table(6, "d"))
 
 
 def test_optimum_json_contract(capsys):
@@ -310,3 +279,29 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path):
     assert result["interrupted"] is True
     assert not [p for p in os.listdir(run_dir) if p.endswith(".tmp")]  # nothing half-written
     assert run_cli("evaluate.py", str(run_dir), "--json").returncode == 0
+
+
+def test_training_only_options_do_not_change_evaluation(tmp_path):
+    """A 5-step training cap and exploring starts shape training only: evaluation still scores
+    the 48-move path of regular-9x9 from the maze's own start, with the default cap."""
+    _, result = train_run(
+        tmp_path,
+        "--algo",
+        "vi",
+        "--env",
+        "maze:regular-9x9",
+        "--hp",
+        "env.max_episode_steps=5",
+        "--hp",
+        "env.random_start=true",
+    )
+    assert result["optimality_ratio"] == 1.0 and result["n_starts"] == 1
+
+
+def test_max_seconds_ends_a_run_on_a_scored_policy(tmp_path):
+    run_dir, result = train_run(tmp_path, "--algo", "q", "--env", "maze:perfect-29x29",
+                                "--episodes", "100000000", "--eval-every", "500",
+                                "--hp", "max_seconds=0.5")  # fmt: skip
+    assert result["episodes"] < 100000000 and not result["interrupted"]
+    config = yaml.safe_load((run_dir / "config.yml").read_text())
+    assert config["max_seconds"] == 0.5
