@@ -93,7 +93,8 @@ def resolve(args) -> dict:
     }
 
 
-def print_metrics(metrics: dict, file=sys.stdout) -> None:
+def print_metrics(metrics: dict, file=None) -> None:
+    file = file or sys.stdout  # looked up now, so redirect_stdout works
     width = max(len(k) for k in metrics)
     for key, value in metrics.items():
         shown = f"{value:.4f}" if isinstance(value, float) else str(value)
