@@ -6,6 +6,7 @@ prints the evaluation, and as its last stdout line `run: <run directory>`.
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from pathlib import Path
@@ -103,6 +104,15 @@ def print_metrics(metrics: dict, file=None) -> None:
         print(f"  {key:<{width}}  {shown}", file=file)
 
 
+def stop_on_sigterm() -> None:
+    """`kill` (SIGTERM, as schedulers send) stops a run as cleanly as Ctrl-C does."""
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     config = resolve(args)
@@ -139,8 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         learner.learn(budget, monitor)
         monitor.close()
     except KeyboardInterrupt:
-        # Keep the last checkpoint (written atomically at the last evaluation): the learner's
-        # in-memory state may be mid-update.
+        # Ctrl-C or SIGTERM. Keep the last checkpoint (written atomically at the last
+        # evaluation): the learner's in-memory state may be mid-update.
         interrupted = True
         monitor.bar.close()
         monitor.logger.close()
@@ -165,4 +175,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    stop_on_sigterm()
     sys.exit(run_main(main))

@@ -242,7 +242,8 @@ def test_corrupt_run_gets_one_error_line(tmp_path, damage):
     assert "Traceback" not in proc.stderr
 
 
-def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, sig):
     run_dir = tmp_path / "long"
     proc = subprocess.Popen(
         [
@@ -265,12 +266,15 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # A shell's background job (CI, nohup) inherits SIGINT ignored; give the child the
+        # default disposition a terminal's Ctrl-C meets.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.time() + 120
     while not (run_dir / "qtable.npz").exists() and time.time() < deadline:
         time.sleep(0.2)
     time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
