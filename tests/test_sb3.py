@@ -92,3 +92,13 @@ def test_other_encodings_train_and_evaluate(tmp_path, obs):
 def test_unknown_sb3_hyperparameter_is_an_error():
     proc = run_cli("train.py", "--algo", "dqn", "--hp", "learning_rat=0.1")
     assert proc.returncode == 2 and proc.stderr.startswith("error: --hp learning_rat")
+
+
+def test_ppo_runs_on_the_swing_box_observation(tmp_path):
+    run_dir = tmp_path / "swing"
+    args = "--algo ppo --env swing:parametric --timesteps 512 --eval-every 512 --hp n_steps=128"
+    assert train.main([*args.split(), "--run-dir", str(run_dir)]) == 0
+    scored = run_cli("evaluate.py", str(run_dir), "--json")
+    assert scored.returncode == 0, scored.stderr
+    metrics = json.loads(scored.stdout)
+    assert metrics["reference_amplitude_deg"] > 0 and 0.0 <= metrics["amplitude_ratio"]
