@@ -1,37 +1,90 @@
 """Exploration rules: how a tabular learner picks an action from its Q-values.
 
-Each rule is a small class with `select(q_row, rng) -> action` and `end_episode()`; learners
-compose with any of them through `--hp explore=<name>`. Ties between equal Q-values break at
-random, so an all-zero table explores instead of always taking action 0.
+Each rule is a small class with `select(q_row, rng) -> action`, `end_episode()` and `stats()`;
+learners compose with any of them through `--hp explore=<name>`:
+
+- `greedy`: always the best-valued action (seed 000's "basic Q-learning").
+- `egreedy`: a uniformly random action with probability epsilon (fixed, linear or exponential
+  decay over episodes: seed 002 decays it from 1 at a constant rate).
+- `boltzmann`: softmax over Q / T with a temperature schedule.
+- `sa`: the Metropolis criterion of SA-Q-learning (Guo et al. 2004).
+- `hypermutation`: immune Q-learning's clonal action selection (seed 000, section IV).
+
+Ties between equal Q-values break at random, so an all-zero table explores instead of always
+taking action 0. Schedules run over finished episodes (`self.episode`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from agents.schedules import schedule_from
+from agents.schedules import Schedule, schedule_from
 from envs.errors import InputError
 
 # Hyperparameters of the exploration rules; learners merge them into their defaults.
 EXPLORATION_DEFAULTS = {
     "explore": "egreedy",
+    # egreedy
     "epsilon": 0.1,
     "epsilon_schedule": "constant",
     "epsilon_end": 0.0,
     "epsilon_decay": 1.0,
+    # boltzmann and sa (T_{k+1} = decay * T_k with the exponential schedule, as Guo et al.)
+    # (the mazes' rewards are O(1): T ~ 1e-3 separates a step's value; scale T with rewards)
+    "temperature": 0.001,
+    "temperature_schedule": "exponential",
+    "temperature_end": 0.0,
+    "temperature_decay": 0.98,
+    # hypermutation: N_c = sum_{i=1..clone_n} round(clone_beta * N / i), N = number of actions
+    # (beta 0.25, n 1: one clone per step on 4-action mazes, annealed to none in ~14 episodes)
+    "clone_beta": 0.25,
+    "clone_beta_schedule": "exponential",
+    "clone_beta_end": 0.0,
+    "clone_beta_decay": 0.95,
+    "clone_n": 1,
 }
+
+# Past exp(-MAX_EXP) ~ 1e-304 a weight is taken as exactly 0; clipping there first keeps
+# (Q - max Q) / T finite however small T is.
+MAX_EXP = 700.0
 
 
 def argmax_random_tie(q_row: np.ndarray, rng: np.random.Generator) -> int:
-    best = np.flatnonzero(q_row == q_row.max())
-    return int(best[0] if len(best) == 1 else best[rng.integers(len(best))])
+    # Python lists beat numpy for the 4-8 actions of a row: this runs once per env step.
+    row = q_row.tolist()
+    best_value = max(row)
+    best = [a for a, v in enumerate(row) if v == best_value]
+    return best[0] if len(best) == 1 else best[int(rng.integers(len(best)))]
+
+
+def uniform_action(n_actions: int, rng: np.random.Generator) -> int:
+    """A uniformly random action as floor(U * n): one draw of `Generator.random` costs a
+    quarter of `Generator.integers`, and this runs once per env step or clone."""
+    return int(rng.random() * n_actions)
+
+
+def boltzmann_weights(row: list[float], temperature: float) -> list[float]:
+    """exp((Q - max Q) / T) for each action: the best weighs exactly 1, nothing overflows for Q
+    in the thousands or T near 0, and a weight past exp(-MAX_EXP) is exactly 0. T = 0 is the
+    greedy limit (1 for the best actions, else 0)."""
+    best = max(row)
+    if temperature <= 0.0:
+        return [1.0 if v == best else 0.0 for v in row]
+    weights = []
+    for v in row:
+        z = max(v - best, -MAX_EXP * temperature) / temperature
+        weights.append(0.0 if z <= -MAX_EXP else math.exp(z))
+    return weights
 
 
 class Explorer:
     """Base rule: greedy. Subclasses override `select`; `episode` counts finished episodes."""
 
-    def __init__(self, hp: dict):
+    def __init__(self, hp: dict, n_actions: int):
         self.hp = hp
+        self.n_actions = n_actions
         self.episode = 0
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
@@ -49,12 +102,21 @@ class Greedy(Explorer):
     """Always the best-valued action (seed 000's "basic Q-learning")."""
 
 
+def checked_schedule(hp: dict, name: str, low: float, high: float = math.inf) -> Schedule:
+    """The schedule of `name`, its start and end checked to lie in [low, high]."""
+    for key in (name, f"{name}_end"):
+        value = float(hp[key])
+        if not low <= value <= high:
+            raise InputError(f"--hp {key}={hp[key]}: must be in [{low}, {high}]")
+    return schedule_from(hp, name)
+
+
 class EpsilonGreedy(Explorer):
     """With probability epsilon a uniformly random action, else the greedy one."""
 
-    def __init__(self, hp: dict):
-        super().__init__(hp)
-        self.epsilon = schedule_from(hp, "epsilon")
+    def __init__(self, hp: dict, n_actions: int):
+        super().__init__(hp, n_actions)
+        self.epsilon = checked_schedule(hp, "epsilon", 0.0, 1.0)
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
         if rng.random() < self.epsilon(self.episode):
@@ -65,11 +127,133 @@ class EpsilonGreedy(Explorer):
         return {"train/epsilon": self.epsilon(self.episode)}
 
 
-EXPLORERS: dict[str, type[Explorer]] = {"greedy": Greedy, "egreedy": EpsilonGreedy}
+class Boltzmann(Explorer):
+    """Softmax: P(a) proportional to exp(Q(s, a) / T), T on a schedule over episodes.
+
+    Computed as exp((Q - max Q) / T), so the best action weighs exactly 1 and nothing overflows
+    for Q in the thousands; T = 0 (or a schedule ending there) is the greedy limit.
+    """
+
+    def __init__(self, hp: dict, n_actions: int):
+        super().__init__(hp, n_actions)
+        self.temperature = checked_schedule(hp, "temperature", 0.0)
+
+    def probabilities(self, q_row: np.ndarray) -> np.ndarray:
+        weights = np.array(boltzmann_weights(q_row.tolist(), self.temperature(self.episode)))
+        return weights / weights.sum()
+
+    def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
+        # Lists, not numpy: for 4-8 actions numpy's per-call overhead dominates.
+        weights = boltzmann_weights(q_row.tolist(), self.temperature(self.episode))
+        u = rng.random() * sum(weights)
+        for a, w in enumerate(weights):
+            u -= w
+            if u < 0.0:
+                return a
+        return max(a for a, w in enumerate(weights) if w > 0.0)  # rounding left u >= 0
+
+    def stats(self) -> dict[str, float]:
+        return {"train/temperature": self.temperature(self.episode)}
 
 
-def make_explorer(hp: dict) -> Explorer:
+class SimulatedAnnealing(Explorer):
+    """SA-Q-learning's Metropolis criterion (Guo et al. 2004): draw a random action a_r; take
+    it over the greedy a_p when xi < exp((Q(s, a_r) - Q(s, a_p)) / T), xi ~ U(0, 1).
+
+    A random action as good as the greedy one is always accepted; worse ones less often as T
+    cools (T_{k+1} = decay * T_k per episode with the exponential schedule, as Guo et al.).
+    """
+
+    def __init__(self, hp: dict, n_actions: int):
+        super().__init__(hp, n_actions)
+        self.temperature = checked_schedule(hp, "temperature", 0.0)
+
+    def acceptance(self, gap: float) -> float:
+        """Metropolis probability of a move that changes Q by `gap` (<= 0 against a_p)."""
+        return boltzmann_weights([0.0, min(gap, 0.0)], self.temperature(self.episode))[1]
+
+    def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
+        a_p = argmax_random_tie(q_row, rng)
+        a_r = uniform_action(len(q_row), rng)
+        if rng.random() < self.acceptance(float(q_row[a_r] - q_row[a_p])):
+            return a_r
+        return a_p
+
+    def stats(self) -> dict[str, float]:
+        return {"train/temperature": self.temperature(self.episode)}
+
+
+def round_half_up(x: float) -> int:
+    """Seed 000's round(.), "toward the closest integer"; halves go up (Python rounds to even)."""
+    return int(math.floor(x + 0.5))
+
+
+class Hypermutation(Explorer):
+    """Immune Q-learning's action selection (seed 000, section IV):
+
+        a = a_R (greedy); fit = 0
+        for i = 1..N_c:  a_g = rand(A(s))
+                         if |Q(s, a_g) - Q(s, a_R)| > fit:  a = a_g; fit = |Q(s, a_g) - Q(s, a_R)|
+
+    so `a` ends as the first drawn clone whose value differs most from the greedy one, and stays
+    a_R when no clone differs (N_c = 0 is greedy). The clone count follows clonal selection,
+    N_c = sum_{i=1..n} round(beta * N / i), recomputed after every episode ("update N_c").
+
+    Interpretations (the paper leaves these open; agents/TABULAR.md has the full list): a_R is
+    the action of the current policy R, the greedy one; clones are drawn with replacement, a_R
+    included; N, "the total number of Ab's", is the number of actions (the antibodies that can
+    answer the antigen s); n, the number of selected antibodies, is `clone_n`; round() rounds
+    halves up; the update after each episode moves beta along its schedule (`clone_beta_*`,
+    exponential decay by default), so N_c shrinks to 0 and the rule anneals into greedy
+    selection, as the paper wants exploration that "knows when to stop".
+
+    Taken literally the rule prefers the drawn action *least* like the greedy one (for a greedy
+    a_R: the worst drawn), i.e. it explores away from the greedy route; Q-learning, off-policy,
+    still learns the greedy values from it.
+    """
+
+    def __init__(self, hp: dict, n_actions: int):
+        super().__init__(hp, n_actions)
+        self.beta = checked_schedule(hp, "clone_beta", 0.0)
+        self.n_selected = hp["clone_n"]
+        if not isinstance(self.n_selected, int) or self.n_selected < 1:
+            raise InputError(f"--hp clone_n={self.n_selected}: must be a positive integer")
+        self.n_clones = self.clone_count()
+
+    def clone_count(self) -> int:
+        """N_c = sum_{i=1..n} round(beta * N / i) (clonal selection, de Castro & Von Zuben)."""
+        beta = self.beta(self.episode)
+        return sum(round_half_up(beta * self.n_actions / i) for i in range(1, self.n_selected + 1))
+
+    def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
+        a_r = argmax_random_tie(q_row, rng)
+        row, n = q_row.tolist(), len(q_row)
+        a, fit = a_r, 0.0
+        for u in rng.random(self.n_clones).tolist():  # N_c clones, one draw for all
+            a_g = int(u * n)  # uniform over A(s), as `uniform_action`
+            if abs(row[a_g] - row[a_r]) > fit:
+                a, fit = a_g, abs(row[a_g] - row[a_r])
+        return a
+
+    def end_episode(self) -> None:
+        super().end_episode()
+        self.n_clones = self.clone_count()
+
+    def stats(self) -> dict[str, float]:
+        return {"train/n_clones": float(self.n_clones)}
+
+
+EXPLORERS: dict[str, type[Explorer]] = {
+    "greedy": Greedy,
+    "egreedy": EpsilonGreedy,
+    "boltzmann": Boltzmann,
+    "sa": SimulatedAnnealing,
+    "hypermutation": Hypermutation,
+}
+
+
+def make_explorer(hp: dict, n_actions: int) -> Explorer:
     name = hp["explore"]
     if name not in EXPLORERS:
         raise InputError(f"--hp explore={name}: expected one of {', '.join(EXPLORERS)}")
-    return EXPLORERS[name](hp)
+    return EXPLORERS[name](hp, n_actions)

@@ -34,10 +34,10 @@ EPISODE_WINDOW = 100  # SB3's rollout/ep_rew_mean averages the last 100 episodes
 
 
 def is_optimal(metrics: dict) -> bool:
-    return (
-        metrics.get("optimality_ratio", 0.0) >= 1.0 - 1e-12
-        and metrics.get("cost_ratio", 1.0) >= 1.0 - 1e-12
-    )
+    """Optimal from every start: the cheapest paths where actions cost differently (compound
+    maze: a cheapest path may take more actions than the shortest), else the shortest."""
+    key = "cost_ratio" if "cost_ratio" in metrics else "optimality_ratio"
+    return metrics.get(key, 0.0) >= 1.0 - 1e-12
 
 
 def score_of(metrics: dict) -> tuple:

@@ -23,7 +23,7 @@ def make_schedule(kind: str, start: float, end: float, decay: float) -> Schedule
     if kind == "linear":
         if decay <= 0:
             raise InputError(f"linear schedule needs decay > 0 episodes, got {decay}")
-        return lambda episode: start + (end - start) * min(1.0, episode / decay)
+        return lambda episode: end if episode >= decay else start + (end - start) * episode / decay
     if kind == "exponential":
         if not 0.0 < decay <= 1.0:
             raise InputError(f"exponential schedule needs 0 < decay <= 1, got {decay}")

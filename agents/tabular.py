@@ -1,8 +1,15 @@
 """Tabular learners: a Q-table, one episode loop, and each algorithm's update rule.
 
 `QTableAgent` holds the table (greedy policy, save/load); `TabularLearner` adds the episode loop
-shared by every temporal-difference learner. An algorithm only writes `step_update` (and, if it
-needs one, `end_episode`): its update rule on one screen, CleanRL style.
+shared by every temporal-difference learner, and its behaviour policy is any exploration rule of
+`agents.exploration` (`--hp explore=...`). An algorithm only writes `step_update` (and, if it
+needs one, `end_episode`): its update rule on one screen, CleanRL style, named as in its seed.
+
+- `q`: Watkins' Q-learning (seed 001; seed 002, Fig. 2.1).
+- `sarsa`: on-policy TD (seed 002, Fig. 2.2).
+- `bqsa`: backward Q-learning based SARSA (Wang, Li and Lin 2013; seed 002, section 2.3);
+  `--hp backward_base=q` gives backward Q-learning on Q-learning.
+- `immune`: immune Q-learning (seed 000, section IV): Q-learning with hypermutation selection.
 """
 
 from __future__ import annotations
@@ -66,7 +73,7 @@ class TabularLearner(QTableAgent):
             raise InputError(f"--hp alpha={self.alpha}: must be in (0, 1]")
         if not 0.0 <= self.gamma <= 1.0:
             raise InputError(f"--hp gamma={self.gamma}: must be in [0, 1]")
-        self.explorer = make_explorer(self.hp)
+        self.explorer = make_explorer(self.hp, self.n_actions)
 
     def act(self, s: int) -> int:
         """The behaviour policy: the exploration rule applied to Q(s, .)."""
@@ -112,3 +119,87 @@ class QLearning(TabularLearner):
         target = r if terminated else r + self.gamma * self.Q[s_next].max()
         self.Q[s, a] += self.alpha * (target - self.Q[s, a])
         return self.act(s_next)
+
+
+class SARSA(TabularLearner):
+    """SARSA (seed 002, Fig. 2.2; Rummery and Niranjan 1994), on-policy: A' is chosen first by
+    the behaviour policy and is both the bootstrap and the next action taken:
+    Q(S, A) <- Q(S, A) + alpha [R + gamma Q(S', A') - Q(S, A)]."""
+
+    algo = "sarsa"
+
+    def step_update(self, s: int, a: int, r: float, s_next: int, terminated: bool) -> int:
+        a_next = self.act(s_next)
+        # Q(terminal, .) = 0; a truncated episode still bootstraps from Q(S', A').
+        target = r if terminated else r + self.gamma * self.Q[s_next, a_next]
+        self.Q[s, a] += self.alpha * (target - self.Q[s, a])
+        return a_next
+
+
+class BQSA(TabularLearner):
+    """Backward Q-learning based SARSA (Wang, Li and Lin 2013; seed 002, section 2.3).
+
+    Each step: the forward rule (SARSA, eq. 1; or Q-learning with `backward_base=q`) while the
+    quadruple (s_t, a_t, r_t+1, s_t+1) is recorded in M (eq. 2). When the episode ends, Q-learning
+    runs over M in reverse, j = N, N-1, ..., 1 (eq. 3):
+    Q(s_j, a_j) <- Q(s_j, a_j) + alpha_b [r_j+1 + gamma_b max_a Q(s_j+1, a) - Q(s_j, a_j)],
+    so the reward at the end of the episode reaches its first state in one pass.
+
+    Interpretation: the pass also runs after a truncated episode (the seed only speaks of the
+    terminal state); its updates are valid for any recorded transition, and M records whether
+    each one terminated, so Q(terminal, .) = 0 is respected.
+    """
+
+    algo = "bqsa"
+    default_hyperparams = {
+        **TabularLearner.default_hyperparams,
+        "backward_base": "sarsa",
+        "alpha_b": 0.5,  # 1.0 locks onto the first route in mazes with loops (bqsa.yml)
+        "gamma_b": 0.99,
+    }
+    FORWARD = {"sarsa": SARSA.step_update, "q": QLearning.step_update}
+
+    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+        super().__init__(env, hyperparams, seed)
+        base = self.hp["backward_base"]
+        if base not in self.FORWARD:
+            raise InputError(f"--hp backward_base={base}: expected one of sarsa, q")
+        self.forward = self.FORWARD[base]
+        self.alpha_b = float(self.hp["alpha_b"])
+        self.gamma_b = float(self.hp["gamma_b"])
+        if not 0.0 < self.alpha_b <= 1.0:
+            raise InputError(f"--hp alpha_b={self.alpha_b}: must be in (0, 1]")
+        if not 0.0 <= self.gamma_b <= 1.0:
+            raise InputError(f"--hp gamma_b={self.gamma_b}: must be in [0, 1]")
+        self.memory: list[tuple[int, int, float, int, bool]] = []  # M
+        self.backward_updates = 0
+
+    def step_update(self, s: int, a: int, r: float, s_next: int, terminated: bool) -> int:
+        self.memory.append((s, a, r, s_next, terminated))  # eq. 2
+        return self.forward(self, s, a, r, s_next, terminated)  # eq. 1
+
+    def end_episode(self) -> None:
+        for s, a, r, s_next, terminated in reversed(self.memory):  # eq. 3, j = N, ..., 1
+            target = r if terminated else r + self.gamma_b * self.Q[s_next].max()
+            self.Q[s, a] += self.alpha_b * (target - self.Q[s, a])
+        self.backward_updates += len(self.memory)
+        self.memory.clear()
+        super().end_episode()
+
+    def stats(self) -> dict[str, float]:
+        return {**super().stats(), "train/backward_updates": float(self.backward_updates)}
+
+
+class ImmuneQLearning(QLearning):
+    """Immune Q-learning (Ji, Wu and Sid-Ahmed 2007; seed 000, section IV): Q-learning whose
+    behaviour policy is hypermutation (`agents.exploration.Hypermutation`, which also owns the
+    N_c update after each episode). The seed's Rand(s), a random initial state per episode, is
+    the world's own start distribution: every cell on the compound maze; on the one-start
+    bundled mazes pass `--hp env.random_start=true`.
+
+    Interpretations of what the paper leaves open are listed on `Hypermutation` and in
+    agents/TABULAR.md. Any other `--hp explore=` turns it back into plain Q-learning.
+    """
+
+    algo = "immune"
+    default_hyperparams = {**QLearning.default_hyperparams, "explore": "hypermutation"}

@@ -85,10 +85,11 @@ def optimum(world) -> dict:
     return result
 
 
-def evaluate_finite(world, policy: Policy) -> dict:
-    """DESIGN.md's maze metrics, averaged over all starts."""
+def evaluate_finite(world, policy: Policy, opt: dict | None = None) -> dict:
+    """DESIGN.md's maze metrics, averaged over all starts (`opt`: the world's `optimum`, when
+    the caller has it already)."""
     model: FiniteModel = world.model
-    opt = optimum(world)
+    opt = opt or optimum(world)
     run = rollout(world, policy, model.starts)
     reached = run["reached"]
     opt_steps = np.array(opt["optimal_steps"], dtype=np.float64)
@@ -117,7 +118,8 @@ def world_evaluator(env) -> Callable[[Policy], dict]:
     amplitude of one deterministic episode against its reference pumping controller."""
     world = finite_world(env)
     if world is not None:
-        return lambda policy: evaluate_finite(world, policy)
+        opt = optimum(world)  # once: training evaluates the same world many times
+        return lambda policy: evaluate_finite(world, policy, opt)
     from envs.swing_control import evaluate_swing_policy
 
     kwargs = dict(env.unwrapped.spec.kwargs)

@@ -1,5 +1,6 @@
 # Tabular Q-learning presets, keyed by env (RL Zoo convention): the exact --env spec wins,
 # then the world kind (maze), then default. Override any key with --hp KEY=VALUE.
+# Measured with benchmarks/tabular.py (results: benchmarks/results/tabular.md).
 default:
   n_episodes: 500
   eval_every: 500
@@ -9,3 +10,12 @@ default:
   explore: egreedy
   epsilon: 0.1
   epsilon_schedule: constant
+# The compound maze (seed 000): reward 100 minus the action's cost (1 or 3); optimal means
+# cheapest from all 368 starts, which each episode samples one at a time.
+compound:
+  n_episodes: 20000
+  eval_every: 20000
+  alpha: 1.0          # deterministic: the latest sample is the exact backup
+  gamma: 1.0          # undiscounted: with gamma < 1 fewer steps can beat a lower cost
+  q_init: 100.0       # the goal reward bounds every return: optimistic, so greedy explores
+  temperature: 0.1    # Boltzmann / SA: Q is ~100x the mazes' scale

@@ -1,0 +1,578 @@
+"""Benchmark the tabular learners and exploration rules: episodes until the greedy policy is
+optimal from every start, median and IQR over seeds, on the bundled mazes (and the compound maze
+when it exists); and seed 000's Fig. 2 (optimal / learned path length against episode for greedy
+Q, Boltzmann and immune Q-learning) and Table 1 (episodes against N_c).
+
+    .venv/bin/python benchmarks/tabular.py            # full: 20 seeds, every maze (minutes)
+    .venv/bin/python benchmarks/tabular.py --quick    # 3 seeds, small mazes (under a minute)
+
+Writes benchmarks/results/tabular.md (or tabular-quick.md) and PNG plots beside it.
+
+Each run is the learner's own preset (hyperparams/<algo>.yml, as `train.py` would resolve it)
+with the configuration's overrides; the greedy policy is scored after every episode, so
+"episodes until optimal" is exact. Scoring uses a vectorised path follower that gives the same
+numbers as the world's evaluator (tests/test_tabular.py checks it) in a fraction of the time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import envs  # noqa: E402
+from agents import ALGOS  # noqa: E402
+from agents.base import Budget  # noqa: E402
+from agents.cli import RUN_KEYS, load_preset  # noqa: E402
+from agents.monitor import TrainingMonitor  # noqa: E402
+from envs.evaluation import finite_world, optimal_costs, optimum  # noqa: E402
+
+RESULTS = ROOT / "benchmarks" / "results"
+
+
+# -- fast scoring of a greedy policy -------------------------------------------------------------
+def greedy_paths(model, actions: np.ndarray, cap: int) -> tuple[np.ndarray, np.ndarray]:
+    """Steps and cost from every state to a goal following `actions[s]`; inf where the path
+    loops or needs more than `cap` steps (the env's step cap, as the evaluator's rollout)."""
+    idx = np.arange(model.n_states)
+    nxt = model.next_state[idx, actions]
+    ends = model.terminated[idx, actions]
+    cost = model.cost[idx, actions]
+    steps = np.where(ends, 1.0, np.inf)
+    total = np.where(ends, cost, np.inf)
+    # A deterministic policy is a functional graph: relaxing along it converges after as many
+    # sweeps as the longest path to a goal; looping states stay inf.
+    for _ in range(cap):
+        new_steps = np.where(ends, 1.0, 1.0 + steps[nxt])
+        if np.array_equal(new_steps, steps):
+            break
+        steps, total = new_steps, np.where(ends, cost, cost + total[nxt])
+    steps[model.is_goal], total[model.is_goal] = 0.0, 0.0
+    far = steps > cap
+    steps[far], total[far] = np.inf, np.inf
+    return steps, total
+
+
+class FastEvaluator:
+    """The world's maze metrics (success_rate, optimality_ratio, cost_ratio where the world
+    reports costs) from `greedy_paths`, with the optimum computed once."""
+
+    def __init__(self, env):
+        self.world = finite_world(env)
+        self.model = self.world.model
+        opt = optimum(self.world)
+        self.starts = self.model.starts
+        self.opt_steps = np.array(opt["optimal_steps"], dtype=np.float64)
+        self.opt_cost = optimal_costs(self.model)[self.starts]
+        self.reports_cost = "optimal_cost" in opt
+        self.obs = getattr(self.world, "observation_of", None)
+
+    def __call__(self, policy) -> dict:
+        states = np.arange(self.model.n_states)
+        actions = np.asarray(policy(self.obs(states) if self.obs else states)).astype(np.int64)
+        steps, cost = greedy_paths(self.model, actions, self.world.max_episode_steps)
+        steps, cost = steps[self.starts], cost[self.starts]
+        reached = np.isfinite(steps)
+        ratio = np.where(reached, self.opt_steps / np.maximum(steps, 1.0), 0.0)
+        metrics = {"success_rate": float(reached.mean()), "optimality_ratio": float(ratio.mean())}
+        if self.reports_cost:
+            cost_ratio = np.where(reached, self.opt_cost / np.maximum(cost, 1e-12), 0.0)
+            metrics["cost_ratio"] = float(cost_ratio.mean())
+        return metrics
+
+    @staticmethod
+    def is_optimal(metrics: dict) -> bool:
+        """Optimal from every start: the cheapest path where actions cost differently (the
+        compound maze), else the shortest."""
+        key = "cost_ratio" if "cost_ratio" in metrics else "optimality_ratio"
+        return metrics[key] >= 1.0 - 1e-12
+
+
+class _NullLogger:
+    def record(self, *args, **kwargs) -> None: ...
+
+    def dump(self, *args, **kwargs) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class BenchMonitor(TrainingMonitor):
+    """The training monitor without logs or checkpoints: scores every episode, keeps the curve
+    of the chosen metric and stops at the first optimal greedy policy (unless `full_curve`)."""
+
+    def __init__(self, learner, evaluate: FastEvaluator, budget: Budget, full_curve: bool):
+        super().__init__(Path("."), learner, evaluate, budget, eval_every=1, logger=_NullLogger())
+        self.full_curve = full_curve
+        self.curve: dict[str, list[float]] = {}
+        self.solved_at: int | None = None
+
+    def evaluate(self) -> dict:
+        metrics = self.evaluate_fn(self.learner.policy())
+        self.last_metrics, self.last_eval_step = metrics, self.timesteps
+        for key in ("optimality_ratio", "cost_ratio"):
+            if key in metrics:
+                self.curve.setdefault(key, []).append(metrics[key])
+        if self.solved_at is None and FastEvaluator.is_optimal(metrics):
+            self.solved_at = self.episodes
+            self.stop = not self.full_curve
+        return metrics
+
+
+# -- runs ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Config:
+    """One learner setting: `algo` with its preset, plus overrides."""
+
+    name: str
+    algo: str
+    hp: dict = field(default_factory=dict)
+    env_kwargs: dict = field(default_factory=dict)
+
+    def __hash__(self) -> int:
+        return hash(self.name)
+
+
+def resolved(config: Config, spec: str) -> tuple[dict, dict, int]:
+    """(hyperparams, env_kwargs, episode budget) as train.py would resolve them."""
+    preset = load_preset(config.algo, spec)
+    hp = {k: v for k, v in preset.items() if k not in RUN_KEYS}
+    hp.update(config.hp)
+    env_kwargs = {**preset.get("env_kwargs", {}), **config.env_kwargs}
+    ALGOS[config.algo].check_hyperparams(hp)
+    return hp, env_kwargs, int(preset.get("n_episodes", 500))
+
+
+@dataclass
+class RunResult:
+    config: str
+    spec: str
+    seed: int
+    solved_at: int | None  # episodes until the greedy policy was optimal (None: not in budget)
+    timesteps: int
+    seconds: float
+    curve: dict[str, list[float]]  # metric -> value after each episode
+
+    @property
+    def episodes(self) -> int:
+        return len(next(iter(self.curve.values())))
+
+    def first_at(self, threshold: float) -> int | None:
+        """Episodes until the world's ratio (cost where it has costs) first reached threshold."""
+        ratio = self.curve.get("cost_ratio", self.curve["optimality_ratio"])
+        hits = np.flatnonzero(np.asarray(ratio) >= threshold - 1e-12)
+        return int(hits[0]) + 1 if len(hits) else None
+
+
+def run_one(job: tuple[Config, str, int, int | None, bool]) -> RunResult:
+    config, spec, seed, budget_episodes, full_curve = job
+    hp, env_kwargs, preset_budget = resolved(config, spec)
+    env = envs.make(spec, **env_kwargs)
+    learner = ALGOS[config.algo](env, hp, seed)
+    budget = Budget(episodes=budget_episodes or preset_budget)
+    scorer = FastEvaluator(envs.make_for_evaluation(spec, **env_kwargs))  # as train.py scores
+    monitor = BenchMonitor(learner, scorer, budget, full_curve)
+    started = time.perf_counter()
+    learner.learn(budget, monitor)
+    return RunResult(
+        config.name,
+        spec,
+        seed,
+        monitor.solved_at,
+        monitor.timesteps,
+        time.perf_counter() - started,
+        monitor.curve,
+    )
+
+
+def run_all(jobs: list, workers: int, desc: str) -> list[RunResult]:
+    from tqdm import tqdm
+
+    if workers <= 1:
+        return [run_one(job) for job in tqdm(jobs, desc=desc, unit="run", dynamic_ncols=True)]
+    with ProcessPoolExecutor(workers) as pool:
+        results = pool.map(run_one, jobs, chunksize=1)
+        return list(tqdm(results, total=len(jobs), desc=desc, unit="run", dynamic_ncols=True))
+
+
+def optimal_moves(spec: str) -> float:
+    """Mean optimal path length (moves) over the world's starts."""
+    return float(np.mean(optimum(finite_world(envs.make(spec)))["optimal_steps"]))
+
+
+def summary(values: list[int | None]) -> tuple[float, float, float, int]:
+    """(median, q25, q75, solved count); an unsolved run counts as infinitely many episodes."""
+    unsolved = 1e18  # stands in for inf, which percentile's interpolation turns into NaN
+    x = np.array([unsolved if v is None else v for v in values], dtype=np.float64)
+    solved = x[x < unsolved]
+    top = solved.max() if len(solved) else -math.inf
+    # a quantile that interpolates towards an unsolved run is unbounded too
+    q25, median, q75 = (math.inf if q > top else float(q) for q in np.percentile(x, [25, 50, 75]))
+    return median, q25, q75, int((x < unsolved).sum())
+
+
+def fmt_summary(values: list[int | None]) -> str:
+    median, q25, q75, solved = summary(values)
+
+    def f(v: float) -> str:
+        return "∞" if not math.isfinite(v) else f"{v:.0f}" if v == int(v) else f"{v:.1f}"
+
+    tail = "" if solved == len(values) else f" ({solved}/{len(values)})"
+    return f"{f(median)} [{f(q25)}–{f(q75)}]{tail}"
+
+
+# -- what is run ---------------------------------------------------------------------------------
+LEARNERS = [
+    Config("q", "q"),
+    Config("sarsa", "sarsa"),
+    Config("bqsa", "bqsa"),
+    Config("bqsa, backward_base=q", "bqsa", {"backward_base": "q"}),
+    Config("immune", "immune"),
+    # The paper's own loop on every world: Rand(s) starts and a constant N_c (= 1 with the
+    # presets' beta: round(0.25 * 4) on the mazes, round(0.125 * 8) on the compound maze).
+    Config("immune, Rand(s), N_c const", "immune", {"clone_beta_schedule": "constant"},
+           {"random_start": True}),
+]  # fmt: skip
+RULES = [  # each exploration rule on Q-learning's preset
+    Config("q + greedy", "q", {"explore": "greedy"}),
+    Config("q + egreedy 0.1", "q", {"explore": "egreedy"}),
+    Config("q + egreedy linear 0.2→0 /100 ep", "q",
+           {"epsilon": 0.2, "epsilon_schedule": "linear", "epsilon_decay": 100}),
+    Config("q + egreedy exp 1→0.01 ×0.95", "q",
+           {"epsilon": 1.0, "epsilon_schedule": "exponential", "epsilon_decay": 0.95,
+            "epsilon_end": 0.01}),
+    Config("q + boltzmann", "q", {"explore": "boltzmann"}),
+    Config("q + sa", "q", {"explore": "sa"}),
+    Config("q + hypermutation", "q", {"explore": "hypermutation"}),
+]  # fmt: skip
+
+# Seed 000's Fig. 2: greedy ("basic") Q-learning, Boltzmann and immune Q-learning on the same
+# Q-learning settings, once from Q = 0 (the paper initialises "arbitrarily") and once from the
+# optimistic Q = 100 of the compound presets.
+FIG2_BASE = {"alpha": 1.0, "gamma": 1.0}
+FIG2 = {
+    "greedy Q": ("q", {"explore": "greedy"}),
+    "Boltzmann Q (T = 0.1)": ("q", {"explore": "boltzmann", "temperature": 0.1}),
+    "Boltzmann Q (T = 3)": ("q", {"explore": "boltzmann", "temperature": 3.0}),
+    "immune Q (N_c = 1)": ("immune", {"clone_beta": 0.125, "clone_beta_schedule": "constant"}),
+}
+FIG2_INITS = {"Q init 0 (as the paper)": 0.0, "Q init 100 (optimistic, the presets)": 100.0}
+TABLE1_NC = [0, 1, 2, 4, 8]
+TABLE1_THRESHOLDS = [0.9, 0.99, 1.0]
+REFERENCE = {"plain Q, e = 0.1": 2.6, "with a backward pass": 1.3}  # episodes per move
+
+
+@dataclass
+class Plan:
+    seeds: int
+    mazes: list[str]
+    compound: bool
+    maze_budget: int
+    compound_budget: int
+    fig2_seeds: int
+    fig2_episodes: int
+    table1_seeds: int
+    table1_episodes: int
+
+
+FULL = Plan(20, [], True, 2000, 20000, 20, 3000, 5, 1500)
+QUICK = Plan(3, ["regular-5x5", "random-7x7", "perfect-11x11"], False, 500, 2000, 2, 200, 2, 100)
+
+
+def compound_available() -> bool:
+    try:
+        envs.make("compound")
+    except Exception:  # noqa: BLE001 - any failure means "not built yet"
+        return False
+    return True
+
+
+def fig2_config(name: str, init_name: str) -> Config:
+    algo, hp = FIG2[name]
+    return Config(
+        f"{name} | {init_name}", algo, {**FIG2_BASE, **hp, "q_init": FIG2_INITS[init_name]}
+    )
+
+
+def table1_config(n_clones: int) -> Config:
+    # N_c = round(beta * 8) with n = 1 on the compound maze's 8 actions; held constant.
+    beta = n_clones / 8
+    return Config(
+        f"N_c = {n_clones}", "immune", {"clone_beta": beta, "clone_beta_schedule": "constant"}
+    )
+
+
+# -- report ----------------------------------------------------------------------------------
+def by(results: list[RunResult], config: str, spec: str) -> list[RunResult]:
+    return [r for r in results if r.config == config and r.spec == spec]
+
+
+def episodes_table(results: list[RunResult], configs: list[Config], specs: list[str]) -> str:
+    head = "| world (optimal moves) | " + " | ".join(c.name for c in configs) + " |"
+    rule = "|---|" + "---|" * len(configs)
+    rows = [head, rule]
+    for spec in specs:
+        cells = [fmt_summary([r.solved_at for r in by(results, c.name, spec)]) for c in configs]
+        rows.append(f"| {spec} ({optimal_moves(spec):.3g}) | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def per_move_table(results: list[RunResult], configs: list[Config], specs: list[str]) -> str:
+    perfect = [s for s in specs if "perfect" in s]
+    if not perfect:
+        return "(no perfect maze in this run)"
+    rows = [
+        "| learner | " + " | ".join(perfect) + " | mean |",
+        "|---|" + "---|" * (len(perfect) + 1),
+    ]
+    for c in configs:
+        cells, values = [], []
+        for spec in perfect:
+            median, _, _, _ = summary([r.solved_at for r in by(results, c.name, spec)])
+            value = median / optimal_moves(spec)
+            values.append(value)
+            cells.append(f"{value:.2f}" if math.isfinite(value) else "∞")
+        mean = float(np.mean(values))
+        rows.append(f"| {c.name} | " + " | ".join(cells) + f" | **{mean:.2f}** |")
+    return "\n".join(rows)
+
+
+def seconds_table(results: list[RunResult], configs: list[Config]) -> str:
+    rows = ["| learner | runs | env steps | seconds | µs per step |", "|---|---|---|---|---|"]
+    for c in configs:
+        rs = [r for r in results if r.config == c.name]
+        steps, secs = sum(r.timesteps for r in rs), sum(r.seconds for r in rs)
+        rows.append(
+            f"| {c.name} | {len(rs)} | {steps} | {secs:.1f} | {1e6 * secs / max(steps, 1):.1f} |"
+        )
+    return "\n".join(rows)
+
+
+def plot_fig2(results: list[RunResult], episodes: int, path: Path) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = [
+        ("cost_ratio", "optimal / learned path cost"),
+        ("optimality_ratio", "optimal / learned path steps (the paper's measure)"),
+    ]
+    fig, axes = plt.subplots(len(FIG2_INITS), 2, figsize=(12, 4.2 * len(FIG2_INITS)), squeeze=False)
+    marks = fig2_marks(episodes)
+    lines = [
+        "| setting | learner | " + " | ".join(f"ep {e}" for e in marks) + " | to optimal |",
+        "|---|---|" + "---|" * (len(marks) + 1),
+    ]
+    for row, init_name in enumerate(FIG2_INITS):
+        for name in FIG2:
+            runs = [r for r in results if r.config == f"{name} | {init_name}"]
+            if not runs:
+                continue
+            for col, (key, label) in enumerate(metrics):
+                curves = np.array([padded(r.curve[key], episodes) for r in runs])
+                x = np.arange(1, episodes + 1)
+                ax = axes[row][col]
+                ax.plot(x, curves.mean(axis=0), label=name)
+                lo, hi = np.percentile(curves, [25, 75], axis=0)
+                ax.fill_between(x, lo, hi, alpha=0.2)
+                ax.set_xscale("log")
+                ax.set_ylim(0, 1.02)
+                ax.set_xlabel("episode")
+                ax.set_ylabel(label)
+                ax.set_title(f"{init_name}: {label.split(' (')[0]}", fontsize=10)
+                ax.legend(loc="lower right", fontsize=8)
+            cost = np.array([padded(r.curve["cost_ratio"], episodes) for r in runs]).mean(axis=0)
+            marks = " | ".join(f"{cost[e - 1]:.3f}" for e in fig2_marks(episodes))
+            lines.append(
+                f"| {init_name} | {name} | {marks} | {fmt_summary([r.solved_at for r in runs])} |"
+            )
+    fig.suptitle(f"Seed 000 Fig. 2 on the compound maze: mean over {len(runs)} seeds (band: IQR)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return "\n".join(lines)
+
+
+def fig2_marks(episodes: int) -> list[int]:
+    return [e for e in (10, 50, 100, 300, 1000, 3000, 10000) if e <= episodes] or [episodes]
+
+
+def padded(curve: list[float], n: int) -> np.ndarray:
+    """A curve to n episodes; a run stopped early keeps its last value."""
+    out = np.asarray(curve[:n], dtype=np.float64)
+    return np.concatenate([out, np.full(n - len(out), out[-1] if len(out) else 0.0)])
+
+
+def table1(results: list[RunResult]) -> str:
+    head = " | ".join(f"episodes to {t:g}" for t in TABLE1_THRESHOLDS)
+    rows = [f"| N_c | {head} | steps per episode | µs per step | ms per episode |",
+            "|---|" + "---|" * (len(TABLE1_THRESHOLDS) + 3)]  # fmt: skip
+    for n_clones in TABLE1_NC:
+        runs = [r for r in results if r.config == f"N_c = {n_clones}"]
+        if not runs:
+            continue
+        cells = [fmt_summary([r.first_at(t) for r in runs]) for t in TABLE1_THRESHOLDS]
+        steps = sum(r.timesteps for r in runs)
+        episodes = sum(r.episodes for r in runs)
+        secs = sum(r.seconds for r in runs)
+        cost = f"{steps / episodes:.0f} | {1e6 * secs / steps:.1f} | {1e3 * secs / episodes:.2f}"
+        rows.append(f"| {n_clones} | " + " | ".join(cells) + f" | {cost} |")
+    return "\n".join(rows)
+
+
+PARTS = ("main", "fig2", "table1")
+
+
+def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> list[str]:
+    configs = LEARNERS + RULES
+    jobs = [
+        (c, spec, seed, plan.compound_budget if spec == "compound" else plan.maze_budget, False)
+        for spec in specs
+        for c in configs
+        for seed in range(seeds)
+    ]
+    results = run_all(jobs, workers, "episodes to optimal")
+    budgets = f"{plan.maze_budget} episodes on the mazes" + (
+        f", {plan.compound_budget} on the compound maze" if "compound" in specs else ""
+    )
+    return [
+        "## Episodes until the greedy policy is optimal from every start",
+        f"Median [IQR] over {seeds} seeds (0..{seeds - 1}); (k/n) where only k runs were "
+        f"optimal within the budget ({budgets}); ∞ counts an unsolved run. Every learner "
+        "runs its own preset (`hyperparams/<algo>.yml`, as `train.py`) with the overrides "
+        "its column names; the greedy policy is scored after every episode. The compound "
+        "maze counts optimal as cheapest (cost ratio 1) from all its starts.",
+        "### Learners",
+        episodes_table(results, LEARNERS, specs),
+        "### Exploration rules (on Q-learning's preset)",
+        episodes_table(results, RULES, specs),
+        "### Episodes per move of the optimal path (perfect mazes)",
+        "Median episodes to optimal divided by the optimal path length. For scale "
+        + ", ".join(f"{k}: {v}" for k, v in REFERENCE.items())
+        + ".",
+        per_move_table(results, LEARNERS + RULES, specs),
+        "### Cost of the runs",
+        f"{len(jobs)} runs; seconds and env steps summed over runs (each episode's scoring "
+        "included).",
+        seconds_table(results, LEARNERS + RULES),
+    ]
+
+
+def run_fig2_part(plan: Plan, workers: int, out: Path, suffix: str) -> list[str]:
+    configs = [fig2_config(name, init) for init in FIG2_INITS for name in FIG2]
+    jobs = [
+        (c, "compound", s, plan.fig2_episodes, True)
+        for c in configs
+        for s in range(plan.fig2_seeds)
+    ]
+    results = run_all(jobs, workers, "Fig. 2")
+    png = out / f"tabular-fig2{suffix}.png"
+    table = plot_fig2(results, plan.fig2_episodes, png)
+    return [
+        "## Seed 000, Fig. 2: optimal / learned path against episode (compound maze)",
+        f"Mean over {plan.fig2_seeds} seeds of the greedy policy's ratio, averaged over all "
+        f"starts, after each of {plan.fig2_episodes} episodes; alpha 1, gamma 1, each episode "
+        "from a start the world samples among all its cells (Rand(s)). Columns: mean cost "
+        "ratio; last column: episodes until cost-optimal from every start.",
+        f"![Fig. 2]({png.name})",
+        table,
+    ]
+
+
+def run_table1_part(plan: Plan, workers: int) -> list[str]:
+    configs = [table1_config(n) for n in TABLE1_NC]
+    jobs = [
+        (c, "compound", s, plan.table1_episodes, False)
+        for c in configs
+        for s in range(plan.table1_seeds)
+    ]
+    results = run_all(jobs, workers, "Table 1")
+    return [
+        "## Seed 000, Table 1: iterations against N_c (compound maze)",
+        f"Immune Q-learning's compound preset with N_c held constant; {plan.table1_seeds} "
+        f"seeds, budget {plan.table1_episodes} episodes; episodes until the mean cost ratio "
+        "over all starts first reaches each threshold (median [IQR], (k/n) solved).",
+        table1(results),
+    ]
+
+
+def merge_report(path: Path, head: list[str], parts: dict[str, str]) -> str:
+    """The report with `parts` replaced and the other parts of an existing report kept, so
+    `--only fig2` refreshes one figure without rerunning the rest."""
+    old: dict[str, str] = {}
+    if path.is_file():
+        text = path.read_text()
+        for name in PARTS:
+            begin, end = f"<!-- part: {name} -->", f"<!-- end: {name} -->"
+            if begin in text and end in text:
+                old[name] = text[text.index(begin) + len(begin) : text.index(end)].strip()
+    merged = {**old, **parts}
+    body = [f"<!-- part: {n} -->\n{merged[n]}\n<!-- end: {n} -->" for n in PARTS if n in merged]
+    return "\n\n".join(head + body) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="3 seeds, small mazes, tiny budgets")
+    parser.add_argument("--seeds", type=int, help="seeds per setting (default 20; quick 3)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument(
+        "--only", nargs="+", choices=PARTS, default=list(PARTS),
+        help="run these parts; the report keeps the others from its last run",
+    )  # fmt: skip
+    args = parser.parse_args(argv)
+    plan = QUICK if args.quick else FULL
+    from envs.maze import bundled_mazes
+
+    mazes = plan.mazes or bundled_mazes()
+    seeds = args.seeds or plan.seeds
+    has_compound = compound_available()
+    specs = [f"maze:{m}" for m in mazes] + (["compound"] if plan.compound and has_compound else [])
+    args.out.mkdir(parents=True, exist_ok=True)
+    suffix = "-quick" if args.quick else ""
+    command = " ".join(["benchmarks/tabular.py", *(sys.argv[1:] if argv is None else argv)])
+    machine = platform.processor() or platform.machine()
+    started = time.perf_counter()
+    parts: dict[str, str] = {}
+    for name in args.only:
+        t0 = time.perf_counter()
+        if name == "main":
+            sections = run_main_part(plan, specs, seeds, args.workers)
+        elif not has_compound:
+            sections = [f"## Seed 000 {name}", "Skipped: `envs.make('compound')` fails."]
+        elif name == "fig2":
+            sections = run_fig2_part(plan, args.workers, args.out, suffix)
+        else:
+            sections = run_table1_part(plan, args.workers)
+        took = time.perf_counter() - t0
+        sections.append(
+            f"_`{command}`: this part took {took:.0f} s on {args.workers} worker(s), {machine}, "
+            f"Python {platform.python_version()}, numpy {np.__version__}._"
+        )
+        parts[name] = "\n\n".join(sections)
+    report = args.out / f"tabular{suffix}.md"
+    head = [
+        f"# Tabular learners{' (quick)' if args.quick else ''}",
+        "Written by `benchmarks/tabular.py`"
+        + (" --quick" if args.quick else "")
+        + "; what the numbers mean and where they agree with the seeds: `agents/TABULAR.md`.",
+    ]
+    report.write_text(merge_report(report, head, parts))
+    print(f"wrote {report} ({time.perf_counter() - started:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

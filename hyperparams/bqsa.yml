@@ -1,0 +1,26 @@
+# Backward Q-learning based SARSA presets (RL Zoo convention: exact --env spec, then world
+# kind, then default). `--hp backward_base=q` runs backward Q-learning on Q-learning.
+# Measured with benchmarks/tabular.py (results: benchmarks/results/tabular.md).
+default:
+  n_episodes: 500
+  eval_every: 500
+  alpha: 0.5
+  gamma: 0.99
+  q_init: 0.0
+  explore: egreedy
+  epsilon: 0.1
+  epsilon_schedule: constant
+  backward_base: sarsa
+  # alpha_b 1 solves perfect mazes in 2-3 episodes but locks onto the first route found in
+  # mazes with loops (random-15x15: 4 of 5 seeds never optimal); 0.5 solved all 20 seeds.
+  alpha_b: 0.5
+  gamma_b: 0.99
+compound:
+  n_episodes: 20000
+  eval_every: 20000
+  alpha: 1.0
+  gamma: 1.0
+  gamma_b: 1.0
+  q_init: 100.0
+  explore: greedy     # as sarsa.yml: epsilon > 0 keeps the on-policy values unsettled
+  temperature: 0.1

@@ -1,0 +1,27 @@
+# Immune Q-learning presets (seed 000; RL Zoo convention: exact --env spec, then world kind,
+# then default). Measured with benchmarks/tabular.py (results: benchmarks/results/tabular.md).
+default:
+  n_episodes: 500
+  eval_every: 500
+  alpha: 0.8          # 0.5: perfect-29x29 in ~185 episodes; 0.8: ~140
+  gamma: 0.99
+  q_init: 0.0
+  explore: hypermutation
+  # N_c = round(0.25 * 4) = 1 clone per step on the mazes, beta decaying 0.95 per episode:
+  # hypermutation takes the most unlike action, and from the mazes' one start that only
+  # wanders, so it pays to anneal it away (constant N_c = 1: regular-9x9 never optimal).
+  clone_beta: 0.25
+  clone_beta_schedule: exponential
+  clone_beta_decay: 0.95
+  clone_n: 1
+# The paper's own world and setting: any cell a start (the world's Rand(s)), Q initialised
+# to 0, N_c = round(0.125 * 8) = 1 throughout. Here hypermutation's exploration is what finds
+# the cheapest paths: greedy, e-greedy and Boltzmann Q-learning from Q = 0 stall.
+compound:
+  n_episodes: 20000
+  eval_every: 20000
+  alpha: 1.0
+  gamma: 1.0
+  q_init: 0.0
+  clone_beta: 0.125
+  clone_beta_schedule: constant
