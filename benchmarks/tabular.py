@@ -35,7 +35,7 @@ import envs  # noqa: E402
 from agents import ALGOS  # noqa: E402
 from agents.base import Budget  # noqa: E402
 from agents.cli import RUN_KEYS, load_preset  # noqa: E402
-from agents.monitor import TrainingMonitor  # noqa: E402
+from agents.monitor import TrainingMonitor, is_optimal  # noqa: E402
 from envs.evaluation import finite_world, optimal_costs, optimum  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -91,20 +91,18 @@ class FastEvaluator:
             metrics["cost_ratio"] = float(cost_ratio.mean())
         return metrics
 
-    @staticmethod
-    def is_optimal(metrics: dict) -> bool:
-        """Optimal from every start: the cheapest path where actions cost differently (the
-        compound maze), else the shortest."""
-        key = "cost_ratio" if "cost_ratio" in metrics else "optimality_ratio"
-        return metrics[key] >= 1.0 - 1e-12
-
 
 class _NullLogger:
-    def record(self, *args, **kwargs) -> None: ...
+    """Stands in for SB3's logger: the benchmark keeps its curves in memory, not on disk."""
 
-    def dump(self, *args, **kwargs) -> None: ...
+    def record(self, *args, **kwargs) -> None:
+        """Drop the value."""
 
-    def close(self) -> None: ...
+    def dump(self, *args, **kwargs) -> None:
+        """Nothing to write."""
+
+    def close(self) -> None:
+        """Nothing to close."""
 
 
 class BenchMonitor(TrainingMonitor):
@@ -123,7 +121,7 @@ class BenchMonitor(TrainingMonitor):
         for key in ("optimality_ratio", "cost_ratio"):
             if key in metrics:
                 self.curve.setdefault(key, []).append(metrics[key])
-        if self.solved_at is None and FastEvaluator.is_optimal(metrics):
+        if self.solved_at is None and is_optimal(metrics):
             self.solved_at = self.episodes
             self.stop = not self.full_curve
         return metrics
