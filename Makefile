@@ -8,13 +8,15 @@ ALGO   ?= q
 ENV    ?= maze:random-10x10
 SEED   ?= 0
 
-.PHONY: help setup train test lint format mazes docs clean
+.PHONY: help setup train test lint format bench bench-quick mazes docs clean
 
 help:
 	@echo "make train   train ALGO=$(ALGO) on ENV=$(ENV) (SEED=$(SEED)), print the evaluation"
 	@echo "make test    lint + the test suite"
 	@echo "make lint    ruff check"
 	@echo "make format  ruff format + import sort"
+	@echo "make bench   rerun the benchmarks into benchmarks/results/ (about an hour)"
+	@echo "make bench-quick  every benchmark on a tiny budget (a smoke test, ~1 minute)"
 	@echo "make mazes   regenerate the bundled mazes from their recipes"
 	@echo "make docs    redraw the pictures in docs/"
 	@echo "make clean   remove checkpoints/ runs (keeps .venv)"
@@ -39,6 +41,16 @@ lint: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff check --select I --fix .
 	$(BIN)/ruff format .
+
+bench: $(STAMP)
+	$(PY) benchmarks/tabular.py
+	$(PY) benchmarks/deep.py
+	$(PY) benchmarks/swing_speed.py
+
+bench-quick: $(STAMP)
+	$(PY) benchmarks/tabular.py --quick
+	$(PY) benchmarks/deep.py --quick
+	$(PY) benchmarks/swing_speed.py --quick
 
 mazes: $(STAMP)
 	$(PY) -m envs.generators
