@@ -65,8 +65,7 @@ def resolve(args) -> dict:
     merged = {**preset, **run_over}
     env_kwargs = {**merged.get("env_kwargs", {}), **env_over}
     hyperparams = {k: v for k, v in {**preset, **hp_over}.items() if k not in RUN_KEYS}
-    episodes = args.episodes if args.episodes is not None else None
-    timesteps = args.timesteps if args.timesteps is not None else None
+    episodes, timesteps = args.episodes, args.timesteps
     if episodes is None and timesteps is None:
         episodes, timesteps = merged.get("n_episodes"), merged.get("n_timesteps")
     for name, value in (

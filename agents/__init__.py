@@ -6,8 +6,9 @@ learner) does not pay for importing torch and SB3.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Iterator, Mapping
+
+from gymnasium.envs.registration import load_env_creator
 
 from agents.base import Budget, Learner
 
@@ -28,8 +29,8 @@ class _LazyRegistry(Mapping):
         self._paths = paths
 
     def __getitem__(self, algo: str) -> type[Learner]:
-        module, _, name = self._paths[algo].partition(":")
-        return getattr(importlib.import_module(module), name)
+        # Gymnasium's "module:attr" loader serves learners as well as it serves envs.
+        return load_env_creator(self._paths[algo])
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._paths)

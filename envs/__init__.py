@@ -6,12 +6,11 @@
 
 from __future__ import annotations
 
-import importlib
 import re
 from pathlib import Path
 
 import gymnasium as gym
-from gymnasium.envs.registration import EnvSpec
+from gymnasium.envs.registration import EnvSpec, load_env_creator
 
 from envs.errors import InputError
 
@@ -51,8 +50,7 @@ def make(spec: str, **kwargs) -> gym.Env:
     """
     env_id, spec_kwargs = parse_spec(spec)
     entry_point = gym.spec(env_id).entry_point
-    module, _, name = entry_point.partition(":")
-    env_class = getattr(importlib.import_module(module), name)
+    env_class = load_env_creator(entry_point)
     try:
         env = env_class(**spec_kwargs, **kwargs)
     except TypeError as exc:
@@ -75,9 +73,7 @@ def make_for_evaluation(spec: str, **kwargs) -> gym.Env:
 def remake(env: gym.Env) -> gym.Env:
     """A fresh copy of a world built by `make` (e.g. for vectorized training)."""
     spec = env.unwrapped.spec
-    module, _, name = spec.entry_point.partition(":")
-    env_class = getattr(importlib.import_module(module), name)
-    copy = env_class(**spec.kwargs)
+    copy = load_env_creator(spec.entry_point)(**spec.kwargs)
     copy.spec = spec
     return copy
 
