@@ -3,6 +3,7 @@
 python evaluate.py RUN_DIR [--json] [--render FILE.png]
 python evaluate.py --optimum --env ENV [--json] [--render FILE.png]
 python evaluate.py --compare RUN_DIR... [--plot FILE.png]
+python evaluate.py RUN_DIR --export DIR [--format json|onnx]
 """
 
 from __future__ import annotations
@@ -39,6 +40,12 @@ def build_parser() -> Parser:
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN_DIR", help="compare runs")
     p.add_argument("--plot", type=Path, help="with --compare: write the curves to a PNG")
     p.add_argument("--render", type=Path, help="write the maze with the policy's arrows to a PNG")
+    p.add_argument("--export", type=Path, metavar="DIR", help="write the policy for a controller")
+    p.add_argument(
+        "--format",
+        choices=("json", "onnx"),
+        help="with --export: json (Q-tables, the default for them) or onnx (networks' default)",
+    )
     return p
 
 
@@ -81,6 +88,15 @@ def show(result: dict, as_json: bool) -> None:
         print(json.dumps(result))
     else:
         print_metrics(result)
+
+
+def cmd_export(args) -> int:
+    from agents.export import export_run  # imports torch and onnx: only here
+
+    config, env, learner = load_run(args.run_dir)
+    for path in export_run(config, env, learner, args.export, args.format):
+        print(f"wrote {path}")
+    return 0
 
 
 def cmd_score(args) -> int:
@@ -205,6 +221,10 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_optimum(args)
     if args.run_dir is None:
         raise InputError("give a RUN_DIR, --optimum --env ENV, or --compare RUN_DIR...")
+    if args.export:
+        return cmd_export(args)
+    if args.format:
+        raise InputError("--format goes with --export DIR")
     return cmd_score(args)
 
 

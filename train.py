@@ -42,10 +42,11 @@ def build_parser() -> Parser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--hp",
-        action="append",
+        action="extend",
+        nargs="+",
         default=[],
         metavar="KEY=VALUE",
-        help="hyperparameter override (repeatable); env.KEY=VALUE sets a world option",
+        help="hyperparameter overrides (repeatable); env.KEY=VALUE sets a world option",
     )
     p.add_argument("--run-dir", type=Path, help="default: checkpoints/<env>/<algo>-s<seed>[-N]")
     p.add_argument(

@@ -1,0 +1,274 @@
+"""Export a trained policy for a robot controller: `evaluate.py RUN_DIR --export DIR`.
+
+Writes what `swingmaze_controller.load` reads (its docstring and README describe the files):
+
+- tabular learners and planners (`--format json`, their default): `policy.json` with the Q-table
+  and the greedy action per state, and `qtable.csv` of the same table for spreadsheets;
+- DQN, PPO and evolved nets (`--format onnx`, their default): `policy.onnx`, the deterministic
+  policy as one graph from the world's raw observation to the action (SB3's export guide: wrap
+  the policy, opset 17), with `policy.json` beside it describing the world, the observation and
+  the actions. A Q-table may be exported as ONNX too (a lookup graph).
+
+Every file is built in memory first and then written atomically, so a failed export leaves
+nothing half-written.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import re
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import envs
+from agents.base import Learner
+from agents.tabular import QTableAgent
+from envs import atomic
+from envs.errors import InputError
+from envs.evaluation import finite_world
+from envs.render import grid_ansi
+from swingmaze_controller import (
+    FORMAT,
+    ONNX_INPUT,
+    ONNX_METADATA_KEY,
+    ONNX_OUTPUT,
+    POLICY_FILE,
+    VERSION,
+)
+
+FORMATS = ("json", "onnx")
+ONNX_FILE = "policy.onnx"
+CSV_FILE = "qtable.csv"
+OPSET = 17
+
+
+def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt: str | None):
+    """Write the run's policy into `out_dir`; returns the paths written."""
+    tabular = isinstance(learner, QTableAgent)
+    fmt = fmt or ("json" if tabular else "onnx")
+    if fmt not in FORMATS:
+        raise InputError(f"--format {fmt}: expected one of {', '.join(FORMATS)}")
+    if fmt == "json" and not tabular:
+        raise InputError(f"--format json: a {config['algo']} policy is a network; use onnx")
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--export {out_dir}: exists and is not a directory")
+    meta = {
+        "format": FORMAT,
+        "version": VERSION,
+        "kind": "table" if fmt == "json" else "onnx",
+        "algo": config["algo"],
+        "seed": int(config["seed"]),
+        "world": world_description(config, env),
+        "observation": observation_description(env, getattr(learner, "obs_kind", None)),
+        "actions": action_names(env),
+    }
+    files: dict[str, bytes] = {}
+    if fmt == "json":
+        n = env.observation_space.n
+        greedy = np.asarray(learner.policy()(np.arange(n)), dtype=np.int64)
+        meta["q_table"] = learner.Q.tolist()  # floats round-trip exactly through JSON
+        meta["greedy_action"] = greedy.tolist()
+        files[CSV_FILE] = qtable_csv(meta).encode()
+    else:
+        onnx_bytes = onnx_graph(policy_module(learner, env), env, meta)
+        meta["model"] = ONNX_FILE
+        meta["sha256"] = hashlib.sha256(onnx_bytes).hexdigest()
+        meta["onnx"] = {"input": ONNX_INPUT, "output": ONNX_OUTPUT, "opset": OPSET}
+        files[ONNX_FILE] = onnx_bytes
+    files[POLICY_FILE] = dump_json(meta).encode()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, data in files.items():  # policy.json last: it vouches for the others
+        atomic.write_bytes(out_dir / name, data)
+        written.append(out_dir / name)
+    return written
+
+
+def dump_json(meta: dict) -> str:
+    """Indented JSON with each innermost array of numbers on one line (a table row per line)."""
+    text = json.dumps(meta, indent=1)
+    return (
+        re.sub(r"\[\s+([^\[\]{}\"]*?)\s+\]", lambda m: "[" + " ".join(m[1].split()) + "]", text)
+        + "\n"
+    )
+
+
+# --- what the robot needs to know about the world -----------------------------------------------
+def world_family(env: gym.Env) -> str:
+    from envs.compound import CompoundMazeEnv
+    from envs.maze import MazeEnv
+
+    world = env.unwrapped
+    if isinstance(world, CompoundMazeEnv):
+        return "compound"
+    if isinstance(world, MazeEnv):
+        return "maze"
+    return "swing"
+
+
+def world_description(config: dict, env: gym.Env) -> dict:
+    description = {
+        "env": config["env"],
+        "family": world_family(env),
+        "env_kwargs": {
+            k: v
+            for k, v in (config.get("env_kwargs") or {}).items()
+            if k not in envs.TRAINING_ONLY_OPTIONS
+        },
+    }
+    world = finite_world(env)
+    if world is not None:
+        description["layout"] = grid_ansi(world.grid).splitlines()
+        description["states"] = np.asarray(world.model.cells).tolist()
+    return description
+
+
+def observation_description(env: gym.Env, encoding: str | None) -> dict:
+    space = env.observation_space
+    world = env.unwrapped
+    if isinstance(space, gym.spaces.Box):
+        names = ["angle", "angular_velocity", *world.posture_names]
+        return {
+            "type": "box",
+            "shape": [int(space.shape[0])],
+            "quantities": names,
+            "units": ["rad", "rad/s"]
+            + ["0 (seated, lowered) to 1 (extended, raised)"] * (len(names) - 2),
+            "low": space.low.tolist(),
+            "high": space.high.tolist(),
+        }
+    obs = {"type": "discrete", "n": int(space.n)}
+    if finite_world(env) is not None:
+        obs["description"] = "the agent's cell as a state index; world.states[s] is its [row, col]"
+        if encoding is not None:
+            obs["encoding"] = encoding
+        return obs
+    from envs.swing import DISCRETE_STATES, small_oscillation_omega
+
+    quantities = ["angle (rad)", "angular_velocity (rad/s)"]
+    if world.grid is None:
+        obs["labels"] = list(DISCRETE_STATES)
+        obs["discretization"] = {"kind": "signs", "quantities": quantities}
+    else:
+        n_angle, n_velocity = world.grid
+        obs["discretization"] = {
+            "kind": "grid",
+            "quantities": quantities,
+            "angle": {"half_range": world.grid_angle, "bins": n_angle},
+            "angular_velocity": {
+                "half_range": world.grid_angle * small_oscillation_omega(),
+                "bins": n_velocity,
+            },
+        }
+    obs["description"] = "state index; or give the raw [angle, angular_velocity] to discretize"
+    return obs
+
+
+def action_names(env: gym.Env) -> list[str]:
+    from envs.compound import ACTION_NAMES as GRID_ACTIONS
+    from envs.swing import ACTION_NAMES as SWING_ACTIONS
+
+    n = int(env.action_space.n)
+    if world_family(env) == "swing":
+        return list(SWING_ACTIONS[env.unwrapped.mode])
+    return list(GRID_ACTIONS[:n])  # mazes: the first four, the compound maze's single steps
+
+
+def qtable_csv(meta: dict) -> str:
+    buffer = io.StringIO()
+    out = csv.writer(buffer, lineterminator="\n")
+    states = meta["world"].get("states")
+    labels = meta["observation"].get("labels")
+    where = ["row", "col"] if states else (["label"] if labels else [])
+    out.writerow(["state", *where, *(f"Q({a})" for a in meta["actions"]), "greedy"])
+    for s, (row, greedy) in enumerate(zip(meta["q_table"], meta["greedy_action"], strict=True)):
+        place = states[s] if states else ([labels[s]] if labels else [])
+        out.writerow([s, *place, *(repr(v) for v in row), meta["actions"][greedy]])
+    return buffer.getvalue()
+
+
+# --- networks as ONNX ----------------------------------------------------------------------------
+def policy_module(learner: Learner, env: gym.Env):
+    """A torch module from raw observations (float32, [batch, obs_size]) to int64 actions."""
+    if isinstance(learner, QTableAgent):
+        greedy = np.asarray(learner.policy()(np.arange(learner.n_states)), dtype=np.int64)
+        return _Lookup(torch.as_tensor(greedy))
+    torch_policy = getattr(learner, "torch_policy", None)
+    if torch_policy is not None:  # evolved nets build their own
+        return torch_policy()
+    model = getattr(learner, "model", None)
+    if model is None or not hasattr(model, "policy"):
+        raise InputError(f"--export: cannot export a {learner.algo} policy")
+    world = finite_world(env)
+    table = None
+    if world is not None and learner.obs_kind != "onehot":
+        from envs.observations import encode
+
+        states = np.arange(env.observation_space.n)
+        table = torch.as_tensor(encode(world, states, learner.obs_kind))
+    return _SB3Policy(model.policy, table, discrete=world is not None)
+
+
+class _Lookup(torch.nn.Module):
+    """A table's greedy action per state index."""
+
+    def __init__(self, greedy: torch.Tensor):
+        super().__init__()
+        self.register_buffer("greedy", greedy)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.greedy[obs[:, 0].long()]
+
+
+class _SB3Policy(torch.nn.Module):
+    """SB3's deterministic policy after the maze encoding: a lookup of the encoded state (for
+    one-hot, SB3 encodes the index itself)."""
+
+    def __init__(self, policy, table: torch.Tensor | None, discrete: bool):
+        super().__init__()
+        self.policy = policy.eval()
+        self.discrete = discrete
+        self.register_buffer("table", table)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.table is not None:
+            obs = self.table[obs[:, 0].long()]
+        elif self.discrete:
+            obs = obs[:, 0]
+        return self.policy._predict(obs, deterministic=True).reshape(-1).long()
+
+
+def onnx_graph(module, env: gym.Env, meta: dict) -> bytes:
+    """The module traced to ONNX (dynamic batch), checked, with `meta` embedded."""
+    import onnx
+
+    space = env.observation_space
+    obs_size = 1 if isinstance(space, gym.spaces.Discrete) else int(space.shape[0])
+    example = torch.zeros((2, obs_size), dtype=torch.float32)
+    buffer = io.BytesIO()
+    with warnings.catch_warnings(), torch.no_grad():
+        # The TorchScript exporter: the dynamo one needs onnxscript, which we do not ship.
+        warnings.simplefilter("ignore")
+        torch.onnx.export(
+            module.eval(),
+            (example,),
+            buffer,
+            input_names=[ONNX_INPUT],
+            output_names=[ONNX_OUTPUT],
+            dynamic_axes={ONNX_INPUT: {0: "batch"}, ONNX_OUTPUT: {0: "batch"}},
+            opset_version=OPSET,
+            dynamo=False,
+        )
+    graph = onnx.load_from_string(buffer.getvalue())
+    entry = graph.metadata_props.add()
+    entry.key, entry.value = ONNX_METADATA_KEY, json.dumps(meta)
+    onnx.checker.check_model(graph)
+    return graph.SerializeToString()
