@@ -56,7 +56,15 @@ class QTableAgent(Learner):
 
 
 class TabularLearner(QTableAgent):
-    """Episode loop for TD learners. Subclasses implement `step_update`."""
+    """Episode loop for TD learners. Subclasses implement `step_update`.
+
+    `learn` runs the compiled loop of `agents.fast` when it reproduces this one exactly (a bare
+    finite world, q / sarsa / bqsa, greedy or e-greedy exploration): the same Q-table, bit for
+    bit, many times faster. `fast_path = False` forces the Python loop; `used_fast_path` says
+    which loop the last `learn` ran.
+    """
+
+    fast_path = True
 
     default_hyperparams = {
         "alpha": 0.5,
@@ -88,6 +96,14 @@ class TabularLearner(QTableAgent):
         self.explorer.end_episode()
 
     def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
+        from agents import fast
+
+        self.used_fast_path = fast.learn(self, budget, monitor)
+        if not self.used_fast_path:
+            self.learn_python(budget, monitor)
+
+    def learn_python(self, budget: Budget, monitor: TrainingMonitor) -> None:
+        """The episode loop in Python: any world, any exploration rule, any update rule."""
         first = True
         while not budget.exhausted(monitor.episodes, monitor.timesteps):
             s, _ = self.env.reset(seed=self.seed if first else None)

@@ -10,8 +10,9 @@ Writes benchmarks/results/tabular.md (or tabular-quick.md) and PNG plots beside 
 
 Each run is the learner's own preset (hyperparams/<algo>.yml, as `train.py` would resolve it)
 with the configuration's overrides; the greedy policy is scored after every episode, so
-"episodes until optimal" is exact. Scoring uses a vectorised path follower that gives the same
-numbers as the world's evaluator (tests/test_tabular.py checks it) in a fraction of the time.
+"episodes until optimal" is exact. Scoring is the world's own evaluator (`envs.evaluation.
+FiniteEvaluator`: the policy's action table, every start's path followed at once), without
+the mean return.
 """
 
 from __future__ import annotations
@@ -36,60 +37,19 @@ from agents import ALGOS  # noqa: E402
 from agents.base import Budget  # noqa: E402
 from agents.cli import RUN_KEYS, load_preset  # noqa: E402
 from agents.monitor import TrainingMonitor, is_optimal  # noqa: E402
-from envs.evaluation import finite_world, optimal_costs, optimum  # noqa: E402
+from envs.evaluation import FiniteEvaluator, finite_world, optimum  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 
 
 # -- fast scoring of a greedy policy -------------------------------------------------------------
-def greedy_paths(model, actions: np.ndarray, cap: int) -> tuple[np.ndarray, np.ndarray]:
-    """Steps and cost from every state to a goal following `actions[s]`; inf where the path
-    loops or needs more than `cap` steps (the env's step cap, as the evaluator's rollout)."""
-    idx = np.arange(model.n_states)
-    nxt = model.next_state[idx, actions]
-    ends = model.terminated[idx, actions]
-    cost = model.cost[idx, actions]
-    steps = np.where(ends, 1.0, np.inf)
-    total = np.where(ends, cost, np.inf)
-    # A deterministic policy is a functional graph: relaxing along it converges after as many
-    # sweeps as the longest path to a goal; looping states stay inf.
-    for _ in range(cap):
-        new_steps = np.where(ends, 1.0, 1.0 + steps[nxt])
-        if np.array_equal(new_steps, steps):
-            break
-        steps, total = new_steps, np.where(ends, cost, cost + total[nxt])
-    steps[model.is_goal], total[model.is_goal] = 0.0, 0.0
-    far = steps > cap
-    steps[far], total[far] = np.inf, np.inf
-    return steps, total
-
-
-class FastEvaluator:
-    """The world's maze metrics (success_rate, optimality_ratio, cost_ratio where the world
-    reports costs) from `greedy_paths`, with the optimum computed once."""
+class FastEvaluator(FiniteEvaluator):
+    """The world's evaluator (`envs.evaluation.FiniteEvaluator`, the one train.py uses) without
+    `mean_return`, which this benchmark does not need: with many starts (the compound maze)
+    paths that never arrive are then not followed to the step cap."""
 
     def __init__(self, env):
-        self.world = finite_world(env)
-        self.model = self.world.model
-        opt = optimum(self.world)
-        self.starts = self.model.starts
-        self.opt_steps = np.array(opt["optimal_steps"], dtype=np.float64)
-        self.opt_cost = optimal_costs(self.model)[self.starts]
-        self.reports_cost = "optimal_cost" in opt
-        self.obs = getattr(self.world, "observation_of", None)
-
-    def __call__(self, policy) -> dict:
-        states = np.arange(self.model.n_states)
-        actions = np.asarray(policy(self.obs(states) if self.obs else states)).astype(np.int64)
-        steps, cost = greedy_paths(self.model, actions, self.world.max_episode_steps)
-        steps, cost = steps[self.starts], cost[self.starts]
-        reached = np.isfinite(steps)
-        ratio = np.where(reached, self.opt_steps / np.maximum(steps, 1.0), 0.0)
-        metrics = {"success_rate": float(reached.mean()), "optimality_ratio": float(ratio.mean())}
-        if self.reports_cost:
-            cost_ratio = np.where(reached, self.opt_cost / np.maximum(cost, 1e-12), 0.0)
-            metrics["cost_ratio"] = float(cost_ratio.mean())
-        return metrics
+        super().__init__(env, returns=False)
 
 
 class _NullLogger:

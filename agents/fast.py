@@ -1,0 +1,345 @@
+"""Compiled episode loops (numba) for the TD learners on finite worlds, bit for bit the same
+Q-tables as the Python loop of `agents.tabular`.
+
+`TabularLearner.learn` hands its run here when `supported` says the world and the learner are
+ones the kernel reproduces exactly:
+
+- the world is a bare `GridWorld` (`envs.make` gives one; no Gymnasium wrapper, whose step
+  could change the dynamics) with GridWorld's own `reset` and `step`: its transitions are the
+  `FiniteModel` arrays, its starts the model's starts, or the exploring starts with
+  `random_start=True`, and its step cap `max_episode_steps`;
+- the learner is `q` (also `immune` with a non-hypermutation rule), `sarsa` or `bqsa` (either
+  backward base) with their own update rules;
+- the exploration rule is `greedy` or `egreedy` (any epsilon schedule).
+
+Anything else (Boltzmann, SA, hypermutation, a replaced explorer, wrapped envs, subclasses
+that override a hook) runs the Python loop. numba missing: the Python loop too.
+
+Why the tables are identical: numba's `np.random.Generator` calls the same bit generator
+through its C interface and implements `random()` and `integers(0, n)` with numpy's own
+algorithms (Lemire's bounded integers, `integers(0, 1)` drawing nothing), so a kernel that
+makes the Python loop's calls in the Python loop's order leaves the generator in the same
+state with the same draws (tests/test_fast.py checks the streams and the Q-tables). The
+learner's generator makes the exploration draws; the world's `np_random` makes the reset
+draws (`starts[integers(0, n)]`, which is what `Generator.choice(starts)` draws), in place, so
+both generators end where the Python loop would leave them. The arithmetic is the same IEEE
+operations in the same order (no fastmath, so no fused multiply-adds).
+
+Episodes run in batches inside one kernel call: a batch ends at the first episode after which
+the `TrainingMonitor` would evaluate (every `eval_every` steps) or the budget would be spent
+(or after `BATCH_EPISODES` episodes or `BATCH_STEPS` steps), so evaluations see the same
+Q-table as in the Python loop. Monitors that override
+`on_episode`, `at_step` or `record_episode` get one episode per call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency; the Python loop still works
+    numba = None
+
+# algorithms and exploration rules, as the kernel knows them
+Q_LEARNING, SARSA, BQSA = 0, 1, 2
+GREEDY, EGREEDY = 0, 1
+BATCH_EPISODES = 4096  # most episodes per kernel call (the size of its output arrays)
+# A call ends with the episode that reaches this many steps: Ctrl-C (which Python sees only
+# between calls) then stops training within a fraction of a second, as in the Python loop.
+BATCH_STEPS = 1 << 20
+
+
+def _njit(func):
+    return numba.njit(cache=True)(func) if numba is not None else func
+
+
+@_njit
+def _act(q, s, explore, eps, rng):
+    """The exploration rule's `select` on Q(s, .): `EpsilonGreedy` / `argmax_random_tie`."""
+    n = q.shape[1]
+    if explore == EGREEDY and rng.random() < eps:
+        return rng.integers(0, n)
+    best = q[s, 0]
+    for a in range(1, n):
+        if q[s, a] > best:
+            best = q[s, a]
+    count = 0
+    first = 0
+    for a in range(n - 1, -1, -1):
+        if q[s, a] == best:
+            count += 1
+            first = a
+    if count == 1:
+        return first
+    k = rng.integers(0, count)
+    for a in range(n):
+        if q[s, a] == best:
+            if k == 0:
+                return a
+            k -= 1
+    return first  # not reached
+
+
+@_njit
+def _row_max(q, s):
+    best = q[s, 0]
+    for a in range(1, q.shape[1]):
+        if q[s, a] > best:
+            best = q[s, a]
+    return best
+
+
+@_njit
+def run_episodes(
+    q,
+    next_state,
+    reward,
+    terminated,
+    starts,
+    epsilons,
+    fparams,
+    iparams,
+    rng,
+    env_rng,
+    returns,
+    lengths,
+    out,
+):
+    """Whole episodes of `TabularLearner.learn`, updating `q` in place.
+
+    fparams: alpha, gamma, alpha_b, gamma_b. iparams: algo, explore, backward base is Q (0/1),
+    step cap, most episodes, most steps (the batch ends with the episode that reaches it),
+    first state (-1: draw it), index of the first episode's epsilon. Writes each episode's
+    return and length, and out = (episodes, steps, last state, last action, last length).
+    """
+    algo, explore, forward_q, cap = iparams[0], iparams[1], iparams[2], iparams[3]
+    max_episodes, max_total, s0, ep0 = iparams[4], iparams[5], iparams[6], iparams[7]
+    alpha, gamma, alpha_b, gamma_b = fparams[0], fparams[1], fparams[2], fparams[3]
+    q_rule = algo == Q_LEARNING or (algo == BQSA and forward_q == 1)
+    size = 64 if algo == BQSA else 1
+    mem_s = np.empty(size, np.int64)
+    mem_a = np.empty(size, np.int64)
+    mem_r = np.empty(size, np.float64)
+    mem_n = np.empty(size, np.int64)
+    mem_t = np.empty(size, np.bool_)
+    total, k, s, last_a, length = 0, 0, 0, 0, 0
+    while k < max_episodes and total < max_total:
+        if k == 0 and s0 >= 0:
+            s = s0
+        else:  # GridWorld.reset: starts[integers(n)], or choice(explore_starts)
+            s = starts[env_rng.integers(0, starts.shape[0])]
+        eps = epsilons[ep0 + k] if explore == EGREEDY else 0.0
+        a = _act(q, s, explore, eps, rng)
+        ep_return = 0.0
+        length = 0
+        while True:
+            s_next = next_state[s, a]
+            r = reward[s, a]
+            term = terminated[s, a]
+            length += 1
+            if algo == BQSA:  # eq. 2: record the quadruple in M
+                if length > mem_s.shape[0]:
+                    grow = 2 * mem_s.shape[0]
+                    mem_s2 = np.empty(grow, np.int64)
+                    mem_a2 = np.empty(grow, np.int64)
+                    mem_r2 = np.empty(grow, np.float64)
+                    mem_n2 = np.empty(grow, np.int64)
+                    mem_t2 = np.empty(grow, np.bool_)
+                    mem_s2[: length - 1] = mem_s[: length - 1]
+                    mem_a2[: length - 1] = mem_a[: length - 1]
+                    mem_r2[: length - 1] = mem_r[: length - 1]
+                    mem_n2[: length - 1] = mem_n[: length - 1]
+                    mem_t2[: length - 1] = mem_t[: length - 1]
+                    mem_s, mem_a, mem_r, mem_n, mem_t = mem_s2, mem_a2, mem_r2, mem_n2, mem_t2
+                j = length - 1
+                mem_s[j], mem_a[j], mem_r[j], mem_n[j], mem_t[j] = s, a, r, s_next, term
+            if q_rule:  # QLearning.step_update
+                target = r if term else r + gamma * _row_max(q, s_next)
+                q[s, a] += alpha * (target - q[s, a])
+                a_next = _act(q, s_next, explore, eps, rng)
+            else:  # SARSA.step_update
+                a_next = _act(q, s_next, explore, eps, rng)
+                target = r if term else r + gamma * q[s_next, a_next]
+                q[s, a] += alpha * (target - q[s, a])
+            last_a = a
+            a = a_next
+            s = s_next
+            ep_return += r
+            if term or length >= cap:
+                break
+        if algo == BQSA:  # eq. 3: Q-learning over M in reverse
+            for j in range(length - 1, -1, -1):
+                sj, aj, rj = mem_s[j], mem_a[j], mem_r[j]
+                target = rj if mem_t[j] else rj + gamma_b * _row_max(q, mem_n[j])
+                q[sj, aj] += alpha_b * (target - q[sj, aj])
+        returns[k] = ep_return
+        lengths[k] = length
+        total += length
+        k += 1
+    out[0], out[1], out[2], out[3], out[4] = k, total, s, last_a, length
+
+
+# -- dispatch --------------------------------------------------------------------------------
+def _kinds(learner) -> tuple[int, int] | None:
+    """(algorithm, backward base is Q) of a learner the kernel reproduces, else None."""
+    from agents import tabular
+
+    cls = type(learner)
+    if cls.act is not tabular.TabularLearner.act:
+        return None
+    step, end = cls.step_update, cls.end_episode
+    plain_end = tabular.TabularLearner.end_episode
+    if step is tabular.QLearning.step_update and end is plain_end:
+        return Q_LEARNING, 0
+    if step is tabular.SARSA.step_update and end is plain_end:
+        return SARSA, 0
+    if step is tabular.BQSA.step_update and end is tabular.BQSA.end_episode:
+        if learner.forward is tabular.QLearning.step_update:
+            return BQSA, 1
+        if learner.forward is tabular.SARSA.step_update:
+            return BQSA, 0
+    return None
+
+
+def _explore_kind(explorer) -> int | None:
+    from agents.exploration import EpsilonGreedy, Explorer, Greedy
+
+    if type(explorer) in (Greedy, Explorer):
+        return GREEDY
+    if type(explorer) is EpsilonGreedy:
+        return EGREEDY
+    return None
+
+
+def _world(env):
+    from envs.maze import GridWorld
+
+    if not isinstance(env, GridWorld) or env.unwrapped is not env:
+        return None
+    cls = type(env)
+    if cls.step is not GridWorld.step or cls.reset is not GridWorld.reset:
+        return None
+    return env
+
+
+def supported(learner) -> bool:
+    """Whether `learn` would run `learner` in the compiled loop."""
+    if numba is None or not getattr(learner, "fast_path", True):
+        return False
+    if _kinds(learner) is None or _explore_kind(learner.explorer) is None:
+        return False
+    if _world(learner.env) is None or not isinstance(learner.rng, np.random.Generator):
+        return False
+    q = learner.Q
+    return isinstance(q, np.ndarray) and q.dtype == np.float64 and q.flags.c_contiguous
+
+
+def _batchable(monitor) -> bool:
+    from agents.monitor import TrainingMonitor
+
+    cls = type(monitor)
+    return isinstance(monitor, TrainingMonitor) and all(
+        getattr(cls, name) is getattr(TrainingMonitor, name)
+        for name in ("on_episode", "record_episode", "at_step")
+    )
+
+
+def _remaining(budget, episodes: int, timesteps: int) -> tuple[int, int]:
+    big = np.iinfo(np.int64).max // 4
+    eps = big if budget.episodes is None else budget.episodes - episodes
+    steps = big if budget.timesteps is None else budget.timesteps - timesteps
+    return eps, steps
+
+
+class _Epsilons:
+    """epsilon(episode) for episodes 0..n-1, extended by doubling: one schedule call per
+    episode, as the Python loop makes (the schedule's own code, so the same floats)."""
+
+    def __init__(self, explorer, explore: int):
+        self.schedule = explorer.epsilon if explore == EGREEDY else (lambda episode: 0.0)
+        self.values = np.zeros(0)
+
+    def upto(self, n: int) -> np.ndarray:
+        if n > len(self.values):
+            size = max(n, 2 * len(self.values), 64)
+            self.values = np.array([float(self.schedule(e)) for e in range(size)])
+        return self.values
+
+
+def learn(learner, budget, monitor) -> bool:
+    """Run `TabularLearner.learn` in the compiled loop; False (having done nothing) when
+    `supported` says no."""
+    if not supported(learner):
+        return False
+    algo, forward_q = _kinds(learner)
+    explorer = learner.explorer
+    explore = _explore_kind(explorer)
+    world = _world(learner.env)
+    model = world.model
+    next_state = np.ascontiguousarray(model.next_state, dtype=np.int64)
+    reward = np.ascontiguousarray(model.reward, dtype=np.float64)
+    terminated = np.ascontiguousarray(model.terminated, dtype=np.bool_)
+    starts = np.ascontiguousarray(
+        world.explore_starts if world.random_start else model.starts, dtype=np.int64
+    )
+    alpha_b = float(getattr(learner, "alpha_b", 0.0))
+    gamma_b = float(getattr(learner, "gamma_b", 0.0))
+    fparams = np.array([learner.alpha, learner.gamma, alpha_b, gamma_b], dtype=np.float64)
+    returns = np.zeros(BATCH_EPISODES)
+    lengths = np.zeros(BATCH_EPISODES, dtype=np.int64)
+    out = np.zeros(5, dtype=np.int64)
+    epsilons = _Epsilons(explorer, explore)
+    batchable = _batchable(monitor)
+    s0 = -1
+    if not budget.exhausted(monitor.episodes, monitor.timesteps):
+        s0, _ = world.reset(seed=learner.seed)  # the first reset, in Python, seeds the world
+    while not budget.exhausted(monitor.episodes, monitor.timesteps):
+        max_eps, max_steps = _remaining(budget, monitor.episodes, monitor.timesteps)
+        if batchable:
+            eps2, steps2 = _remaining(monitor.budget, monitor.episodes, monitor.timesteps)
+            max_eps, max_steps = min(max_eps, eps2), min(max_steps, steps2)
+            if monitor.last_eval_step is None:
+                max_steps = 1
+            else:
+                due = monitor.last_eval_step + monitor.eval_every - monitor.timesteps
+                max_steps = min(max_steps, max(due, 1))
+        else:
+            max_eps = 1
+        max_steps = int(max(1, min(max_steps, BATCH_STEPS)))
+        max_eps = int(max(1, min(max_eps, max_steps, BATCH_EPISODES)))
+        ep0 = explorer.episode
+        table = epsilons.upto(ep0 + max_eps)
+        iparams = np.array(
+            [algo, explore, forward_q, world.max_episode_steps, max_eps, max_steps, s0, ep0],
+            dtype=np.int64,
+        )
+        run_episodes(
+            learner.Q,
+            next_state,
+            reward,
+            terminated,
+            starts,
+            table,
+            fparams,
+            iparams,
+            learner.rng,
+            world.np_random,
+            returns,
+            lengths,
+            out,
+        )
+        s0 = -1
+        n, steps, last_s, last_a, last_len = (int(x) for x in out)
+        world.s, world.lastaction, world.elapsed = last_s, last_a, last_len
+        if algo == BQSA:
+            learner.backward_updates += steps
+        keep_going = True
+        for k in range(n):
+            explorer.end_episode()
+            keep_going = monitor.on_episode(float(returns[k]), int(lengths[k]))
+            if not keep_going:
+                break
+        if not keep_going:
+            break
+    return True

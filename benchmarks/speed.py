@@ -1,0 +1,556 @@
+"""Speed, as ratios measured in one process (robust to the load of a shared machine): our maze's
+`env.step` against Gymnasium's FrozenLake, tabular training throughput (the compiled path of
+`agents/fast.py`) against a plain Python Q-learning loop that learns the same Q-table, SB3 DQN
+and PPO through our adapters against SB3 on FrozenLake, and the swing's real-time factor.
+
+    .venv/bin/python benchmarks/speed.py            # full (about 2 minutes)
+    .venv/bin/python benchmarks/speed.py --quick    # small budgets (under 30 s)
+
+Writes benchmarks/results/speed.md (speed-quick.md with --quick).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import importlib.util
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import envs  # noqa: E402
+from agents import ALGOS  # noqa: E402
+from agents.base import Budget  # noqa: E402
+from agents.monitor import TrainingMonitor  # noqa: E402
+from envs.atomic import write_text  # noqa: E402
+from envs.evaluation import world_evaluator  # noqa: E402
+
+RESULTS = ROOT / "benchmarks" / "results"
+MAZE = "random-10x10"
+# FrozenLake's 8x8 board with every hole frozen, and the same board as our maze: one world,
+# so a walk takes the same steps in both (FrozenLake's actions are W, S, E, N; ours N, E, S, W).
+OPEN8 = ["SFFFFFFF"] + ["FFFFFFFF"] * 6 + ["FFFFFFFG"]
+OPEN8_CSV = "S.......\n" + "........\n" * 6 + ".......G\n"
+TO_FROZENLAKE = [3, 2, 1, 0]  # our action -> FrozenLake's action in the same direction
+
+
+@dataclass
+class Plan:
+    env_steps: int  # steps per env-step sample
+    rounds: int  # samples per row, round robin
+    episodes: int  # tabular training episodes
+    sb3_steps: int
+    sb3_rounds: int
+    swing_seconds: float
+    cold_compile: bool
+
+
+FULL = Plan(100_000, 5, 3000, 5000, 3, 60.0, True)
+QUICK = Plan(20_000, 3, 400, 1000, 1, 20.0, False)
+
+
+def quiet_logger():
+    from stable_baselines3.common.logger import Logger
+
+    return Logger(None, [])
+
+
+class NullMonitor(TrainingMonitor):
+    """The training monitor without files or scoring: evaluation off but for its bookkeeping
+    (as benchmarks/tabular.py's BenchMonitor); `score=True` runs the world's evaluator at every
+    evaluation as train.py does, without checkpoints."""
+
+    def __init__(self, learner, budget: Budget, eval_every: int = 10**12, score=None):
+        super().__init__(
+            Path("."),
+            learner,
+            score or (lambda policy: {}),
+            budget,
+            eval_every,
+            logger=quiet_logger(),
+        )
+        self.score = score
+
+    def evaluate(self) -> dict:
+        self.last_eval_step = self.timesteps
+        self.last_metrics = self.score(self.learner.policy()) if self.score else {}
+        return self.last_metrics
+
+
+# -- machine ---------------------------------------------------------------------------------
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def loadavg() -> str:
+    try:
+        return Path("/proc/loadavg").read_text().strip()
+    except OSError:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def machine() -> list[str]:
+    packages = ["numpy", "gymnasium", "stable-baselines3", "torch", "numba", "pymunk"]
+    versions = []
+    for name in packages:
+        try:
+            versions.append(f"{name} {importlib.metadata.version(name)}")
+        except importlib.metadata.PackageNotFoundError:
+            versions.append(f"{name} (not installed)")
+    return [
+        f"- CPU: {cpu_model()}, {os.cpu_count()} logical cores "
+        f"(this process may use {len(os.sched_getaffinity(0))})",
+        f"- {platform.system()} {platform.release()}, Python {platform.python_version()}",
+        f"- {', '.join(versions)}",
+    ]
+
+
+# -- 1. env.step -------------------------------------------------------------------------------
+def time_steps(env, actions: list[int]) -> float:
+    """Seconds per step of a fixed walk (resetting where an episode ends, reset time included)."""
+    env.reset(seed=0)
+    step, reset = env.step, env.reset
+    started = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = step(a)
+        if terminated or truncated:
+            reset()
+    return (time.perf_counter() - started) / len(actions)
+
+
+def env_step_section(plan: Plan, open8: Path) -> tuple[list[str], float]:
+    walk = np.random.default_rng(0).integers(0, 4, plan.env_steps).tolist()
+    walk_fl = [TO_FROZENLAKE[a] for a in walk]
+    cap = 4 * 64
+    pairs = [
+        (
+            "unwrapped, the same 8x8 open world and walk",
+            lambda: envs.make(f"maze:{open8}", max_episode_steps=10**9),
+            lambda: gym.make("FrozenLake-v1", desc=OPEN8, is_slippery=False).unwrapped,
+        ),
+        (
+            f"`gym.make`, the same stack (TimeLimit {cap}, OrderEnforcing, PassiveEnvChecker)",
+            lambda: gym.make("Maze-v0", maze=str(open8), max_episode_steps=cap),
+            lambda: gym.make("FrozenLake-v1", desc=OPEN8, is_slippery=False, max_episode_steps=cap),
+        ),
+        (
+            f"the usual way: `envs.make('maze:{MAZE}')` / `gym.make('FrozenLake-v1', "
+            "map_name='8x8', is_slippery=False)`",
+            lambda: envs.make(f"maze:{MAZE}"),
+            lambda: gym.make("FrozenLake-v1", map_name="8x8", is_slippery=False),
+        ),
+    ]
+    built = [(label, ours(), theirs()) for label, ours, theirs in pairs]
+    samples = {label: ([], []) for label, _, _ in built}
+    for _ in range(plan.rounds):  # round robin: every row sees the same spells of load
+        for label, ours, theirs in built:
+            samples[label][0].append(time_steps(ours, walk))
+            samples[label][1].append(time_steps(theirs, walk_fl))
+    lines = [
+        "| comparison | ours µs/step | FrozenLake µs/step | ratio ours / FrozenLake |",
+        "|---|---|---|---|",
+    ]
+    ratios = []
+    for label, _, _ in built:
+        ours, theirs = (statistics.median(x) for x in samples[label])
+        ratios.append(ours / theirs)
+        lines.append(f"| {label} | {1e6 * ours:.2f} | {1e6 * theirs:.2f} | {ours / theirs:.2f} |")
+    text = [
+        "## 1. `env.step`: Maze-v0 against FrozenLake-v1 (is_slippery=False)",
+        f"Median over {plan.rounds} rounds of {plan.env_steps} random steps (resets included "
+        "where an episode ends); target ratio <= 1.0. The first two rows run one world, FrozenLake "
+        "with every hole frozen beside an 8x8 all-free maze, on the identical walk; the last row "
+        "is each env as one makes it (FrozenLake's holes end episodes, so it resets more).",
+        "\n".join(lines),
+    ]
+    return text, max(ratios[:2])
+
+
+# -- 2. tabular training throughput ------------------------------------------------------------
+def plain_q_learning(env, episodes: int, seed: int, alpha=0.5, gamma=0.99, epsilon=0.1):
+    """Q-learning as one writes it over the Gymnasium API with numpy. It draws from its
+    Generator in our learner's order (the next action is chosen after each update, also after
+    an episode's last step; ties broken at random), so it learns the very same Q-table."""
+    n_actions = int(env.action_space.n)
+    q = np.zeros((int(env.observation_space.n), n_actions))
+    rng = np.random.default_rng(seed)
+
+    def act(s):
+        if rng.random() < epsilon:
+            return int(rng.integers(n_actions))
+        best = np.flatnonzero(q[s] == q[s].max())
+        return int(best[0]) if len(best) == 1 else int(best[rng.integers(len(best))])
+
+    steps = 0
+    for episode in range(episodes):
+        s, _ = env.reset(seed=seed if episode == 0 else None)
+        a, done = act(s), False
+        while not done:
+            s_next, r, terminated, truncated, _ = env.step(a)
+            target = r if terminated else r + gamma * q[s_next].max()
+            q[s, a] += alpha * (target - q[s, a])
+            a = act(s_next)
+            s, done = s_next, terminated or truncated
+            steps += 1
+    return q, steps
+
+
+def time_plain(make_env, episodes: int):
+    env = make_env()
+    started = time.perf_counter()
+    q, steps = plain_q_learning(env, episodes, 0)
+    return q, steps, time.perf_counter() - started
+
+
+def train_ours(algo: str, episodes: int, fast_path: bool, hp=None, eval_every=None, seed=0):
+    env = envs.make(f"maze:{MAZE}")
+    learner = ALGOS[algo](env, hp or {}, seed)
+    learner.fast_path = fast_path
+    budget = Budget(episodes=episodes)
+    if eval_every is None:
+        monitor = NullMonitor(learner, budget)
+    else:
+        score = world_evaluator(envs.make_for_evaluation(f"maze:{MAZE}"))
+        monitor = NullMonitor(learner, budget, eval_every, score)
+    started = time.perf_counter()
+    learner.learn(budget, monitor)
+    seconds = time.perf_counter() - started
+    assert learner.used_fast_path == fast_path
+    return learner.Q, monitor.timesteps, seconds
+
+
+def best_of(n: int, run):
+    """The run with the least time of n (the least disturbed by other jobs)."""
+    results = [run() for _ in range(n)]
+    return min(results, key=lambda r: r[-1]), results
+
+
+def tabular_section(plan: Plan) -> tuple[list[str], float, bool]:
+    episodes = plan.episodes
+    train_ours("q", 2, True)  # compile or load the kernel before timing
+    rounds = max(1, plan.rounds - 2)
+    rows, same = [], True
+
+    (q_plain, steps, t_plain), _ = best_of(
+        rounds, lambda: time_plain(lambda: gym.make("Maze-v0", maze=MAZE), episodes)
+    )
+    (q_plain_u, _, t_plain_u), _ = best_of(
+        rounds, lambda: time_plain(lambda: envs.make(f"maze:{MAZE}"), episodes)
+    )
+    (q_py, steps_py, t_py), _ = best_of(rounds, lambda: train_ours("q", episodes, False))
+    (q_fast, steps_fast, t_fast), _ = best_of(5 * rounds, lambda: train_ours("q", episodes, True))
+    same = (
+        np.array_equal(q_plain, q_fast)
+        and np.array_equal(q_plain_u, q_fast)
+        and np.array_equal(q_py, q_fast)
+        and steps == steps_py == steps_fast
+    )
+    rate = steps / t_plain
+    rows.append(("plain Python loop over `gym.make('Maze-v0')`", steps, t_plain, 1.0))
+    rows.append(
+        (
+            "plain Python loop over the bare world (`envs.make`)",
+            steps,
+            t_plain_u,
+            t_plain / t_plain_u,
+        )
+    )
+    rows.append(("our `q`, Python loop (`fast_path = False`)", steps, t_py, t_plain / t_py))
+    rows.append(("our `q`, compiled loop (`agents/fast.py`)", steps, t_fast, t_plain / t_fast))
+    (q_e, steps_e, t_e), _ = best_of(rounds, lambda: train_ours("q", episodes, True, None, 500))
+    (q_e_py, _, t_e_py), _ = best_of(rounds, lambda: train_ours("q", episodes, False, None, 500))
+    same = same and np.array_equal(q_e, q_fast) and np.array_equal(q_e_py, q_fast)
+    rows.append(
+        (
+            "our `q`, compiled, scored every 500 steps (the preset) by the world's evaluator",
+            steps_e,
+            t_e,
+            (steps_e / t_e) / rate,
+        )
+    )
+    rows.append(
+        ("our `q`, Python loop, scored every 500 steps", steps_e, t_e_py, (steps_e / t_e_py) / rate)
+    )
+    table = [
+        "| learner | env steps | seconds | steps/s | x plain loop |",
+        "|---|---|---|---|---|",
+    ]
+    for label, n, seconds, ratio in rows:
+        table.append(f"| {label} | {n} | {seconds:.3f} | {n / seconds:,.0f} | {ratio:.1f} |")
+    others = [
+        "| learner | Q-table identical | Python loop steps/s | compiled steps/s | speed-up |",
+        "|---|---|---|---|---|",
+    ]
+    for algo, hp in (("sarsa", {}), ("bqsa", {}), ("bqsa", {"backward_base": "q"})):
+        python_loop = lambda algo=algo, hp=hp: train_ours(algo, episodes, False, hp)  # noqa: E731
+        compiled = lambda algo=algo, hp=hp: train_ours(algo, episodes, True, hp)  # noqa: E731
+        (qa, na, ta), _ = best_of(rounds, python_loop)
+        (qb, nb, tb), _ = best_of(3 * rounds, compiled)
+        name = algo + (f" ({', '.join(f'{k}={v}' for k, v in hp.items())})" if hp else "")
+        identical = np.array_equal(qa, qb) and na == nb
+        same = same and identical
+        others.append(
+            f"| {name} | {'yes' if identical else 'NO'} | {na / ta:,.0f} | "
+            f"{nb / tb:,.0f} | {ta / tb:.1f} |"
+        )
+    text = [
+        "## 2. Tabular training throughput (environment steps per second)",
+        f"Q-learning (alpha 0.5, gamma 0.99, e-greedy 0.1, seed 0) for {episodes} episodes on "
+        f"`maze:{MAZE}`, best of {rounds} runs (compiled: best of {5 * rounds}). Our learners "
+        "train through `learn()` with a monitor whose evaluation is off; the plain loop is "
+        "`plain_q_learning` in this file, numpy only, drawing as our learner draws. "
+        f"**Every row learns the same Q-table, bit for bit: {'yes' if same else 'NO'}** "
+        "(`np.array_equal`). Target: compiled >= 10x the plain loop over `gym.make`.",
+        "\n".join(table),
+        "The other TD learners, compiled against their own Python loop (same world and budget):",
+        "\n".join(others),
+    ]
+    return text, t_plain / t_fast, same
+
+
+def compile_times(cold: bool) -> list[str]:
+    """numba's import, and the first `learn` (JIT compile into a fresh cache, or a load from
+    it) less a second one, each in a fresh interpreter."""
+    code = (
+        "import sys, time\n"
+        f"sys.path.insert(0, {str(ROOT)!r})\n"
+        "t0 = time.perf_counter(); import numba; t_import = time.perf_counter() - t0\n"
+        "import envs\n"
+        "from agents import ALGOS\n"
+        "from agents.base import Budget\n"
+        "from stable_baselines3.common.logger import Logger\n"
+        "from agents.monitor import TrainingMonitor\n"
+        "def run(algo):\n"
+        "    env = envs.make('maze:regular-5x5')\n"
+        "    learner = ALGOS[algo](env, {}, 0)\n"
+        "    budget = Budget(episodes=1)\n"
+        "    m = TrainingMonitor('.', learner, lambda p: {}, budget, 10**12,\n"
+        "                        logger=Logger(None, []))\n"
+        "    m.evaluate = lambda: {}\n"
+        "    t = time.perf_counter(); learner.learn(budget, m); assert learner.used_fast_path\n"
+        "    return time.perf_counter() - t\n"
+        "first = run('q'); second = run('sarsa')\n"
+        "print(t_import, first - second)\n"
+    )
+    rows = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        kinds = ["cold: JIT compile into an empty cache", "warm: load from the cache"]
+        for kind in kinds if cold else kinds[1:]:
+            if not cold:
+                env = dict(os.environ)  # the project's own cache (agents/__pycache__)
+            out = subprocess.run(
+                [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+            ).stdout.split()
+            rows.append(f"| {kind} | {float(out[0]):.2f} | {float(out[1]):.2f} |")
+    return [
+        "### JIT compile time",
+        "The kernels are compiled with `cache=True`: the first run on a machine compiles them "
+        "into `agents/__pycache__` (or `NUMBA_CACHE_DIR`), later runs load them. Seconds, each "
+        "in a fresh interpreter: importing numba, and the first `learn()` less a second one.",
+        "\n".join(
+            ["| first learn() | import numba (s) | compile or load (s) |", "|---|---|---|"] + rows
+        ),
+    ]
+
+
+# -- 4. DQN and PPO ------------------------------------------------------------------------------
+def sb3_run(which: str, algo: str, steps: int, open8: Path) -> tuple[float, float]:
+    """(wall s, CPU s) of learn() for `steps` steps, SB3 defaults, one torch thread.
+
+    Our adapter stops SB3 when the monitor says the budget is spent, at that step, before the
+    training SB3 would still run after it (PPO: the update on the last rollout), so ours gets
+    one step more than SB3: both then do the same updates."""
+    import torch
+    from stable_baselines3 import DQN, PPO
+
+    torch.set_num_threads(1)
+    if which == "ours":
+        env = envs.make(f"maze:{open8}")
+        learner = ALGOS[algo](env, {"torch_threads": 1}, 0)
+        budget = Budget(timesteps=steps + 1)
+        monitor = NullMonitor(learner, budget)
+        run = lambda: learner.learn(budget, monitor)  # noqa: E731
+    else:
+        env = gym.make("FrozenLake-v1", desc=OPEN8, is_slippery=False)
+        if which == "sb3-onehot-box":
+            env = OneHot(env)
+        model = {"dqn": DQN, "ppo": PPO}[algo]("MlpPolicy", env, seed=0, verbose=0, device="cpu")
+        model.set_logger(quiet_logger())
+        run = lambda: model.learn(total_timesteps=steps)  # noqa: E731
+    wall, cpu = time.perf_counter(), time.process_time()
+    run()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+class OneHot(gym.ObservationWrapper):
+    """FrozenLake's state index as a one-hot float vector (Box)."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.n = int(env.observation_space.n)
+        self.observation_space = gym.spaces.Box(0.0, 1.0, (self.n,), dtype=np.float32)
+
+    def observation(self, observation):
+        out = np.zeros(self.n, dtype=np.float32)
+        out[int(observation)] = 1.0
+        return out
+
+
+def sb3_section(plan: Plan, open8: Path) -> tuple[list[str], float]:
+    n_steps = 2048  # PPO's rollout: whole rollouts, so that SB3 and ours update alike
+    budgets = {"dqn": plan.sb3_steps, "ppo": max(1, round(plan.sb3_steps / n_steps)) * n_steps}
+    kinds = ["ours", "sb3", "sb3-onehot-box"]
+    samples = {(algo, kind): [] for algo in ("dqn", "ppo") for kind in kinds}
+    for round_ in range(plan.sb3_rounds):
+        for algo in ("dqn", "ppo"):
+            for kind in kinds if round_ == 0 else kinds[:2]:  # the Box variant once
+                samples[algo, kind].append(sb3_run(kind, algo, budgets[algo], open8))
+    lines = [
+        "| algo | steps | ours: steps/s (wall, CPU) | SB3 on FrozenLake, Discrete (wall, CPU) | "
+        "ratio ours / SB3 (wall, CPU) | SB3 on FrozenLake + one-hot Box wrapper (wall) |",
+        "|---|---|---|---|---|---|",
+    ]
+    worst = np.inf
+    for algo in ("dqn", "ppo"):
+        steps = budgets[algo]
+        best = {k: min(samples[algo, k]) for k in kinds}  # least disturbed run
+        cpu = {k: min(s[1] for s in samples[algo, k]) for k in kinds}
+        ours, sb3, box = (steps / best[k][0] for k in kinds)
+        ours_c, sb3_c = steps / cpu["ours"], steps / cpu["sb3"]
+        worst = min(worst, ours_c / sb3_c)
+        lines.append(
+            f"| {algo.upper()} | {steps} | {ours:,.0f}, {ours_c:,.0f} | {sb3:,.0f}, {sb3_c:,.0f} | "
+            f"{ours / sb3:.3f}, {ours_c / sb3_c:.3f} | {box:,.0f} |"
+        )
+    text = [
+        "## 4. DQN and PPO: our adapters against plain SB3 (target: our wrappers cost <= 5%)",
+        "`learn()` for the steps shown (PPO: whole rollouts of 2048), SB3's default "
+        f"hyperparameters on both sides, one torch thread, CPU, best of {plan.sb3_rounds}. "
+        "Ours: `DQNLearner` / `PPOLearner` "
+        "(`agents/sb3.py`: Monitor, observation encoding `onehot`, the monitor callback at every "
+        "step, evaluation off) on an 8x8 all-free maze (64 states). SB3: the same model class "
+        "on FrozenLake-v1 with the same 8x8 board, holes frozen, is_slippery=False, its "
+        "Discrete state one-hot encoded by SB3 as ours is (the ratio's baseline); the last "
+        "column (one run) feeds SB3 an explicit one-hot Box observation. The ratio by CPU time "
+        "is the one other jobs on the machine disturb least.",
+        "\n".join(lines),
+    ]
+    return text, worst
+
+
+# -- 5. the swing ----------------------------------------------------------------------------------
+def swing_section(plan: Plan) -> tuple[list[str], float]:
+    spec = importlib.util.spec_from_file_location(
+        "swing_speed", ROOT / "benchmarks" / "swing_speed.py"
+    )
+    swing_speed = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(swing_speed)
+    from envs.swing import MODES, SwingEnv
+
+    lines = ["| mode | median x real time | by CPU time |", "|---|---|---|"]
+    medians = []
+    for mode in MODES:
+
+        def make(mode=mode):
+            return SwingEnv(mode=mode, episode_seconds=plan.swing_seconds)
+
+        swing_speed.time_episode(make)  # warm-up
+        summary = swing_speed.summarize([swing_speed.time_episode(make) for _ in range(3)])
+        medians.append(summary["median"])
+        lines.append(f"| {mode} | {summary['median']:.0f}x | {summary['cpu_median']:.0f}x |")
+    return [
+        "## 5. The swing's real-time factor",
+        f"Simulated seconds per wall-clock second of a {plan.swing_seconds:g} s `SwingEnv` "
+        "episode (Box observation), median of 3, measured by `benchmarks/swing_speed.py`'s "
+        f"`time_episode` (its own report has every variant; target {swing_speed.TARGET:g}x).",
+        "\n".join(lines),
+    ], min(medians)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="small budgets (under 30 s)")
+    args = parser.parse_args(argv)
+    plan = QUICK if args.quick else FULL
+    started = time.perf_counter()
+    load_before = loadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        open8 = Path(tmp) / "open-8x8.csv"
+        open8.write_text(OPEN8_CSV)
+        step_text, step_ratio = env_step_section(plan, open8)
+        print("env.step done", flush=True)
+        tab_text, speedup, same = tabular_section(plan)
+        print("tabular done", flush=True)
+        compile_text = compile_times(plan.cold_compile)
+        print("compile times done", flush=True)
+        sb3_text, sb3_ratio = sb3_section(plan, open8)
+        print("SB3 done", flush=True)
+        swing_text, swing_rtf = swing_section(plan)
+    elapsed = time.perf_counter() - started
+    summary = [
+        "| measure | measured | target | met |",
+        "|---|---|---|---|",
+        f"| Maze-v0 step time / FrozenLake-v1 step time (worse of the like-for-like rows) | "
+        f"{step_ratio:.2f} | <= 1.0 | {'yes' if step_ratio <= 1.0 else 'no'} |",
+        f"| compiled `q` steps/s / plain Python loop steps/s (same Q-table: "
+        f"{'yes' if same else 'NO'}) | {speedup:.0f}x | >= 10x | "
+        f"{'yes' if speedup >= 10 and same else 'no'} |",
+        f"| our DQN / PPO steps/s / SB3's on FrozenLake (worse of the two, CPU time) | "
+        f"{sb3_ratio:.3f} | >= 0.95 | {'yes' if sb3_ratio >= 0.95 else 'no'} |",
+        f"| swing real-time factor (slowest mode, median) | {swing_rtf:.0f}x | "
+        f">= 2000x (issue 6) | {'yes' if swing_rtf >= 2000 else 'no'} |",
+    ]
+    command = "benchmarks/speed.py" + (" --quick" if args.quick else "")
+    text = "\n\n".join(
+        [
+            f"# Speed{' (quick)' if args.quick else ''}",
+            f"Written by `{command}` in {elapsed:.0f} s. Every ratio compares runs made in the "
+            "same process, round robin, so the machine's load affects both sides alike.",
+            "\n".join(summary),
+            "## Machine",
+            "\n".join(
+                machine() + [f"- /proc/loadavg before: `{load_before}`, after: `{loadavg()}`"]
+            ),
+            *step_text,
+            *tab_text,
+            *compile_text,
+            "## 3. Evaluation",
+            "Training's periodic evaluation (`envs.evaluation.FiniteEvaluator`, what "
+            "`world_evaluator` returns for finite worlds, and `benchmarks/tabular.py`'s scorer) "
+            "asks the policy once for every state's action and follows all starts' paths on "
+            "that table; its metrics equal the step-by-step rollout's bit for bit "
+            "(tests/test_fast.py). Its cost per evaluation is in the 'scored every 500 steps' "
+            "rows above.",
+            *sb3_text,
+            *swing_text,
+        ]
+    )
+    out = RESULTS / ("speed-quick.md" if args.quick else "speed.md")
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    write_text(out, text + "\n")
+    print(text)
+    print(f"wrote {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
