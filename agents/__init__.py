@@ -21,6 +21,7 @@ _ALGO_PATHS = {
     "pi": "agents.planners:PolicyIteration",
     "dqn": "agents.sb3:DQNLearner",
     "ppo": "agents.sb3:PPOLearner",
+    "es": "agents.evolution:Evolution",
 }
 
 

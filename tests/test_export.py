@@ -41,6 +41,9 @@ RUNS = {
                        "--hp", "obs=image"],
     "ppo-swing-box": ["--algo", "ppo", "--env", "swing:parametric", "--timesteps", "1024",
                       "--hp", "env.episode_seconds=10"],
+    "es-maze": ["--algo", "es", "--env", "maze:regular-5x5", "--timesteps", "3000"],
+    "es-swing": ["--algo", "es", "--env", "swing:combined", "--timesteps", "1000",
+                 "--hp", "population=4", "parents=2", "env.episode_seconds=5"],
 }  # fmt: skip
 
 

@@ -1,0 +1,60 @@
+# Evolutionary neural network presets (`--algo es`, agents/evolution.py; RL Zoo convention:
+# exact --env spec, then world kind, then default). Measured with benchmarks/evolution.py
+# (results: benchmarks/results/evolution.md).
+default:
+  n_timesteps: 1000000
+  eval_every: 1         # score (and checkpoint) the best genome after every generation
+  population: 32
+  elite: 2
+  selection: truncation
+  parents: 8
+  crossover: 0.0
+  init_scale: 1.0
+  sigma: 0.3
+  sigma_schedule: exponential
+  sigma_end: 0.02
+  sigma_decay: 0.98
+  rollouts: 1
+  fitness: return
+  hidden: [16]
+  activation: relu      # tanh with sigma 0.3: near-linear policies that do not pump (module doc)
+  workers: 1
+# The swing: angle / 0.5 rad and rate / 1.25 rad/s (a 30-degree swing gives about +-1 on
+# both; posture inputs stay in [0, 1]). Training rollouts of 20 s (400 decisions) cost a third
+# of whole 60-s episodes, and the policies they evolve pump as well over the 60 s that
+# evaluation plays (parametric >= 95% of the reference by generation 16, seeds 0-3 all
+# above 1.01 at 50). 50 generations of 32 x 400 steps.
+swing:
+  n_timesteps: 640000
+  obs_scale: [2.0, 0.8]
+  rollout_steps: 400
+# Finite worlds: the state one-hot. No hidden layer (a table of action preferences: a hidden
+# layer only couples the states, so one mutation breaks states it was not meant for), sparse
+# mutations (5% of the genes, sigma 1: each changes about one state's action) at a constant
+# sigma, strong selection, exploring starts (as the dqn and ppo presets) and 16 rollouts per
+# genome from random cells, each genome of a generation from the same cells. Stops once optimal
+# from the maze's own starts (regular-5x5: 87 generations, 1.7M steps).
+maze:
+  n_timesteps: 5000000
+  stop_at_optimal: true
+  hidden: []
+  sigma: 1.0
+  sigma_schedule: constant
+  mutation_rate: 0.05
+  parents: 4
+  rollouts: 16
+  env_kwargs: {random_start: true}
+# Every non-goal cell of the compound maze is a start already. A 40-step training cap keeps the
+# rollouts that never reach a goal short (with the default 4 x 368 a generation took 1.5M
+# steps). Not a good fit: 368 states x 8 actions is a large table to evolve one mutation at a
+# time; cost_ratio 0.26 after 310 generations (8.6M steps, 90 s with 2 workers).
+compound:
+  n_timesteps: 10000000
+  stop_at_optimal: true
+  hidden: []
+  sigma: 1.0
+  sigma_schedule: constant
+  mutation_rate: 0.02
+  parents: 4
+  rollouts: 32
+  env_kwargs: {max_episode_steps: 40}
