@@ -39,7 +39,11 @@ def build_parser() -> Parser:
     p.add_argument("--env", help="world spec for --optimum")
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN_DIR", help="compare runs")
     p.add_argument("--plot", type=Path, help="with --compare: write the curves to a PNG")
-    p.add_argument("--render", type=Path, help="write the maze with the policy's arrows to a PNG")
+    p.add_argument(
+        "--render",
+        type=Path,
+        help="mazes: a PNG of the maze with the policy's arrows; the swing: a GIF of an episode",
+    )
     p.add_argument("--export", type=Path, metavar="DIR", help="write the policy for a controller")
     p.add_argument(
         "--format",
@@ -78,9 +82,27 @@ def policy_arrows(env, actions: np.ndarray) -> dict:
 
 def render_policy(path: Path, env, actions: np.ndarray) -> None:
     world = finite_world(env)
-    if world is None:
-        raise InputError(f"--render: {env.unwrapped.__class__.__name__} is not a grid world")
+    if path.suffix.lower() != ".png":
+        raise InputError(f"--render {path}: a maze is drawn as a .png")
     save_png(path, grid_rgb(world.grid, arrows=policy_arrows(env, actions)))
+
+
+def render_swing(path: Path, spec: str, env_kwargs: dict, policy) -> None:
+    """A GIF of the last seconds of one episode of `policy` on the swing."""
+    from envs.animation import episode_gif
+
+    if path.suffix.lower() != ".gif":
+        raise InputError(f"--render {path}: the swing is animated as a .gif")
+    env = envs.make_for_evaluation(spec, **env_kwargs, render_mode="rgb_array")
+    atomic.write_bytes(path, episode_gif(env, policy))
+
+
+def render(path: Path, config: dict, env, policy) -> None:
+    if finite_world(env) is None:
+        render_swing(path, config["env"], config.get("env_kwargs") or {}, policy)
+    else:
+        n = env.observation_space.n
+        render_policy(path, env, np.asarray(policy(np.arange(n))))
 
 
 def show(result: dict, as_json: bool) -> None:
@@ -103,8 +125,7 @@ def cmd_score(args) -> int:
     config, env, learner = load_run(args.run_dir)
     metrics = world_evaluator(env)(learner.policy())
     if args.render:
-        n = env.observation_space.n
-        render_policy(args.render, env, np.asarray(learner.policy()(np.arange(n))))
+        render(args.render, config, env, learner.policy())
     if not args.json:
         print(f"{args.run_dir}: {config['algo']} on {config['env']} (seed {config['seed']})")
     show(metrics, args.json)
@@ -116,7 +137,11 @@ def cmd_optimum(args) -> int:
         raise InputError("--optimum needs --env ENV")
     env = envs.make(args.env)
     result = world_optimum(env)
-    if args.render:
+    if args.render and finite_world(env) is None:
+        from envs.swing_control import ReferenceController
+
+        render_swing(args.render, args.env, {}, ReferenceController(env.unwrapped.mode))
+    elif args.render:
         model = env.unwrapped.model
         render_policy(args.render, env, toward_goal(model, optimal_costs(model)))
     if args.json:

@@ -174,12 +174,10 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
 
 def action_names(env: gym.Env) -> list[str]:
     from envs.compound import ACTION_NAMES as GRID_ACTIONS
-    from envs.swing import ACTION_NAMES as SWING_ACTIONS
 
-    n = int(env.action_space.n)
     if world_family(env) == "swing":
-        return list(SWING_ACTIONS[env.unwrapped.mode])
-    return list(GRID_ACTIONS[:n])  # mazes: the first four, the compound maze's single steps
+        return list(env.unwrapped.action_names)
+    return list(GRID_ACTIONS[: int(env.action_space.n)])  # a maze uses the first four
 
 
 def qtable_csv(meta: dict) -> str:

@@ -33,6 +33,20 @@ EVAL_TAGS = {
 EPISODE_WINDOW = 100  # SB3's rollout/ep_rew_mean averages the last 100 episodes
 
 
+class NullLogger:
+    """Stands in for SB3's logger where nothing should be written (benchmarks keep their curves
+    in memory)."""
+
+    def record(self, *args, **kwargs) -> None:
+        """Drop the value."""
+
+    def dump(self, *args, **kwargs) -> None:
+        """Nothing to write."""
+
+    def close(self) -> None:
+        """Nothing to close."""
+
+
 def is_optimal(metrics: dict) -> bool:
     """Optimal from every start: the cheapest paths where actions cost differently (compound
     maze: a cheapest path may take more actions than the shortest), else the shortest."""

@@ -32,8 +32,9 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from PIL import Image, ImageDraw  # noqa: E402  (Pillow: a dependency of matplotlib)
+from PIL import Image  # noqa: E402  (Pillow: a dependency of matplotlib)
 
+from envs.animation import captioned, crop_box, episode_frames, gif_bytes  # noqa: E402
 from envs.atomic import write_bytes  # noqa: E402
 from envs.swing import LOW_FRICTION_DAMPING, SwingEnv  # noqa: E402
 from envs.swing_control import ReferenceController  # noqa: E402
@@ -50,59 +51,7 @@ def parametric_frames(start_s: float, seconds: float) -> list[tuple[np.ndarray, 
     env = SwingEnv(
         mode="parametric", episode_seconds=start_s + seconds + 1.0, render_mode="rgb_array"
     )
-    controller = ReferenceController("parametric")
-    obs, info = env.reset(seed=0)
-    frames = []
-    while info["time"] < start_s + seconds - 1e-9:
-        action = controller(obs)
-        obs, _, terminated, truncated, info = env.step(action)
-        if info["time"] >= start_s - 1e-9:
-            posture = "standing" if action else "crouched"
-            caption = f"t = {info['time']:5.2f} s   angle {info['angle_deg']:+5.1f} deg   {posture}"
-            frames.append((env.render(), caption, abs(math.radians(info["angle_deg"]))))
-        if terminated or truncated:
-            break
-    return frames
-
-
-def crop_box(frames: list[np.ndarray], margin: int = 16, min_width: int = 300) -> tuple:
-    """(left, top, right, bottom): what the clip draws on, with a margin, centred on the pivot
-    (the env's view is 4.4 m wide, room for a swing going over the top)."""
-    drawn = np.zeros(frames[0].shape[:2], dtype=bool)
-    for frame in frames:
-        drawn |= (frame != 255).any(axis=2)
-    rows, cols = np.nonzero(drawn)
-    height, width = drawn.shape
-    centre = width // 2  # the pivot's column
-    half = max(centre - cols.min(), cols.max() - centre, min_width // 2 - margin) + margin
-    top, bottom = max(rows.min() - margin, 0), min(rows.max() + margin, height)
-    return (max(centre - half, 0), top, min(centre + half, width), bottom)
-
-
-def captioned(frame: np.ndarray, caption: str, box: tuple) -> Image.Image:
-    """The frame cropped to ``box``, with the caption on a strip below it."""
-    drawing = Image.fromarray(frame).crop(box)
-    image = Image.new("RGB", (drawing.width, drawing.height + 20), (255, 255, 255))
-    image.paste(drawing, (0, 0))
-    ImageDraw.Draw(image).text((8, drawing.height + 4), caption, fill=(0, 0, 0))
-    return image
-
-
-def gif_bytes(images: list[Image.Image], fps: float) -> bytes:
-    # One shared palette (the drawing has a handful of flat colours), no dithering.
-    palette = images[0].quantize(colors=32, method=Image.Quantize.MEDIANCUT)
-    frames = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
-    buffer = io.BytesIO()
-    frames[0].save(
-        buffer,
-        format="GIF",
-        save_all=True,
-        append_images=frames[1:],
-        duration=round(1000 / fps),
-        loop=0,
-        optimize=True,
-    )
-    return buffer.getvalue()
+    return episode_frames(env, ReferenceController("parametric"), start_s, seconds)
 
 
 def png_bytes(image: Image.Image) -> bytes:

@@ -23,6 +23,7 @@ angle is in front of it and a positive lean is the robot leaning back.
 from __future__ import annotations
 
 import math
+import operator
 from typing import Any
 
 import gymnasium as gym
@@ -109,6 +110,28 @@ LOW_FRICTION_DAMPING = {
     "pivot_friction": 0.002 * BEARING_RADIUS * (SWING_MASS + ROBOT_MASS) * GRAVITY,
     "hinge_friction": 0.002 * BEARING_RADIUS * (SEAT_MASS + ROBOT_MASS) * GRAVITY,
 }
+# ``damping="<name>"`` (e.g. ``--hp env.damping=low`` on the command line).
+DAMPING_PRESETS = {"default": {}, "low": LOW_FRICTION_DAMPING}
+
+
+def damping_coefficients(damping: bool | str | dict[str, float]) -> dict[str, float]:
+    """The damping keys of ``DEFAULT_DAMPING`` for a ``damping`` argument: True (the defaults),
+    False (none), a preset's name, or a dict overriding some of the defaults."""
+    if isinstance(damping, str):
+        if damping not in DAMPING_PRESETS:
+            raise ValueError(
+                f"damping must be one of {', '.join(DAMPING_PRESETS)}, True, False or a dict, "
+                f"not {damping!r}"
+            )
+        damping = DAMPING_PRESETS[damping]
+    if isinstance(damping, dict):
+        unknown = set(damping) - set(DEFAULT_DAMPING)
+        if unknown:
+            raise ValueError(f"unknown damping keys {sorted(unknown)}")
+        return {**DEFAULT_DAMPING, **damping}
+    if damping:
+        return dict(DEFAULT_DAMPING)
+    return {key: 0.0 for key in DEFAULT_DAMPING}
 
 PHYSICS_DT = 1.0 / 200.0  # s
 # Reversals of the swing smaller than this are not turning points (see _ExtremeTracker).
@@ -154,6 +177,13 @@ def _rotate(point: tuple[float, float], angle: float) -> tuple[float, float]:
 # A body's record in ``_Chipmunk.read()``'s flat list (pymunk.batch's packing of these fields).
 _ANGLE, _X, _Y, _VX, _VY, _W = range(6)
 _STRIDE = 6
+# Where Chipmunk 7 keeps a body's fields, counted in cpFloats (doubles) from the start of its
+# ``struct cpBody`` (chipmunk_structs.h: velocity_func, position_func, m, m_inv, i, i_inv, cog,
+# p, v, f, a, w, t, transform, ...). ``_Chipmunk`` checks these against the C getters and
+# setters of every body before it uses them.
+_CP_MASS, _CP_MOMENT = 2, 4
+_CP_VX, _CP_VY, _CP_FX, _CP_FY, _CP_ANGLE, _CP_W, _CP_TORQUE = 10, 11, 12, 13, 14, 15, 16
+_CP_FIELDS = 17  # the cpFloats a view covers: up to the torque
 
 
 class _Chipmunk:
@@ -169,9 +199,23 @@ class _Chipmunk:
     ``[angle, x, y, vx, vy, w]`` per body, in the order the bodies were added. Should pymunk's
     internals differ from 7.4's, or with ``direct=False``, the same functions go through the
     public API instead (slower, same numbers). ``direct`` and ``batched`` say which it got.
+
+    ``fields``: per body, a ``memoryview`` of doubles over the start of its C struct (indexed by
+    the ``_CP_*`` offsets), or None. Reading ``fields[i][_CP_W]`` and writing
+    ``fields[i][_CP_TORQUE]`` is what ``cpBodyGetAngularVelocity`` and ``cpBodySetTorque`` do,
+    without a C call each, in a fifth of the time or less. (``cpBodySet*`` also wakes the body,
+    which means nothing with sleeping off: a ``SwingWorld`` never turns it on.) The views are
+    made only with ``struct_access``, and only if every body's fields read and write as the
+    getters and setters say; they live as long as this object, which keeps the bodies alive.
     """
 
-    def __init__(self, space: pymunk.Space, bodies: list[pymunk.Body], direct: bool = True):
+    def __init__(
+        self,
+        space: pymunk.Space,
+        bodies: list[pymunk.Body],
+        direct: bool = True,
+        struct_access: bool = True,
+    ):
         self.bodies = bodies
         try:
             if not direct:
@@ -187,6 +231,9 @@ class _Chipmunk:
             self.set_torque = lib.cpBodySetTorque
             self.local_to_world = lib.cpBodyLocalToWorld
             self.world_to_local = lib.cpBodyWorldToLocal
+            # What GearJoint.phase and PivotJoint.anchor_a's setters call.
+            self.set_phase = lib.cpGearJointSetPhase
+            self.set_anchor_a = lib.cpPivotJointSetAnchorA
             self.direct = True
         except AttributeError:
             self.direct = False
@@ -200,6 +247,8 @@ class _Chipmunk:
             self.set_torque = lambda body, torque: setattr(body, "torque", torque)
             self.local_to_world = lambda body, point: body.local_to_world(point)
             self.world_to_local = lambda body, point: body.world_to_local(point)
+            self.set_phase = lambda joint, phase: setattr(joint, "phase", phase)
+            self.set_anchor_a = lambda joint, anchor: setattr(joint, "anchor_a", anchor)
         self.read = self._read_each
         self.batched = False
         try:
@@ -210,6 +259,76 @@ class _Chipmunk:
         if batched is not None and batched() == self._read_each():
             self.read = batched
             self.batched = True
+        self.fields: list[memoryview] | None = None
+        if self.direct and struct_access:
+            try:
+                self.fields = self._struct_views()
+            except (AttributeError, TypeError, ValueError, pymunk.ffi.error):
+                self.fields = None
+        if self.fields is None:
+            self.read_velocities = self._read_velocities
+        else:
+            fields, velocities = self.fields, operator.itemgetter(_CP_VX, _CP_VY, _CP_W)
+            self.read_velocities = lambda: list(map(velocities, fields))
+
+    def constraint(self, joint: pymunk.Constraint):
+        """The handle that ``set_phase`` and ``set_anchor_a`` take for ``joint``."""
+        return joint._constraint if self.direct else joint
+
+    def _read_velocities(self) -> list[tuple[float, float, float]]:
+        """``(vx, vy, w)`` of every body (with ``fields``, straight from the structs)."""
+        state = self.read()
+        return [
+            (state[i + _VX], state[i + _VY], state[i + _W]) for i in range(0, len(state), _STRIDE)
+        ]
+
+    def _struct_views(self) -> list[memoryview] | None:
+        """Views of the bodies' C structs, or None unless Chipmunk's fields lie where
+        ``_CP_*`` says for every body (checked through the C getters and setters, which leave
+        each body as it was)."""
+        lib, ffi = pymunk.cp, pymunk.ffi
+        if ffi.typeof("cpFloat") is not ffi.typeof("double"):
+            return None
+        size = ffi.sizeof("double")
+        views = []
+        for handle in self.handles:
+            view = memoryview(ffi.buffer(ffi.cast("double *", handle), _CP_FIELDS * size))
+            view = view.cast("d")
+            if not self._fields_match(lib, handle, view):
+                return None
+            views.append(view)
+        return views
+
+    @staticmethod
+    def _fields_match(lib, handle, view: memoryview) -> bool:
+        v, w = lib.cpBodyGetVelocity(handle), lib.cpBodyGetAngularVelocity(handle)
+        f, t = lib.cpBodyGetForce(handle), lib.cpBodyGetTorque(handle)
+        velocity, force = (v.x, v.y), (f.x, f.y)
+        probe = (0.5**0.5, -(3.0**0.5), math.pi, -math.e)  # distinct, none 0 or 1
+        try:
+            # Read: the setters' values must show up in the view, next to mass, moment, angle.
+            lib.cpBodySetVelocity(handle, probe[:2])
+            lib.cpBodySetAngularVelocity(handle, probe[2])
+            known = (
+                lib.cpBodyGetMass(handle),
+                lib.cpBodyGetMoment(handle),
+                lib.cpBodyGetAngle(handle),
+            )
+            if (view[_CP_VX], view[_CP_VY], view[_CP_W]) != probe[:3] or (
+                view[_CP_MASS],
+                view[_CP_MOMENT],
+                view[_CP_ANGLE],
+            ) != known:
+                return False
+            # Write (only now that the layout is confirmed): the getters must see it.
+            view[_CP_FX], view[_CP_FY], view[_CP_TORQUE] = probe[3], probe[0], probe[1]
+            f = lib.cpBodyGetForce(handle)
+            return (f.x, f.y, lib.cpBodyGetTorque(handle)) == (probe[3], probe[0], probe[1])
+        finally:
+            lib.cpBodySetVelocity(handle, velocity)
+            lib.cpBodySetAngularVelocity(handle, w)
+            lib.cpBodySetForce(handle, force)
+            lib.cpBodySetTorque(handle, t)
 
     def _read_each(self) -> list[float]:
         out: list[float] = []
@@ -327,6 +446,15 @@ def equilibrium_angle(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -
     return math.atan(x / y)
 
 
+def resting_energy(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> float:
+    """Gravitational energy (J) of the swing hanging at rest in this posture: the centre of mass
+    of everything straight below the pivot, at its distance from it."""
+    places = layout(lean, knee, lift)
+    x = sum(m * places[name][0][0] for name, m in _MASSES)
+    y = sum(m * places[name][0][1] for name, m in _MASSES)
+    return -GRAVITY * math.hypot(x, y)
+
+
 def small_oscillation_omega(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> float:
     """Small-oscillation angular frequency (rad/s) of the swing held in a posture: a rigid
     compound pendulum, w = sqrt(m g d / I_pivot)."""
@@ -352,29 +480,23 @@ class SwingWorld:
     ``damping``: True for ``DEFAULT_DAMPING``, False for none, or a dict overriding some of its
     keys (bearing friction torques in N m, the rods' total width and the robot's drag area).
 
-    The physics loop calls Chipmunk's C functions directly (``_Chipmunk``); a world built with
-    ``direct_chipmunk = False`` on the class goes through pymunk's public API, to the same
-    numbers bit for bit, at half the speed.
+    The physics loop calls Chipmunk's C functions directly (``_Chipmunk``), and reads and
+    writes the bodies' velocities, forces and torques in their C structs, once it has checked
+    where they lie. A world built with ``struct_access = False`` on the class makes a C call for
+    each instead; one with ``direct_chipmunk = False`` goes through pymunk's public API. All
+    three give the same numbers, bit for bit; the public API at about 40 % of the speed.
     """
 
     direct_chipmunk = True
+    struct_access = True
 
     def __init__(
         self,
         angle: float = 0.0,
-        damping: bool | dict[str, float] = True,
+        damping: bool | str | dict[str, float] = True,
         physics_dt: float = PHYSICS_DT,
     ):
-        if isinstance(damping, dict):
-            unknown = set(damping) - set(DEFAULT_DAMPING)
-            if unknown:
-                raise ValueError(f"unknown damping keys {sorted(unknown)}")
-            coefficients = {**DEFAULT_DAMPING, **damping}
-        elif damping:
-            coefficients = dict(DEFAULT_DAMPING)
-        else:
-            coefficients = {key: 0.0 for key in DEFAULT_DAMPING}
-        self.damping = coefficients
+        self.damping = coefficients = damping_coefficients(damping)
         self.dt = physics_dt
         self.steps = 0
         space = pymunk.Space()
@@ -467,6 +589,7 @@ class SwingWorld:
         self._bind_chipmunk()
         torso_pin = self._lift_pins["torso"][0]
         self._hip_on_torso = tuple(torso_pin.anchor_b)
+        self._hip_seated_y = self._lift_pins["torso"][1][1]  # the hip on the seat, lift 0
         # Per body: the factors of its kinetic and potential energy, 1/2 m, 1/2 I and m g, and
         # where its vx, vy, w and y lie in read_state()'s list.
         self._energy_terms = [
@@ -474,22 +597,45 @@ class SwingWorld:
             + tuple(_STRIDE * i + field for field in (_VX, _VY, _W, _Y))
             for i, body in enumerate(self._body_list)
         ]
-        # Every body's state (``_Chipmunk.read``) before the latest step, for ``energy``.
-        self._previous_state: list[float] | None = None
+        # Every body's (vx, vy, w) before the latest step, for ``energy``.
+        self._previous_velocities: list[tuple[float, float, float]] | None = None
         self._last_w = 0.0
         # Candidate turning points (time, angle): each sign change of the rod's angular velocity.
         self._candidates: list[tuple[float, float]] = []
         self._extremes = _ExtremeTracker()
 
     def _bind_chipmunk(self) -> None:
-        self._chipmunk = cp = _Chipmunk(self.space, self._body_list, direct=self.direct_chipmunk)
+        self._chipmunk = cp = _Chipmunk(
+            self.space,
+            self._body_list,
+            direct=self.direct_chipmunk,
+            struct_access=self.struct_access,
+        )
         handles = dict(zip(self.bodies, cp.handles, strict=True))
+        names = list(self.bodies)
+        self._rod_index, self._torso_index = names.index("rod"), names.index("torso")
         self._rod, self._seat, self._torso, self._shank = (
             handles[name] for name in ("rod", "seat", "torso", "shank")
         )
+        # The actuators' targets, set through the same path: (setter, joint) pairs.
+        self._lean_servo = (cp.set_phase, cp.constraint(self.lean_joint))
+        self._knee_servo = (cp.set_phase, cp.constraint(self.knee_joint))
+        self._lift_servos = [
+            (cp.set_anchor_a, cp.constraint(pin), anchor, fraction)
+            for pin, anchor, fraction in self._lift_pins.values()
+        ]
 
     # C pointers do not pickle: a copy (copy.deepcopy, pickle) binds its own space afresh.
-    _UNPICKLED = ("_chipmunk", "_rod", "_seat", "_torso", "_shank")
+    _UNPICKLED = (
+        "_chipmunk",
+        "_rod",
+        "_seat",
+        "_torso",
+        "_shank",
+        "_lean_servo",
+        "_knee_servo",
+        "_lift_servos",
+    )
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._UNPICKLED}
@@ -506,14 +652,16 @@ class SwingWorld:
         targets = self.targets
         if lean is not None and lean != targets["lean"]:
             targets["lean"] = lean
-            self.lean_joint.phase = lean
+            set_phase, joint = self._lean_servo  # lean_joint.phase = lean
+            set_phase(joint, lean)
         if knee is not None and knee != targets["knee"]:
             targets["knee"] = knee
-            self.knee_joint.phase = knee
+            set_phase, joint = self._knee_servo
+            set_phase(joint, knee)
         if lift is not None and lift != targets["lift"]:
             targets["lift"] = lift
-            for pin, anchor, fraction in self._lift_pins.values():
-                pin.anchor_a = (anchor[0], anchor[1] + fraction * lift)
+            for set_anchor, pin, anchor, fraction in self._lift_servos:  # pin.anchor_a = ...
+                set_anchor(pin, (anchor[0], anchor[1] + fraction * lift))
 
     @property
     def lean(self) -> float:
@@ -532,7 +680,7 @@ class SwingWorld:
         """Current rise of the hip above its seated position, along the seat, m."""
         cp = self._chipmunk
         hip_world = cp.local_to_world(self._torso, self._hip_on_torso)
-        return cp.world_to_local(self._seat, hip_world).y - self._lift_pins["torso"][1][1]
+        return cp.world_to_local(self._seat, hip_world).y - self._hip_seated_y
 
     def read_state(self) -> list[float]:
         """Every body's state now, in one flat list: ``[angle, x, y, vx, vy, w]`` per body, in
@@ -568,11 +716,16 @@ class SwingWorld:
         ``state``: ``read_state()``'s list, if the caller has just read it.
         """
         now = self._chipmunk.read() if state is None else state
-        previous = now if self._previous_state is None else self._previous_state
+        terms = self._energy_terms
+        previous = self._previous_velocities
+        if previous is None:  # not stepped yet: the velocities now
+            previous = [(now[vx], now[vy], now[w]) for _, _, _, vx, vy, w, _ in terms]
         total = 0.0
-        for half_mass, half_moment, weight, vx, vy, w, y in self._energy_terms:
-            v2 = previous[vx] * now[vx] + previous[vy] * now[vy]
-            total += half_mass * v2 + half_moment * (previous[w] * now[w]) + weight * now[y]
+        for (half_mass, half_moment, weight, vx, vy, w, y), (pvx, pvy, pw) in zip(
+            terms, previous, strict=True
+        ):
+            v2 = pvx * now[vx] + pvy * now[vy]
+            total += half_mass * v2 + half_moment * (pw * now[w]) + weight * now[y]
         return total
 
     def joint_error(self) -> float:
@@ -604,8 +757,58 @@ class SwingWorld:
     # --- time --------------------------------------------------------------------------------
     def advance(self, steps: int) -> None:
         """Run ``steps`` physics steps of ``dt``, applying air drag before each."""
-        # The loop runs 200 times a simulated second: everything it touches is a local, and it
-        # calls Chipmunk directly (see _Chipmunk).
+        end = self.steps + steps
+        if steps > 0:
+            run = self._run_struct if self._chipmunk.fields is not None else self._run_calls
+            run(self.steps + 1, end)
+        self.steps = end
+
+    def _run_struct(self, first: int, last: int) -> None:
+        """Physics steps number ``first`` to ``last`` (counted from 1), reading and writing the
+        bodies' C structs (``_Chipmunk.fields``), and the velocities before the last step (for
+        ``energy``). The same arithmetic in the same order as ``_run_calls``, so the same
+        numbers bit for bit."""
+        # 200 times a simulated second: everything the loop touches is a local.
+        cp = self._chipmunk
+        space_step, space, dt = cp.step, cp.space, self.dt
+        rod, torso = cp.fields[self._rod_index], cp.fields[self._torso_index]
+        angle, w_at, torque, vx_at, vy_at = _CP_ANGLE, _CP_W, _CP_TORQUE, _CP_VX, _CP_VY
+        candidates = self._candidates
+        read_velocities = cp.read_velocities
+        last_w = self._last_w
+        if self._rod_drag > 0.0 or self._robot_drag > 0.0:
+            minus_rod_drag, minus_robot_drag = -self._rod_drag, -self._robot_drag
+            fx_at, fy_at = _CP_FX, _CP_FY
+            sqrt = math.sqrt
+            for n in range(first, last + 1):
+                if n == last:
+                    self._previous_velocities = read_velocities()
+                # Chipmunk clears forces after each step, so they are set anew every step.
+                rod[torque] = minus_rod_drag * last_w * abs(last_w)
+                vx = torso[vx_at]
+                vy = torso[vy_at]
+                k = minus_robot_drag * sqrt(vx * vx + vy * vy)
+                torso[fx_at] = k * vx
+                torso[fy_at] = k * vy
+                space_step(space, dt)
+                w = rod[w_at]
+                if (w > 0.0) != (last_w > 0.0) and last_w != 0.0:
+                    candidates.append((n * dt, rod[angle]))
+                last_w = w
+        else:
+            for n in range(first, last + 1):
+                if n == last:
+                    self._previous_velocities = read_velocities()
+                space_step(space, dt)
+                w = rod[w_at]
+                if (w > 0.0) != (last_w > 0.0) and last_w != 0.0:
+                    candidates.append((n * dt, rod[angle]))
+                last_w = w
+        self._last_w = last_w
+
+    def _run_calls(self, first: int, last: int) -> None:
+        """``_run_struct`` with a Chipmunk call (C or pymunk's public API) for every read and
+        write."""
         cp = self._chipmunk
         space_step, space, dt = cp.step, cp.space, self.dt
         get_w, get_velocity = cp.get_angular_velocity, cp.get_velocity
@@ -616,12 +819,10 @@ class SwingWorld:
         sqrt = math.sqrt
         candidates = self._candidates
         last_w = self._last_w
-        end = self.steps + steps
-        for n in range(self.steps + 1, end + 1):  # n: the step's number, counted from 1
-            if n == end:
-                self._previous_state = cp.read()
+        for n in range(first, last + 1):
+            if n == last:
+                self._previous_velocities = cp.read_velocities()
             if drag:
-                # Chipmunk clears forces after each step, so they are set anew every step.
                 set_torque(rod, minus_rod_drag * last_w * abs(last_w))
                 v = get_velocity(torso)
                 vx, vy = v.x, v.y
@@ -632,7 +833,6 @@ class SwingWorld:
             if (w > 0.0) != (last_w > 0.0) and last_w != 0.0:
                 candidates.append((n * dt, cp.get_angle(rod)))
             last_w = w
-        self.steps = end
         self._last_w = last_w
 
 
@@ -691,6 +891,10 @@ DISCRETE_STATES = (
 # bearings' dry friction it needs a swing above about 20 deg to outpump it (SWING.md): a push to
 # 30 deg, as one gives a child. Seated pumping is asked to start from rest, as the study did.
 DEFAULT_PUSH_DEG = {"rotational": 0.0, "parametric": 30.0, "combined": 30.0}
+# The reward's energy (``reward=``): "energy" is the seed's total mechanical energy; "oscillation"
+# leaves out the gravitational energy of the posture itself (see SwingEnv's Rewards section).
+REWARDS = ("energy", "oscillation")
+HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
 
 
@@ -756,6 +960,15 @@ class SwingEnv(gym.Env):
     the decision step, in joules (seed 002, section 2.4.1). The return of an episode is thus the
     energy gained over it.
 
+    ``reward="oscillation"`` rewards the change of the oscillation's energy instead: the total
+    less the gravitational energy the swing would have hanging at rest in the current posture,
+    ``M g d(posture)``. The seed's total counts the robot's own posture: kicking the legs out and
+    leaning back raises its centre of mass by 0.27 J (standing up by 4.0 J), about what seated
+    pumping puts into a swing in a minute (a 4-degree swing holds 0.33 J). So a learner is paid
+    for holding a raised posture and, with discounting, prefers it to pumping: the kick's reward
+    comes now, the sit-down's cost later. For a swing held in one posture the oscillation's
+    energy is ``M g d (1 - cos(amplitude))``, so its return measures the amplitude gained.
+
     ## Starting State
 
     At rest, every actuator seated and lowered, the swing turned by ``initial_push_deg`` plus a
@@ -773,7 +986,8 @@ class SwingEnv(gym.Env):
 
     ``gymnasium.make("Swing-v0", mode="rotational", observation="box", decision_dt=0.05,
     episode_seconds=60.0, initial_push_deg=None, initial_noise_deg=0.05, damping=True,
-    max_angle_deg=90.0, grid=None, grid_angle_deg=30.0, physics_dt=1/200, render_mode=None)``
+    max_angle_deg=90.0, grid=None, grid_angle_deg=30.0, physics_dt=1/200, reward="energy",
+    hold_until_change=False, render_mode=None)``
 
     * ``mode``: ``"rotational"``, ``"parametric"`` or ``"combined"``.
     * ``observation``: ``"box"`` or ``"discrete"``.
@@ -783,10 +997,16 @@ class SwingEnv(gym.Env):
       itself) and 30 for ``parametric`` and ``combined`` (standing pumping does not).
     * ``initial_noise_deg``: half-width of the random start offset (a swing is never quite still).
     * ``damping``: ``True`` (bearing friction and air drag as in ``DEFAULT_DAMPING``), ``False``
-      (none: energy is conserved), or a dict overriding some of ``DEFAULT_DAMPING``'s keys
-      (``LOW_FRICTION_DAMPING``: a rig on ball bearings).
+      (none: energy is conserved), ``"low"`` (``LOW_FRICTION_DAMPING``: a rig on ball
+      bearings), or a dict overriding some of ``DEFAULT_DAMPING``'s keys.
     * ``max_angle_deg``: angle that ends the episode, or ``None``.
     * ``grid``, ``grid_angle_deg``: a finer discrete observation (above).
+    * ``reward``: ``"energy"`` (the seed's) or ``"oscillation"`` (above).
+    * ``hold_until_change``: with a discrete observation, an action holds until the state
+      changes (at most ``HOLD_LIMIT_S``), so one step is one visit of a state (an SMDP step)
+      and its reward the energy change over it. Per-``decision_dt`` steps let e-greedy
+      flip the posture a dozen times within one quarter swing of the study's four states,
+      which hides what each state's action does.
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
 
     ## Info
@@ -805,17 +1025,23 @@ class SwingEnv(gym.Env):
         episode_seconds: float = 60.0,
         initial_push_deg: float | None = None,
         initial_noise_deg: float = 0.05,
-        damping: bool | dict[str, float] = True,
+        damping: bool | str | dict[str, float] = True,
         max_angle_deg: float | None = 90.0,
         grid: tuple[int, int] | None = None,
         grid_angle_deg: float = 30.0,
         physics_dt: float = PHYSICS_DT,
+        reward: str = "energy",
+        hold_until_change: bool = False,
         render_mode: str | None = None,
     ):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
         if observation not in ("box", "discrete"):
             raise ValueError(f"observation must be 'box' or 'discrete', not {observation!r}")
+        if hold_until_change and observation != "discrete":
+            raise ValueError("hold_until_change needs observation='discrete'")
+        if reward not in REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(REWARDS)}, not {reward!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         substeps = round(decision_dt / physics_dt)
@@ -828,11 +1054,13 @@ class SwingEnv(gym.Env):
             raise ValueError(f"episode_seconds must be positive, not {episode_seconds}")
         if grid is not None and (len(grid) != 2 or min(grid) < 1):
             raise ValueError(f"grid must be (n_angle, n_velocity) >= 1, not {grid!r}")
-        if isinstance(damping, dict):
-            unknown = set(damping) - set(DEFAULT_DAMPING)
-            if unknown:
-                raise ValueError(f"unknown damping keys {sorted(unknown)}")
+        damping_coefficients(damping)  # checks it now, not at the first reset
         self.mode = mode
+        self.reward = reward
+        self.hold_until_change = hold_until_change
+        # Decisions one held action may last: a quarter swing is 0.62 s; a swing stuck at rest
+        # by dry friction never changes state.
+        self._max_hold = max(1, round(HOLD_LIMIT_S / decision_dt)) if hold_until_change else 1
         self.observation = observation
         self.decision_dt = decision_dt
         self.physics_dt = physics_dt
@@ -851,6 +1079,7 @@ class SwingEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / decision_dt))}
 
         self.action_space = spaces.Discrete(4 if mode == "combined" else 2)
+        self.action_names = ACTION_NAMES[mode]
         self.posture_names = POSTURE_NAMES[mode]
         if observation == "box":
             n = len(self.posture_names)
@@ -929,7 +1158,9 @@ class SwingEnv(gym.Env):
         self._steps = 0
         state = self.world.read_state()
         self._energy = self.world.energy(state)
-        return self._observe(state), self._info(False, state)
+        self._rewarded = self._rewarded_energy(state)
+        self._obs = self._observe(state)
+        return self._obs, self._info(False, state)
 
     def step(self, action):
         world = self._world
@@ -940,16 +1171,25 @@ class SwingEnv(gym.Env):
         if not 0 <= action < self._n_actions:
             raise ValueError(f"invalid action {action!r} for {self.action_space}")
         world.set_targets(*self._action_targets[action])
-        world.advance(self.substeps)
-        self._steps += 1
-        # One read of every body serves the energy, the observation and the info.
-        state = world.read_state()
-        energy = world.energy(state)
-        reward = energy - self._energy
-        self._energy = energy
-        over = self.max_angle is not None and abs(state[self._rod_angle]) > self.max_angle
-        truncated = not over and self._steps >= self.max_steps
-        return self._observe(state), reward, over, truncated, self._info(over, state)
+        held = 0
+        while True:
+            world.advance(self.substeps)
+            self._steps += 1
+            held += 1
+            # One read of every body serves the energy, the observation and the info.
+            state = world.read_state()
+            over = self.max_angle is not None and abs(state[self._rod_angle]) > self.max_angle
+            truncated = not over and self._steps >= self.max_steps
+            obs = self._observe(state)
+            # hold_until_change: the next decision comes when the discrete state changes.
+            if over or truncated or held >= self._max_hold or obs != self._obs:
+                break
+        self._obs = obs
+        self._energy = world.energy(state)
+        rewarded = self._rewarded_energy(state)
+        reward = rewarded - self._rewarded
+        self._rewarded = rewarded
+        return obs, reward, over, truncated, self._info(over, state)
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -983,6 +1223,15 @@ class SwingEnv(gym.Env):
                 value = world.lift
             values.append(min(max(value / scale, 0.0), 1.0))
         return np.array(values, dtype=np.float32)
+
+    def _rewarded_energy(self, state: list[float]) -> float:
+        """The energy whose change is the reward: the total (seed 002), or the oscillation's,
+        the total less what the swing would have hanging at rest in the current posture."""
+        if self.reward == "energy":
+            return self._energy
+        rod, seat, shank = self._rod_angle, self._seat_angle, self._shank_angle
+        lean, knee = state[seat] - state[rod], state[shank] - state[seat]
+        return self._energy - resting_energy(lean, knee, self._world.lift)
 
     def _info(self, over: bool, state: list[float]) -> dict[str, Any]:
         world = self._world

@@ -208,7 +208,9 @@ def reference_amplitude(
     ``omega``, ``lead_s`` and/or ``lift_lead_s``), ``mode``, ``seed``, ``window_s``,
     ``episode_return``, ``over_the_top`` and the ``env`` kwargs it ran with.
     """
-    env_kwargs = {k: v for k, v in env_kwargs.items() if k not in ("observation", "grid")}
+    # The controller reads the Box observation and decides every decision_dt.
+    discrete_only = ("observation", "grid", "hold_until_change")
+    env_kwargs = {k: v for k, v in env_kwargs.items() if k not in discrete_only}
     env_kwargs.pop("render_mode", None)
     key = repr((mode, lead_s, lift_lead_s, seed, window_s, sorted(env_kwargs.items())))
     if key not in _REFERENCE_CACHE:

@@ -24,3 +24,12 @@ compound:
   q_init: 100.0
   explore: greedy     # as sarsa.yml: epsilon > 0 keeps the on-policy values unsettled
   temperature: 0.1
+# The swing (seed 002): the study's four states, and its e decaying from 1 at a constant rate.
+swing:
+  n_episodes: 100
+  eval_every: 6000    # every 5 episodes of 60 s (1200 decisions each)
+  env_kwargs: {observation: discrete}
+  epsilon: 1.0
+  epsilon_schedule: exponential
+  epsilon_decay: 0.95
+  epsilon_end: 0.0

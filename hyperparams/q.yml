@@ -19,3 +19,12 @@ compound:
   gamma: 1.0          # undiscounted: with gamma < 1 fewer steps can beat a lower cost
   q_init: 100.0       # the goal reward bounds every return: optimistic, so greedy explores
   temperature: 0.1    # Boltzmann / SA: Q is ~100x the mazes' scale
+# The swing (seed 002): the study's four states, and its e decaying from 1 at a constant rate.
+swing:
+  n_episodes: 100
+  eval_every: 6000    # every 5 episodes of 60 s (1200 decisions each)
+  env_kwargs: {observation: discrete}
+  epsilon: 1.0
+  epsilon_schedule: exponential
+  epsilon_decay: 0.95
+  epsilon_end: 0.0

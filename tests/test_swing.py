@@ -115,6 +115,61 @@ def test_direct_chipmunk_calls_give_the_public_apis_numbers(monkeypatch):
                 assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y
 
 
+def _exact_episode(mode: str, damping, physics_dt: float = swing.PHYSICS_DT):
+    """Everything an episode of random actions gives, as exact floats."""
+    env = SwingEnv(mode=mode, damping=damping, physics_dt=physics_dt, episode_seconds=15.0)
+    obs, info = env.reset(seed=2)
+    actions = np.random.default_rng(13).integers(0, env.action_space.n, size=300)
+    out = [(obs.tobytes(), info)]
+    for action in actions:
+        obs, reward, terminated, truncated, info = env.step(int(action))
+        world = env.world
+        out.append((obs.tobytes(), reward, terminated, truncated, info, world.read_state()))
+        if terminated or truncated:
+            break
+    world = env.world
+    out.append((world.half_swings(), world.lean, world.knee, world.lift, world.energy()))
+    return out
+
+
+# Default damping, none, and drag on the robot but none on the rod (a zero torque every step).
+@pytest.mark.parametrize("damping", [True, False, {"rod_drag_width": 0.0}])
+def test_struct_access_gives_the_c_calls_and_public_apis_numbers(monkeypatch, damping):
+    # SwingWorld reads and writes the bodies' C structs (for speed); a C call for each, and
+    # pymunk's public API, must give the very same episode, bit for bit.
+    assert SwingWorld()._chipmunk.fields is not None
+    for mode in ("combined", "parametric"):
+        fast = _exact_episode(mode, damping)
+        monkeypatch.setattr(SwingWorld, "struct_access", False)
+        assert SwingWorld()._chipmunk.fields is None
+        calls = _exact_episode(mode, damping)
+        monkeypatch.setattr(SwingWorld, "direct_chipmunk", False)
+        public = _exact_episode(mode, damping)
+        monkeypatch.undo()
+        assert fast == calls == public
+
+
+def test_struct_access_is_refused_where_the_fields_are_not_where_expected(monkeypatch):
+    expected = _exact_episode("combined", True, physics_dt=0.01)
+    # As if Chipmunk kept the angular velocity elsewhere: the check fails, the C calls take over.
+    monkeypatch.setattr(swing, "_CP_W", swing._CP_ANGLE)
+    world = SwingWorld(angle=0.3)
+    assert world._chipmunk.fields is None and world._chipmunk.direct
+    assert _exact_episode("combined", True, physics_dt=0.01) == expected
+
+
+def test_the_struct_check_leaves_the_bodies_as_they_were():
+    world = SwingWorld(angle=0.4)
+    world.advance(37)
+    world.bodies["seat"].force = (0.25, -0.5)
+    world.bodies["seat"].torque = 0.125
+    before = [(b.velocity, b.angular_velocity, b.force, b.torque) for b in world.bodies.values()]
+    world._bind_chipmunk()  # checks every body's fields again
+    assert world._chipmunk.fields is not None
+    after = [(b.velocity, b.angular_velocity, b.force, b.torque) for b in world.bodies.values()]
+    assert after == before
+
+
 def test_an_env_copies_and_pickles_mid_episode():
     env = SwingEnv(mode="combined")
     env.reset(seed=0)
@@ -325,6 +380,59 @@ def test_reward_is_the_change_of_energy():
     assert total == pytest.approx(info["energy"] - energy, abs=1e-9)
 
 
+def test_oscillation_reward_is_the_pendulums_energy_above_rest():
+    # Released at rest from 20 deg, undamped and unactuated: M g d (1 - cos 20 deg), conserved.
+    env = SwingEnv(
+        initial_push_deg=20.0, initial_noise_deg=0.0, damping=False, reward="oscillation"
+    )
+    env.reset(seed=0)
+    world = env.world
+    first_moment = sum((b.position * b.mass for b in world.bodies.values()), pymunk.Vec2d(0, 0))
+    weight_arm = G * first_moment.length  # M g d
+    assert env._rewarded == pytest.approx(weight_arm * (1 - math.cos(math.radians(20))), rel=1e-9)
+    total = sum(env.step(0)[1] for _ in range(600))  # 30 s
+    assert abs(total) < 0.005 * weight_arm * (1 - math.cos(math.radians(20)))
+
+
+def test_oscillation_reward_leaves_out_the_postures_own_energy():
+    # The robot kicks out and leans back on a swing at rest: the total energy rises by the
+    # centre of mass's lift, M g (d_seated - d_extended); the oscillation it starts is small.
+    lift = swing.resting_energy(swing.LEAN_RANGE, swing.KNEE_RANGE) - swing.resting_energy()
+    assert 0.2 < lift < 0.4  # J
+    returns = {}
+    for reward in ("energy", "oscillation"):
+        env = SwingEnv(initial_noise_deg=0.0, damping=False, reward=reward)
+        env.reset(seed=0)
+        returns[reward] = sum(env.step(1)[1] for _ in range(40))  # 2 s: the moves are done
+    assert returns["energy"] == pytest.approx(lift, rel=0.05)
+    assert abs(returns["oscillation"]) < 0.1 * lift
+
+
+def test_hold_until_change_steps_once_per_state_visit():
+    env = SwingEnv(observation="discrete", initial_push_deg=10.0, hold_until_change=True)
+    state, info = env.reset(seed=0)
+    times, states = [info["time"]], [state]
+    for _ in range(8):
+        state, _, _, _, info = env.step(0)
+        times.append(info["time"])
+        states.append(state)
+    assert all(a != b for a, b in zip(states, states[1:], strict=False))  # a new state each step
+    quarter = math.pi / 2 / swing.small_oscillation_omega()
+    # A quarter swing per step after the first (released at the end of a quarter).
+    assert np.diff(times[1:]) == pytest.approx(quarter, abs=0.06)
+    with pytest.raises(ValueError):
+        SwingEnv(hold_until_change=True)  # needs the discrete observation
+
+
+def test_named_damping():
+    assert SwingWorld(damping="low").damping["pivot_friction"] == pytest.approx(
+        swing.LOW_FRICTION_DAMPING["pivot_friction"]
+    )
+    assert SwingWorld(damping="default").damping == swing.DEFAULT_DAMPING
+    with pytest.raises(ValueError, match="damping must be one of"):
+        SwingEnv(damping="sticky")
+
+
 def test_discrete_states_follow_the_study():
     assert [swing.discrete_state(a, w) for a, w in ((1, 1), (1, -1), (-1, -1), (-1, 1))] == [
         0,
@@ -361,6 +469,7 @@ def test_bad_arguments_are_refused():
         {"decision_dt": 0.0123},
         {"render_mode": "human"},
         {"damping": {"viscosity": 1.0}},
+        {"reward": "amplitude"},
     ):
         with pytest.raises(ValueError):
             SwingEnv(**kwargs)
@@ -373,3 +482,21 @@ def test_rgb_array_render():
     assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
     assert (frame != 255).any()
     assert SwingEnv().render() is None
+
+
+def test_bqsa_learns_seated_pumping_within_100_episodes(tmp_path):
+    """Issue 6: `train.py --algo bqsa --env swing:rotational` (the study's 4 states) reaches 90%
+    of the reference within 100 episodes for seed 0, on the low-friction rig: with the default
+    bearings the reference cannot start the swing (reference 0). Seed 0 only, as the issue asks;
+    other seeds often settle on a worse table (benchmarks/results/swing_learning.md)."""
+    import json
+
+    import train
+
+    run_dir = tmp_path / "bqsa"
+    args = ["--algo", "bqsa", "--env", "swing:rotational", "--episodes", "100", "--seed", "0"]
+    args += ["--eval-every", "10000000", "--hp", "env.damping=low", "--run-dir", str(run_dir)]
+    assert train.main(args) == 0
+    result = json.loads((run_dir / "eval.json").read_text())
+    assert result["reference_amplitude_deg"] > 3.0
+    assert result["amplitude_ratio"] >= 0.9
