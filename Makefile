@@ -15,8 +15,8 @@ help:
 	@echo "make test    lint + the test suite"
 	@echo "make lint    ruff check"
 	@echo "make format  ruff format + import sort"
-	@echo "make bench   rerun the benchmarks into benchmarks/results/ (about an hour)"
-	@echo "make bench-quick  every benchmark on a tiny budget (a smoke test, ~1 minute)"
+	@echo "make bench   rerun every benchmark and regenerate benchmarks/RESULTS.md (<= 30 min)"
+	@echo "make bench-quick  every benchmark on a tiny budget (a smoke test, part of make test)"
 	@echo "make mazes   regenerate the bundled mazes from their recipes"
 	@echo "make docs    redraw the pictures in docs/"
 	@echo "make clean   remove checkpoints/ runs (keeps .venv)"
@@ -42,15 +42,19 @@ format: $(STAMP)
 	$(BIN)/ruff check --select I --fix .
 	$(BIN)/ruff format .
 
+# Each benchmark writes benchmarks/results/<name>.md + .json; report.py gathers them into
+# benchmarks/RESULTS.md. bench-quick does the same on tiny budgets (RESULTS-quick.md, ignored).
+BENCHMARKS := tabular deep swing_learning evolution speed swing_speed
+
 bench: $(STAMP)
-	$(PY) benchmarks/tabular.py
-	$(PY) benchmarks/deep.py
-	$(PY) benchmarks/swing_speed.py
+	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; $(PY) benchmarks/$$b.py || exit 1; done
+	$(PY) benchmarks/report.py
 
 bench-quick: $(STAMP)
-	$(PY) benchmarks/tabular.py --quick
-	$(PY) benchmarks/deep.py --quick
-	$(PY) benchmarks/swing_speed.py --quick
+	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py --quick"; \
+		log=benchmarks/results/$$b-quick.log; \
+		$(PY) benchmarks/$$b.py --quick > $$log 2>&1 || { tail -30 $$log; exit 1; }; done
+	$(PY) benchmarks/report.py --quick
 
 mazes: $(STAMP)
 	$(PY) -m envs.generators

@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 import yaml  # noqa: E402
 
 import train  # noqa: E402
+from benchmarks.common import Target, machine_lines, write_results  # noqa: E402
 from envs import atomic  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -135,7 +136,7 @@ def plot(path: Path, swing_runs: list[dict], maze_run: dict | None) -> None:
     atomic.write_bytes(path, buffer.getvalue())
 
 
-def write_report(path: Path, png: Path, swing_runs, maze_run, load, wall, quick, command) -> None:
+def report(png: Path, swing_runs, maze_run, load, wall, quick, command) -> str:
     rows = [swing_summary(r) for r in swing_runs]
     first = swing_runs[0]["hp"]
     steps, pop, elite = first["rollout_steps"], first["population"], first["elite"]
@@ -186,8 +187,22 @@ def write_report(path: Path, png: Path, swing_runs, maze_run, load, wall, quick,
             f"{int(float(hit['evolution/generation'])) if hit else '-'} | "
             f"{res['timesteps']:,} | {maze_run['seconds']:.1f} |",
         ]
-    lines += ["", f"![curves]({png.name})", ""]
-    atomic.write_text(path, "\n".join(lines))
+    lines += ["", f"![curves]({png.name})", "", "## Machine", "", *machine_lines()]
+    return "\n".join(lines)
+
+
+def targets(swing_runs, maze_run) -> list[Target]:
+    found = [
+        Target(f"es on {r['spec']}, seed 0: amplitude / reference amplitude", f">= {TARGET}",
+               f"{r['result']['amplitude_ratio']:.3f}",
+               r["result"]["amplitude_ratio"] >= TARGET)
+        for r in swing_runs
+    ]  # fmt: skip
+    if maze_run is not None:
+        ratio = maze_run["result"]["optimality_ratio"]
+        found.append(Target(f"es on {maze_run['spec']} (one-hot), seed 0: optimality ratio",
+                            "1.0", f"{ratio:.3f}", ratio >= 1.0))  # fmt: skip
+    return found
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -217,8 +232,8 @@ def main(argv: list[str] | None = None) -> int:
     png = RESULTS / f"evolution{suffix}.png"
     plot(png, swing_runs, maze_run)
     command = "python benchmarks/evolution.py" + (" --quick" if args.quick else "")
-    out = RESULTS / f"evolution{suffix}.md"
-    write_report(out, png, swing_runs, maze_run, load, wall, args.quick, command)
+    text = report(png, swing_runs, maze_run, load, wall, args.quick, command)
+    out = write_results("evolution", args.quick, text, targets(swing_runs, maze_run), command, wall)
     print(f"wrote {out.relative_to(ROOT)} and {png.relative_to(ROOT)} ({wall:.0f} s)")
     return 0
 

@@ -34,7 +34,7 @@ import envs  # noqa: E402
 from agents import ALGOS  # noqa: E402
 from agents.base import Budget  # noqa: E402
 from agents.monitor import TrainingMonitor  # noqa: E402
-from envs.atomic import write_text  # noqa: E402
+from benchmarks.common import Target, write_results  # noqa: E402
 from envs.evaluation import world_evaluator  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -544,9 +544,17 @@ def main(argv: list[str] | None = None) -> int:
             *swing_text,
         ]
     )
-    out = RESULTS / ("speed-quick.md" if args.quick else "speed.md")
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    write_text(out, text + "\n")
+    targets = [
+        Target("Maze-v0 step time / FrozenLake-v1's", "<= 1.0", f"{step_ratio:.2f}",
+               step_ratio <= 1.0),
+        Target("compiled q steps/s / plain Python Q-learning loop's (same Q-table)", ">= 10x",
+               f"{speedup:.0f}x", bool(speedup >= 10 and same)),
+        Target("our DQN / PPO steps/s / SB3's on FrozenLake (worse of the two)", ">= 0.95",
+               f"{sb3_ratio:.3f}", sb3_ratio >= 0.95),
+        Target("swing real-time factor (slowest mode)", ">= 2000x", f"{swing_rtf:.0f}x",
+               swing_rtf >= 2000),
+    ]  # fmt: skip
+    out = write_results("speed", args.quick, text, targets, command, elapsed)
     print(text)
     print(f"wrote {out.relative_to(ROOT)}")
     return 0

@@ -37,9 +37,13 @@ from agents import ALGOS  # noqa: E402
 from agents.base import Budget  # noqa: E402
 from agents.cli import RUN_KEYS, load_preset  # noqa: E402
 from agents.monitor import TrainingMonitor, is_optimal  # noqa: E402
+from benchmarks.common import Target, machine_lines, write_results  # noqa: E402
 from envs.evaluation import FiniteEvaluator, finite_world, optimum  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
+# The bundled mazes of seed 001's study (its regular and random families).
+SEED001_MAZES = ["regular-3x3", "regular-5x5", "regular-7x7", "regular-9x9",
+                 "random-7x7", "random-10x10", "random-15x15"]  # fmt: skip
 
 
 # -- fast scoring of a greedy policy -------------------------------------------------------------
@@ -401,6 +405,16 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
         for seed in range(seeds)
     ]
     results = run_all(jobs, workers, "episodes to optimal")
+    SEED001.update(seed001_rows(results, specs))
+    solved = sum(r.solved_at is not None for r in results)
+    TARGETS.append(
+        Target(
+            "tabular runs optimal within their budget (every learner, maze, seed)",
+            "all",
+            f"{solved} of {len(results)}",
+            None,
+        )
+    )
     budgets = f"{plan.maze_budget} episodes on the mazes" + (
         f", {plan.compound_budget} on the compound maze" if "compound" in specs else ""
     )
@@ -425,6 +439,33 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
         "included).",
         seconds_table(results, LEARNERS + RULES),
     ]
+
+
+# Filled by the parts as they run, for results/tabular.json (benchmarks/report.py reads them).
+SEED001: dict[str, dict] = {}
+TARGETS: list[Target] = []
+
+
+def seed001_rows(results: list[RunResult], specs: list[str]) -> dict[str, dict]:
+    """Seed 001's table for q and bqsa: median episodes to optimal, the final greedy path's
+    moves (median), median seconds, per bundled study maze."""
+    rows: dict[str, dict] = {}
+    for spec in specs:
+        if not spec.startswith("maze:") or spec.split(":")[1] not in SEED001_MAZES:
+            continue
+        optimal = optimal_moves(spec)
+        for algo in ("q", "bqsa"):
+            runs = by(results, algo, spec)
+            final = [r.curve["optimality_ratio"][-1] for r in runs]
+            moves = [optimal / x if x > 0 else math.inf for x in final]
+            median_moves = float(np.median(moves))
+            rows.setdefault(spec.split(":")[1], {})[algo] = {
+                "optimal_moves": f"{optimal:g}",
+                "to_optimal": fmt_summary([r.solved_at for r in runs]) + " episodes",
+                "final_moves": f"{median_moves:g}" if math.isfinite(median_moves) else "fails",
+                "seconds": f"{np.median([r.seconds for r in runs]):.2f}",
+            }
+    return rows
 
 
 def run_fig2_part(plan: Plan, workers: int, out: Path, suffix: str) -> list[str]:
@@ -527,7 +568,19 @@ def main(argv: list[str] | None = None) -> int:
         + (" --quick" if args.quick else "")
         + "; what the numbers mean and where they agree with the seeds: `agents/TABULAR.md`.",
     ]
-    report.write_text(merge_report(report, head, parts))
+    text = merge_report(report, head, parts)
+    if args.out == RESULTS:
+        write_results(
+            "tabular",
+            args.quick,
+            text + "\n\n## Machine\n\n" + "\n".join(machine_lines()),
+            TARGETS,
+            command,
+            time.perf_counter() - started,
+            seed001=SEED001,
+        )
+    else:
+        report.write_text(text)
     print(f"wrote {report} ({time.perf_counter() - started:.0f} s)")
     return 0
 
