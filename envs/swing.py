@@ -1212,16 +1212,19 @@ class SwingEnv(gym.Env):
             i = _bin(angle, self.grid_angle, n_angle)
             j = _bin(w, self.grid_angle * self._omega0, n_velocity)
             return i * n_velocity + j
-        values = [angle, min(max(w, -MAX_ANGULAR_VELOCITY), MAX_ANGULAR_VELOCITY)]
+        # Clipped with comparisons: the same floats as min/max, at a third of the cost (this runs
+        # once per decision).
+        top = MAX_ANGULAR_VELOCITY
+        values = [angle, top if w > top else (-top if w < -top else w)]
         seat, shank = self._seat_angle, self._shank_angle
         for name, scale in self._posture_scales:
             if name == "lean":  # as SwingWorld.lean and .knee, from the state just read
-                value = state[seat] - state[rod]
+                value = (state[seat] - state[rod]) / scale
             elif name == "knee":
-                value = state[shank] - state[seat]
+                value = (state[shank] - state[seat]) / scale
             else:
-                value = world.lift
-            values.append(min(max(value / scale, 0.0), 1.0))
+                value = world.lift / scale
+            values.append(0.0 if value < 0.0 else (1.0 if value > 1.0 else value))
         return np.array(values, dtype=np.float32)
 
     def _rewarded_energy(self, state: list[float]) -> float:
@@ -1235,9 +1238,10 @@ class SwingEnv(gym.Env):
 
     def _info(self, over: bool, state: list[float]) -> dict[str, Any]:
         world = self._world
+        ex = world.extremes  # as amplitude_deg(), inline: this runs once per decision
         return {
             "angle_deg": math.degrees(state[self._rod_angle]),
-            "amplitude_deg": self.amplitude_deg(),
+            "amplitude_deg": math.degrees(abs(ex[-1][1] - ex[-2][1]) / 2) if len(ex) > 1 else 0.0,
             "energy": self._energy,
             "time": world.time,
             "over_the_top": over,
