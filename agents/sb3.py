@@ -44,8 +44,17 @@ ADAPTER_DEFAULTS: dict[str, Any] = {
     "count_bonus": 0.0,  # beta of the count-based bonus beta / sqrt(N(s')); 0 = off
     "torch_threads": 1,  # about 10% faster than the default for small MLPs on these CPUs
 }
-# Arguments the adapter itself passes to SB3; a preset cannot set them.
-RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model"}
+# Arguments the adapter itself passes to SB3; a preset or --hp cannot set them. Those a user
+# might try get a reason instead of "unknown hyperparameter".
+RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model",
+            "device"}  # fmt: skip
+RESERVED_WHY = {
+    "device": "the adapter always trains on the CPU",
+    "seed": "use --seed",
+    "env": "use --env, and --hp env.KEY=VALUE for world options",
+    "verbose": "set by the adapter",
+    "tensorboard_log": "train.py logs into the run directory",
+}
 
 
 class MonitorCallback(BaseCallback):
@@ -59,7 +68,12 @@ class MonitorCallback(BaseCallback):
         for info in self.locals["infos"]:
             if "episode" in info:
                 self.monitor.record_episode(info["episode"]["r"], info["episode"]["l"])
-        return self.monitor.at_step(self.num_timesteps)
+        monitor = self.monitor
+        monitor.at_step(self.num_timesteps)
+        # SB3 stops by itself at total_timesteps, after its last update; returning False there
+        # would make PPO drop the final rollout's update. Only stop early on our own reasons.
+        episodes = monitor.budget.episodes
+        return not (monitor.stop or (episodes is not None and monitor.episodes >= episodes))
 
 
 class SB3Learner(Learner):
@@ -68,6 +82,10 @@ class SB3Learner(Learner):
 
     @classmethod
     def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
+        reserved = sorted(set(hyperparams) & set(RESERVED_WHY))
+        if reserved:
+            key = reserved[0]
+            raise InputError(f"--hp {key}: reserved, not a hyperparameter ({RESERVED_WHY[key]})")
         known = set(ADAPTER_DEFAULTS) | (
             set(inspect.signature(cls.sb3_class.__init__).parameters) - RESERVED
         )
@@ -102,7 +120,7 @@ class SB3Learner(Learner):
                 seed=seed,
                 verbose=0,
                 device="cpu",
-                **{k: v for k, v in sb3_kwargs.items() if k != "device"},
+                **sb3_kwargs,
             )
         except (TypeError, ValueError, AssertionError) as exc:
             raise InputError(f"--algo {self.algo}: bad hyperparameters ({exc})") from None

@@ -102,3 +102,11 @@ def test_ppo_runs_on_the_swing_box_observation(tmp_path):
     assert scored.returncode == 0, scored.stderr
     metrics = json.loads(scored.stdout)
     assert metrics["reference_amplitude_deg"] > 0 and 0.0 <= metrics["amplitude_ratio"]
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ppo"])
+def test_device_is_reserved(algo):
+    proc = run_cli("train.py", "--algo", algo, "--env", "maze:regular-3x3", "--hp", "device=cuda")
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: --hp device: reserved")
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
