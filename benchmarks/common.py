@@ -12,8 +12,11 @@ from __future__ import annotations
 import json
 import os
 import platform
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 from envs import atomic
 
@@ -30,6 +33,18 @@ class Target:
     target: str
     measured: str
     met: bool | None
+
+
+def run_all(fn: Callable[[Any], Any], jobs: Sequence, workers: int, desc: str) -> list:
+    """`[fn(job) for job in jobs]` in `workers` processes (in order), with a progress bar.
+    `fn` must be a module-level function, so the worker processes can import it."""
+    from tqdm import tqdm
+
+    bar = {"total": len(jobs), "desc": desc, "unit": "run", "dynamic_ncols": True}
+    if workers <= 1:
+        return [fn(job) for job in tqdm(jobs, **bar)]
+    with ProcessPoolExecutor(workers) as pool:
+        return list(tqdm(pool.map(fn, jobs, chunksize=1), **bar))
 
 
 def results_path(name: str, quick: bool, suffix: str) -> Path:

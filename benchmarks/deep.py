@@ -1,7 +1,8 @@
 """DQN and PPO on the reference study's mazes: steps and seconds until the greedy policy is
 optimal, beside the study's table (seed 001), and the effect of each exploration aid.
 
-    python benchmarks/deep.py            # 3 seeds per study maze, 60 s (120 s) per run at most
+    python benchmarks/deep.py            # 3 seeds per study maze, 60 s (120 s) per run at most,
+                                         # two runs at a time
     python benchmarks/deep.py --quick    # a few 2-second runs (a smoke test)
 
 Every number in the Markdown it writes (benchmarks/results/deep.md) comes from a run made by
@@ -14,6 +15,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import os
 import shutil
 import statistics
@@ -25,9 +27,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import train  # noqa: E402
-from envs import atomic  # noqa: E402
+from agents.cli import load_preset  # noqa: E402
+from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results  # noqa: E402
 
-RESULTS = ROOT / "benchmarks" / "results"
 ANCHORS = ROOT.parent / "shared" / "anchors" / "prml-csv"
 
 # Seed 001's DQN table: moves and total runtime (minutes) per maze.
@@ -46,16 +48,9 @@ STUDY = {
 BUNDLED = ["regular-3x3", "regular-5x5", "regular-7x7", "regular-9x9",
            "random-7x7", "random-10x10", "random-15x15"]  # fmt: skip
 LARGE = ["perfect-15x15", "perfect-29x29"]
-# (label, extra --hp) for the aids ablation: each aid switched off from the preset in turn.
-AIDS = [
-    ("preset", []),
-    ("no exploring starts", ["env.random_start=false"]),
-    ("count bonus 0.1", ["count_bonus=0.1"]),
-    ("no count bonus", ["count_bonus=0"]),
-    ("training cap 100 steps", ["env.max_episode_steps=100"]),
-    ("default training cap (4 x free cells)", ["env.max_episode_steps=FREE4"]),
-]  # fmt: skip
 ABLATION_MAZES = ["regular-9x9", "perfect-15x15"]
+ALGOS = ("dqn", "ppo")
+LIMIT = {"study": 60, "large": 120, "aids": 60}  # the issue's targets, seconds per run
 
 
 def maze_specs() -> list[tuple[str, str]]:
@@ -65,9 +60,11 @@ def maze_specs() -> list[tuple[str, str]]:
     return specs
 
 
-def run(algo: str, spec: str, seed: int, seconds: float, hp: list[str], out: Path) -> dict:
-    """One training run with the preset (stop_at_optimal) under a wall-clock limit; its
-    eval.json plus the whole run's wall time."""
+def run_job(job: tuple) -> dict:
+    """One training run with the preset (stop_at_optimal) under a wall-clock limit: its
+    eval.json plus the whole run's wall time. A module-level function, for the worker pool."""
+    algo, spec, seed, seconds, hp, out = job
+    out = Path(out)
     if out.exists():
         shutil.rmtree(out)
     args = ["--algo", algo, "--env", spec, "--seed", str(seed), "--run-dir", str(out),
@@ -79,6 +76,7 @@ def run(algo: str, spec: str, seed: int, seconds: float, hp: list[str], out: Pat
         train.main(args)
     result = json.loads((out / "eval.json").read_text())
     result["seconds"] = time.perf_counter() - started
+    result["command"] = "python train.py " + " ".join(args)
     return result
 
 
@@ -88,16 +86,38 @@ def free_cells(spec: str) -> int:
     return int(envs.make(spec).unwrapped.model.n_states)
 
 
+def aid_settings(algo: str, spec: str) -> list[tuple[str, list[str]]]:
+    """Each exploration aid of the preset switched the other way, one at a time."""
+    preset = load_preset(algo, spec)
+    bonus = preset.get("count_bonus", 0) or 0
+    capped = "max_episode_steps" in preset.get("env_kwargs", {})
+    return [
+        ("no exploring starts", ["env.random_start=false"]),
+        ("no count bonus", ["count_bonus=0"]) if bonus
+        else ("count bonus 0.1", ["count_bonus=0.1"]),
+        ("default training cap (4 x free cells)",
+         [f"env.max_episode_steps={4 * free_cells(spec)}"]) if capped
+        else ("training cap 100 steps", ["env.max_episode_steps=100"]),
+    ]  # fmt: skip
+
+
+def optimal(r: dict) -> bool:
+    return r["optimality_ratio"] == 1.0
+
+
 def summarize(results: list[dict]) -> dict:
-    optimal = [r for r in results if r["optimality_ratio"] == 1.0]
-    steps = [r["timesteps"] for r in optimal]
-    secs = [r["wall_seconds"] for r in optimal]
+    won = [r for r in results if optimal(r)]
+    steps = [r["timesteps"] for r in won]
+    secs = [r["wall_seconds"] for r in won]
+    moves = [r["mean_steps"] if r["success_rate"] == 1.0 else math.inf for r in results]
+    median_moves = statistics.median(moves)
     return {
-        "optimal": f"{len(optimal)}/{len(results)}",
+        "optimal": f"{len(won)}/{len(results)}",
+        "all_optimal": len(won) == len(results),
         "steps": f"{statistics.median(steps):,.0f}" if steps else "-",
         "seconds": f"{statistics.median(secs):.1f}" if secs else "-",
-        "moves": "/".join(f"{r['mean_steps']:g}" if r["success_rate"] == 1.0 else "no goal"
-                          for r in results),  # fmt: skip
+        "moves": "/".join(f"{m:g}" if math.isfinite(m) else "no goal" for m in moves),
+        "median_moves": f"{median_moves:g}" if math.isfinite(median_moves) else "fails",
         "optimum": f"{results[0]['optimal_steps']:g}",
     }
 
@@ -108,76 +128,118 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=3, help="seeds per study maze")
     p.add_argument("--large-seeds", type=int, default=1, help="seeds per perfect maze")
     p.add_argument("--aid-seeds", type=int, default=1, help="seeds per aids setting")
-    p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                   help="runs at a time (each trains on one thread)")  # fmt: skip
     args = p.parse_args(argv)
-    out = args.out or RESULTS / ("deep-quick.md" if args.quick else "deep.md")
+    started = time.perf_counter()
     seeds = {"study": args.seeds, "large": args.large_seeds, "aids": args.aid_seeds}
-    limit = {"study": 60, "large": 120, "aids": 60}  # the issue's targets, seconds per run
+    limit = dict(LIMIT)
     if args.quick:
         seeds = dict.fromkeys(seeds, 1)
         limit = dict.fromkeys(limit, 2)
     runs_dir = RESULTS / "runs" / ("deep-quick" if args.quick else "deep")
-    from tqdm import tqdm
 
-    jobs = [(name, spec, algo, "study") for name, spec in maze_specs() for algo in ("dqn", "ppo")]
-    jobs += [(name, f"maze:{name}", algo, "large") for name in LARGE for algo in ("dqn", "ppo")]
+    groups = [(name, spec, algo, "study") for name, spec in maze_specs() for algo in ALGOS]
+    groups += [(name, f"maze:{name}", algo, "large") for name in LARGE for algo in ALGOS]
+    aid_groups = []
+    for name in ABLATION_MAZES:
+        for algo in ALGOS:
+            for label, hp in aid_settings(algo, f"maze:{name}"):
+                aid_groups.append((name, label, algo, hp))
     if args.quick:
-        jobs = [job for job in jobs if job[0] in ("regular-3x3", "perfect-15x15")]
-    aid_jobs = [(name, k, algo) for name in ABLATION_MAZES for k in range(len(AIDS))
-                for algo in ("dqn", "ppo")]  # fmt: skip
-    if args.quick:
-        aid_jobs = aid_jobs[:2]
-    total = sum(seeds[g] for *_, g in jobs) + len(aid_jobs) * seeds["aids"]
-    load_before = os.getloadavg()[0]
-    bar = tqdm(total=total)
-    rows = []
-    for name, spec, algo, group in jobs:
-        results = []
-        for seed in range(seeds[group]):
-            bar.set_description(f"{algo} {name} s{seed}")
-            results.append(run(algo, spec, seed, limit[group], [],
-                               runs_dir / f"{name}-{algo}-s{seed}"))  # fmt: skip
-            bar.update()
-        rows.append((name, algo, group, summarize(results)))
-    ablation = []
-    for name, k, algo in aid_jobs:
-        spec = f"maze:{name}"
-        label, hp = AIDS[k]
-        hp = [h.replace("FREE4", str(4 * free_cells(spec))) for h in hp]
-        results = []
-        for seed in range(seeds["aids"]):
-            bar.set_description(f"aids {algo} {name} {k} s{seed}")
-            results.append(run(algo, spec, seed, limit["aids"], hp,
-                               runs_dir / f"{name}-{algo}-aid{k}-s{seed}"))  # fmt: skip
-            bar.update()
-        ablation.append((name, label, algo, summarize(results)))
-    bar.close()
-    load = (load_before, os.getloadavg()[0])
-    write_report(out, rows, ablation, seeds, limit, load, args.quick)
-    print(f"wrote {out}")
+        groups = [g for g in groups if g[0] in ("regular-3x3", "perfect-15x15")]
+        aid_groups = aid_groups[:2]
+    jobs = [(algo, spec, seed, limit[group], (), str(runs_dir / f"{name}-{algo}-s{seed}"))
+            for name, spec, algo, group in groups for seed in range(seeds[group])]  # fmt: skip
+    jobs += [(algo, f"maze:{name}", seed, limit["aids"], tuple(hp),
+              str(runs_dir / f"{name}-{algo}-{label.replace(' ', '_')}-s{seed}"))
+             for name, label, algo, hp in aid_groups for seed in range(seeds["aids"])]  # fmt: skip
+    results = iter(run_all(run_job, jobs, args.workers, "dqn/ppo runs"))
+
+    rows = [(name, algo, group, [next(results) for _ in range(seeds[group])])
+            for name, _, algo, group in groups]  # fmt: skip
+    ablation = [(name, label, algo, [next(results) for _ in range(seeds["aids"])])
+                for name, label, algo, _ in aid_groups]  # fmt: skip
+    # The preset's row of the ablation: the main table's first seeds of that maze.
+    for name in ABLATION_MAZES:
+        for algo in ALGOS:
+            main_runs = [runs for n, a, _, runs in rows if (n, a) == (name, algo)]
+            if main_runs:
+                ablation.append((name, "preset", algo, main_runs[0][: seeds["aids"]]))
+    ablation.sort(key=lambda row: (ABLATION_MAZES.index(row[0]), row[1] != "preset"))
+
+    command = "python benchmarks/deep.py" + (" --quick" if args.quick else "")
+    markdown = report(rows, ablation, seeds, limit, args.workers, command)
+    out = write_results(
+        "deep", args.quick, markdown + "\n\n## Machine\n\n" + "\n".join(machine_lines()),
+        targets(rows, limit), command, time.perf_counter() - started, seed001=seed001(rows),
+        runs=[r["command"] for _, _, _, runs in rows for r in runs],
+    )  # fmt: skip
+    print(f"wrote {out} ({time.perf_counter() - started:.0f} s)")
     return 0
 
 
-def write_report(path: Path, rows, ablation, seeds, limit, load, quick: bool) -> None:
+def seed001(rows) -> dict[str, dict]:
+    """Seed 001's table for dqn and ppo (benchmarks/report.py merges it with q and bqsa)."""
+    table: dict[str, dict] = {}
+    for name, algo, _, runs in rows:
+        s = summarize(runs)
+        table.setdefault(name, {})[algo] = {
+            "optimal_moves": s["optimum"],
+            "to_optimal": f"{s['steps']} steps ({s['optimal']} optimal)",
+            "final_moves": s["median_moves"],
+            "seconds": s["seconds"],
+            "study": list(STUDY[name]) if name in STUDY else None,
+        }
+    return table
+
+
+def targets(rows, limit) -> list[Target]:
+    out = []
+    for algo in ALGOS:
+        study = [(name, summarize(runs)) for name, a, group, runs in rows
+                 if a == algo and group == "study"]  # fmt: skip
+        failing = [f"{name} {s['optimal']}" for name, s in study if not s["all_optimal"]]
+        out.append(Target(
+            f"{algo}: every study maze optimal (every seed), each run within {limit['study']} s",
+            f"{len(study)}/{len(study)} mazes",
+            f"{len(study) - len(failing)}/{len(study)}"
+            + (f" (short: {', '.join(failing)})" if failing else ""),
+            not failing,
+        ))  # fmt: skip
+        for name, a, group, runs in rows:
+            if a == algo and group == "large":
+                s = summarize(runs)
+                out.append(Target(
+                    f"{algo}: {name} optimal within {limit['large']} s",
+                    "optimal", f"{s['optimal']} runs optimal; steps {s['steps']}, "
+                    f"{s['seconds']} s; final moves {s['moves']} (optimum {s['optimum']})",
+                    s["all_optimal"],
+                ))  # fmt: skip
+    return out
+
+
+def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
     lines = [
         "# DQN and PPO on the study's mazes",
         "",
-        f"Written by `python benchmarks/deep.py{' --quick' if quick else ''}` "
-        f"(load average {load[0]:.1f} before, {load[1]:.1f} after, on 2 cores). Each run uses "
+        f"Written by `{command}`, {workers} runs at a time (each trains on one thread, "
+        "so each has about one of the 2 cores). Each run uses "
         "the preset of hyperparams/dqn.yml or ppo.yml and stops at the first evaluation "
         "(every 1,000 steps) at which the greedy policy is optimal from the maze's start, or "
         f"after {limit['study']} s ({limit['large']} s for the perfect mazes), the issue's "
-        "targets. Seeds: "
-        f"{seeds['study']} per study maze, {seeds['large']} per perfect maze. Steps and "
-        "seconds are medians over the runs that reached the optimum; seconds are training "
-        "wall clock (evaluations included, start-up not); final moves are each seed's "
-        "greedy path length at the end.",
+        f"targets. Seeds 0-{seeds['study'] - 1} per study maze, 0-{seeds['large'] - 1} per "
+        "perfect maze. Steps and seconds are medians over the runs that reached the optimum; "
+        "seconds are training wall clock (evaluations included, start-up not); final moves "
+        "are each seed's greedy path length at the end. Each run's command is in "
+        "`results/deep.json` (`runs`).",
         "",
         "| maze | learner | optimal runs | env steps to optimal | seconds | final moves "
         "| optimum | study: moves | study: minutes |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, algo, _, s in rows:
+    for name, algo, _, runs in rows:
+        s = summarize(runs)
         study = STUDY.get(name, ("-", "-"))
         lines.append(f"| {name} | {algo} | {s['optimal']} | {s['steps']} | {s['seconds']} "
                      f"| {s['moves']} | {s['optimum']} | {study[0]} | {study[1]} |")  # fmt: skip
@@ -185,17 +247,20 @@ def write_report(path: Path, rows, ablation, seeds, limit, load, quick: bool) ->
         "",
         "## Exploration aids",
         "",
-        f"Each aid switched on or off against the preset, {seeds['aids']} seed(s), "
-        f"{limit['aids']} s per run.",
+        "Each aid of the preset switched the other way, one at a time (the preset's row is the "
+        f"table above), seeds 0-{seeds['aids'] - 1}, {limit['aids']} s per run. Presets: "
+        "exploring starts everywhere; DQN caps training episodes at 100 steps on the perfect "
+        "mazes; PPO adds the count bonus 0.1/sqrt(N(s')) on the perfect mazes.",
         "",
-        "| maze | setting | learner | optimal runs | env steps to optimal | seconds |",
-        "|---|---|---|---|---|---|",
+        "| maze | setting | learner | optimal runs | env steps to optimal | seconds "
+        "| final moves |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for name, label, algo, s in ablation:
+    for name, label, algo, runs in ablation:
+        s = summarize(runs)
         lines.append(f"| {name} | {label} | {algo} | {s['optimal']} | {s['steps']} "
-                     f"| {s['seconds']} |")  # fmt: skip
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic.write_text(path, "\n".join(lines) + "\n")
+                     f"| {s['seconds']} | {s['moves']} |")  # fmt: skip
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ import platform
 import statistics
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +36,7 @@ import train  # noqa: E402
 from agents import ALGOS  # noqa: E402
 from agents.base import Budget  # noqa: E402
 from agents.monitor import NullLogger, TrainingMonitor  # noqa: E402
-from benchmarks.common import Target, machine_lines, write_results  # noqa: E402
+from benchmarks.common import Target, machine_lines, run_all, write_results  # noqa: E402
 from envs import atomic  # noqa: E402
 from envs.evaluation import world_evaluator  # noqa: E402
 from envs.swing_control import evaluate_swing_policy, reference_amplitude  # noqa: E402
@@ -107,15 +106,6 @@ def run(argv: list[str]) -> dict:
         "episodes": monitor.episodes,
         "seconds": seconds,
     }
-
-
-def run_all(jobs: list[list[str]], workers: int, desc: str) -> list[dict]:
-    from tqdm import tqdm
-
-    if workers <= 1:
-        return [run(job) for job in tqdm(jobs, desc=desc, unit="run", dynamic_ncols=True)]
-    with ProcessPoolExecutor(workers) as pool:
-        return list(tqdm(pool.map(run, jobs), total=len(jobs), desc=desc, unit="run"))
 
 
 # -- the best table of the study's four states: every one of them tried -------------------------
@@ -279,11 +269,11 @@ def main(argv: list[str] | None = None) -> int:
     jobs = learner_jobs(episodes, deep_steps, quick, extra)
     learned = dict(
         zip([(s, a, seed) for s, a, seed, _ in jobs],
-            run_all([j[-1] for j in jobs], args.workers, "learners"), strict=True)
+            run_all(run, [j[-1] for j in jobs], args.workers, "learners"), strict=True)
     )  # fmt: skip
     sjobs = sweep_jobs(sweep_episodes, sweep_seeds, extra)
     swept = dict(
-        zip([j[:4] for j in sjobs], run_all([j[-1] for j in sjobs], args.workers, "sweeps"),
+        zip([j[:4] for j in sjobs], run_all(run, [j[-1] for j in sjobs], args.workers, "sweeps"),
             strict=True)
     )  # fmt: skip
 

@@ -23,7 +23,6 @@ import os
 import platform
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,7 +36,7 @@ from agents import ALGOS  # noqa: E402
 from agents.base import Budget  # noqa: E402
 from agents.cli import RUN_KEYS, load_preset  # noqa: E402
 from agents.monitor import TrainingMonitor, is_optimal  # noqa: E402
-from benchmarks.common import Target, machine_lines, write_results  # noqa: E402
+from benchmarks.common import Target, machine_lines, run_all, write_results  # noqa: E402
 from envs.evaluation import FiniteEvaluator, finite_world, optimum  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -155,16 +154,6 @@ def run_one(job: tuple[Config, str, int, int | None, bool]) -> RunResult:
         time.perf_counter() - started,
         monitor.curve,
     )
-
-
-def run_all(jobs: list, workers: int, desc: str) -> list[RunResult]:
-    from tqdm import tqdm
-
-    if workers <= 1:
-        return [run_one(job) for job in tqdm(jobs, desc=desc, unit="run", dynamic_ncols=True)]
-    with ProcessPoolExecutor(workers) as pool:
-        results = pool.map(run_one, jobs, chunksize=1)
-        return list(tqdm(results, total=len(jobs), desc=desc, unit="run", dynamic_ncols=True))
 
 
 def optimal_moves(spec: str) -> float:
@@ -404,7 +393,7 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
         for c in configs
         for seed in range(seeds)
     ]
-    results = run_all(jobs, workers, "episodes to optimal")
+    results = run_all(run_one, jobs, workers, "episodes to optimal")
     SEED001.update(seed001_rows(results, specs))
     solved = sum(r.solved_at is not None for r in results)
     TARGETS.append(
@@ -475,7 +464,7 @@ def run_fig2_part(plan: Plan, workers: int, out: Path, suffix: str) -> list[str]
         for c in configs
         for s in range(plan.fig2_seeds)
     ]
-    results = run_all(jobs, workers, "Fig. 2")
+    results = run_all(run_one, jobs, workers, "Fig. 2")
     png = out / f"tabular-fig2{suffix}.png"
     table = plot_fig2(results, plan.fig2_episodes, png)
     return [
@@ -496,7 +485,7 @@ def run_table1_part(plan: Plan, workers: int) -> list[str]:
         for c in configs
         for s in range(plan.table1_seeds)
     ]
-    results = run_all(jobs, workers, "Table 1")
+    results = run_all(run_one, jobs, workers, "Table 1")
     return [
         "## Seed 000, Table 1: iterations against N_c (compound maze)",
         f"Immune Q-learning's compound preset with N_c held constant; {plan.table1_seeds} "
