@@ -133,6 +133,7 @@ def damping_coefficients(damping: bool | str | dict[str, float]) -> dict[str, fl
         return dict(DEFAULT_DAMPING)
     return {key: 0.0 for key in DEFAULT_DAMPING}
 
+
 PHYSICS_DT = 1.0 / 200.0  # s
 # Reversals of the swing smaller than this are not turning points (see _ExtremeTracker).
 TURNING_HYSTERESIS = math.radians(0.1)
@@ -895,6 +896,7 @@ DEFAULT_PUSH_DEG = {"rotational": 0.0, "parametric": 30.0, "combined": 30.0}
 # leaves out the gravitational energy of the posture itself (see SwingEnv's Rewards section).
 REWARDS = ("energy", "oscillation")
 HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
+RANDOM_START_DEG = 20.0  # deg, the widest exploring start (``random_start``)
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
 
 
@@ -973,7 +975,9 @@ class SwingEnv(gym.Env):
 
     At rest, every actuator seated and lowered, the swing turned by ``initial_push_deg`` plus a
     uniform random ``+-initial_noise_deg`` (from the reset seed). Held still, the swing hangs
-    straight, so 0 is rest.
+    straight, so 0 is rest. ``random_start=True`` (exploring starts, for training) turns it by a
+    uniform random angle within ``+-RANDOM_START_DEG`` instead, so a learner meets swings of
+    every size from the first episode; the evaluator always starts from the default.
 
     ## Episode End
 
@@ -987,7 +991,7 @@ class SwingEnv(gym.Env):
     ``gymnasium.make("Swing-v0", mode="rotational", observation="box", decision_dt=0.05,
     episode_seconds=60.0, initial_push_deg=None, initial_noise_deg=0.05, damping=True,
     max_angle_deg=90.0, grid=None, grid_angle_deg=30.0, physics_dt=1/200, reward="energy",
-    hold_until_change=False, render_mode=None)``
+    hold_until_change=False, random_start=False, render_mode=None)``
 
     * ``mode``: ``"rotational"``, ``"parametric"`` or ``"combined"``.
     * ``observation``: ``"box"`` or ``"discrete"``.
@@ -1007,6 +1011,7 @@ class SwingEnv(gym.Env):
       and its reward the energy change over it. Per-``decision_dt`` steps let e-greedy
       flip the posture a dozen times within one quarter swing of the study's four states,
       which hides what each state's action does.
+    * ``random_start``: exploring starts (above, Starting State).
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
 
     ## Info
@@ -1032,6 +1037,7 @@ class SwingEnv(gym.Env):
         physics_dt: float = PHYSICS_DT,
         reward: str = "energy",
         hold_until_change: bool = False,
+        random_start: bool = False,
         render_mode: str | None = None,
     ):
         if mode not in MODES:
@@ -1058,6 +1064,7 @@ class SwingEnv(gym.Env):
         self.mode = mode
         self.reward = reward
         self.hold_until_change = hold_until_change
+        self.random_start = bool(random_start)
         # Decisions one held action may last: a quarter swing is 0.62 s; a swing stuck at rest
         # by dry friction never changes state.
         self._max_hold = max(1, round(HOLD_LIMIT_S / decision_dt)) if hold_until_change else 1
@@ -1147,11 +1154,16 @@ class SwingEnv(gym.Env):
     # --- Gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        noise = self.np_random.uniform(-1.0, 1.0) * self.initial_noise_deg
+        if self.random_start:
+            start_deg = self.np_random.uniform(-1.0, 1.0) * RANDOM_START_DEG
+        else:
+            start_deg = (
+                self.initial_push_deg + self.np_random.uniform(-1.0, 1.0) * self.initial_noise_deg
+            )
         # A fresh space each episode: nothing (solver warm starts included) carries over, so a
         # seed gives the same trajectory bit for bit.
         self.world = SwingWorld(
-            angle=math.radians(self.initial_push_deg + noise),
+            angle=math.radians(start_deg),
             damping=self.damping,
             physics_dt=self.physics_dt,
         )

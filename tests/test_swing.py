@@ -424,6 +424,21 @@ def test_hold_until_change_steps_once_per_state_visit():
         SwingEnv(hold_until_change=True)  # needs the discrete observation
 
 
+def test_random_start_spreads_the_starting_angle_and_evaluation_ignores_it():
+    env = SwingEnv(random_start=True)
+    angles = [env.reset(seed=k)[1]["angle_deg"] for k in range(200)]
+    assert max(np.abs(angles)) <= swing.RANDOM_START_DEG
+    assert min(angles) < -15 and max(angles) > 15  # uniform over +-20 deg, not near 0
+    assert env.reset(seed=3)[1]["angle_deg"] == env.reset(seed=3)[1]["angle_deg"]
+    # Judged from the default start: the same metrics whether training used exploring starts.
+    def policy(obs):
+        return 0
+
+    plain = evaluate_swing_policy(policy, "rotational", episode_seconds=5.0)
+    explored = evaluate_swing_policy(policy, "rotational", episode_seconds=5.0, random_start=True)
+    assert plain == explored
+
+
 def test_named_damping():
     assert SwingWorld(damping="low").damping["pivot_friction"] == pytest.approx(
         swing.LOW_FRICTION_DAMPING["pivot_friction"]
