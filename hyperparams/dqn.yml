@@ -19,11 +19,19 @@ default:
 # Mazes: exploring starts and the study's reward (-1 per step, 0 at the goal).
 maze:
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
-# Long perfect mazes: a 100-step training cap resets to a new random start sooner, so values
-# spread back from the goal faster (perfect-15x15: 24k steps against 38k with the default cap).
-maze:perfect-15x15:
+# Long perfect mazes: a Q-network without hidden layer (on one-hot input, a table of Q-values
+# that each gradient step on a batch of 256 transitions updates), a 100-step training cap (resets
+# to a new random start sooner, so values spread back from the goal faster), one gradient step
+# per 4 env steps. The [64, 64] MLP of the default did not reach the goal of perfect-29x29 in
+# 120 s (95k steps); this one is optimal on both in well under that (benchmarks/results/deep.md).
+maze:perfect-15x15: &long_perfect_maze
   n_timesteps: 300000
+  policy_kwargs: {net_arch: []}
+  learning_rate: 0.05
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 4
+  target_update_interval: 500
+  exploration_fraction: 0.1
   env_kwargs: {max_episode_steps: 100}
-maze:perfect-29x29:
-  n_timesteps: 300000
-  env_kwargs: {max_episode_steps: 100}
+maze:perfect-29x29: *long_perfect_maze
