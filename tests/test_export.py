@@ -37,7 +37,7 @@ RUNS = {
     "dqn-maze-onehot": ["--algo", "dqn", "--env", "maze:regular-5x5", "--timesteps", "1500"],
     "ppo-maze-coords": ["--algo", "ppo", "--env", "maze:random-7x7", "--timesteps", "1024",
                         "--hp", "obs=coords"],
-    "ppo-maze-image": ["--algo", "ppo", "--env", "maze:regular-5x5", "--timesteps", "2048",
+    "ppo-maze-image": ["--algo", "ppo", "--env", "maze:regular-5x5", "--timesteps", "1024",
                        "--hp", "obs=image"],
     "ppo-swing-box": ["--algo", "ppo", "--env", "swing:parametric", "--timesteps", "1024",
                       "--hp", "env.episode_seconds=10"],
