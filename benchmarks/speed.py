@@ -374,11 +374,9 @@ def compile_times(cold: bool) -> list[str]:
 
 # -- 4. DQN and PPO ------------------------------------------------------------------------------
 def sb3_run(which: str, algo: str, steps: int, open8: Path) -> tuple[float, float]:
-    """(wall s, CPU s) of learn() for `steps` steps, SB3 defaults, one torch thread.
-
-    Our adapter stops SB3 when the monitor says the budget is spent, at that step, before the
-    training SB3 would still run after it (PPO: the update on the last rollout), so ours gets
-    one step more than SB3: both then do the same updates."""
+    """(wall s, CPU s) of learn() for `steps` steps, SB3 defaults, one torch thread. Our
+    adapter lets SB3 end at its step budget by itself, so both do the same updates (PPO: the
+    last rollout's included)."""
     import torch
     from stable_baselines3 import DQN, PPO
 
@@ -386,7 +384,7 @@ def sb3_run(which: str, algo: str, steps: int, open8: Path) -> tuple[float, floa
     if which == "ours":
         env = envs.make(f"maze:{open8}")
         learner = ALGOS[algo](env, {"torch_threads": 1}, 0)
-        budget = Budget(timesteps=steps + 1)
+        budget = Budget(timesteps=steps)
         monitor = NullMonitor(learner, budget)
         run = lambda: learner.learn(budget, monitor)  # noqa: E731
     else:

@@ -3,7 +3,7 @@ optimal from every start, median and IQR over seeds, on the bundled mazes (and t
 when it exists); and seed 000's Fig. 2 (optimal / learned path length against episode for greedy
 Q, Boltzmann and immune Q-learning) and Table 1 (episodes against N_c).
 
-    .venv/bin/python benchmarks/tabular.py            # full: 20 seeds, every maze (minutes)
+    .venv/bin/python benchmarks/tabular.py            # full: 10 seeds, every maze (~8 minutes)
     .venv/bin/python benchmarks/tabular.py --quick    # 3 seeds, small mazes (under a minute)
 
 Writes benchmarks/results/tabular.md (or tabular-quick.md) and PNG plots beside it.
@@ -236,7 +236,9 @@ class Plan:
     table1_episodes: int
 
 
-FULL = Plan(20, [], True, 2000, 20000, 20, 3000, 5, 1500)
+# 10 seeds keep `make bench` within its 30 minutes (20 seeds: about 20 minutes for this script
+# alone, most of it the compound maze); `--seeds 20` for the tighter medians.
+FULL = Plan(10, [], True, 2000, 20000, 10, 3000, 5, 1500)
 QUICK = Plan(3, ["regular-5x5", "random-7x7", "perfect-11x11"], False, 500, 2000, 2, 200, 2, 100)
 
 
@@ -513,7 +515,7 @@ def merge_report(path: Path, head: list[str], parts: dict[str, str]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="3 seeds, small mazes, tiny budgets")
-    parser.add_argument("--seeds", type=int, help="seeds per setting (default 20; quick 3)")
+    parser.add_argument("--seeds", type=int, help="seeds per setting (default 10; quick 3)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument(

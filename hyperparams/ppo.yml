@@ -14,7 +14,10 @@ default:
   ent_coef: 0.01
   policy_kwargs: {net_arch: [64, 64]}
 # Mazes: exploring starts and the study's reward (-1 per step, 0 at the goal).
+# 400k steps: regular-9x9 seed 1 needs 146k (100k stopped it short); stop_at_optimal ends
+# most runs far sooner.
 maze:
+  n_timesteps: 400000
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
 # Long perfect mazes: longer rollouts and GAE horizon, and the count bonus.
 maze:perfect-15x15:
