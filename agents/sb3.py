@@ -30,6 +30,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 import envs
 from agents.base import Budget, Learner
 from agents.monitor import TrainingMonitor
+from agents.networks import GridCNN
 from envs import atomic
 from envs.errors import InputError
 from envs.evaluation import finite_world
@@ -43,7 +44,9 @@ ADAPTER_DEFAULTS: dict[str, Any] = {
     "n_envs": 1,
     "count_bonus": 0.0,  # beta of the count-based bonus beta / sqrt(N(s')); 0 = off
     "torch_threads": 1,  # about 10% faster than the default for small MLPs on these CPUs
+    "image_net": "cnn",  # obs=image: `cnn` (GridCNN, agents/networks.py) or `mlp` (flattened)
 }
+IMAGE_NETS = ("cnn", "mlp")
 # Arguments the adapter itself passes to SB3; a preset or --hp cannot set them. Those a user
 # might try get a reason instead of "unknown hyperparameter".
 RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model",
@@ -113,6 +116,8 @@ class SB3Learner(Learner):
             [lambda k=k: self._wrap(env if k == 0 else envs.remake(env)) for k in range(n_envs)]
         )
         sb3_kwargs = {k: v for k, v in self.hp.items() if k not in ADAPTER_DEFAULTS}
+        if self.obs_kind == "image":
+            sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
         try:
             self.model = self.sb3_class(
                 self.hp["policy"],
@@ -124,6 +129,16 @@ class SB3Learner(Learner):
             )
         except (TypeError, ValueError, AssertionError) as exc:
             raise InputError(f"--algo {self.algo}: bad hyperparameters ({exc})") from None
+
+    def _image_policy_kwargs(self, policy_kwargs: dict | None) -> dict:
+        """The CNN over the maze image unless `image_net=mlp` or the user named an extractor."""
+        net = self.hp["image_net"]
+        if net not in IMAGE_NETS:
+            raise InputError(f"--hp image_net={net}: expected one of {', '.join(IMAGE_NETS)}")
+        policy_kwargs = dict(policy_kwargs or {})
+        if net == "cnn":
+            policy_kwargs.setdefault("features_extractor_class", GridCNN)
+        return policy_kwargs
 
     def _wrap(self, env: gym.Env) -> gym.Env:
         """world -> Monitor (true returns) -> count bonus -> observation encoding."""

@@ -38,7 +38,11 @@ RUNS = {
     "ppo-maze-coords": ["--algo", "ppo", "--env", "maze:random-7x7", "--timesteps", "1024",
                         "--hp", "obs=coords"],
     "ppo-maze-image": ["--algo", "ppo", "--env", "maze:regular-5x5", "--timesteps", "1024",
-                       "--hp", "obs=image"],
+                       "--hp", "obs=image", "image_net=mlp"],
+    # The CNN's actions vary only once it has learnt (one agent pixel moves between states):
+    # trained to the optimum (about 35k steps).
+    "ppo-maze-cnn": ["--algo", "ppo", "--env", "maze:regular-5x5", "--timesteps", "60000",
+                     "--hp", "obs=image", "learning_rate=0.003"],
     "ppo-swing-box": ["--algo", "ppo", "--env", "swing:parametric", "--timesteps", "1024",
                       "--hp", "env.episode_seconds=10"],
     "es-maze": ["--algo", "es", "--env", "maze:regular-5x5", "--timesteps", "3000"],

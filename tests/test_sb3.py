@@ -56,6 +56,34 @@ def test_encodings():
     assert images[7, 2, r, c] == 1.0
 
 
+def test_image_observation_goes_through_the_grid_cnn(tmp_path):
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    from agents.networks import GridCNN
+    from agents.sb3 import PPOLearner
+
+    env = envs.make("maze:regular-5x5")
+    cnn = PPOLearner(env, {"obs": "image"}, 0).model.policy.features_extractor
+    assert isinstance(cnn, GridCNN)
+    # The map keeps the maze's size (3 x 3 same-padding convolutions): 16 channels x 5 x 5.
+    assert cnn.linear[0].in_features == 16 * 5 * 5
+    flat = PPOLearner(env, {"obs": "image", "image_net": "mlp"}, 0).model.policy
+    assert isinstance(flat.features_extractor, FlattenExtractor)
+    proc = run_cli("train.py", "--algo", "ppo", "--env", "maze:regular-3x3", "--hp", "obs=image",
+                   "image_net=resnet", "--run-dir", str(tmp_path / "bad"))  # fmt: skip
+    assert proc.returncode == 2 and proc.stderr.startswith("error: --hp image_net=resnet")
+    # It learns: PPO with the CNN finds the shortest path of a small maze, and a saved run
+    # (custom extractor included) loads and scores the same in evaluate.py.
+    run_dir = tmp_path / "cnn"
+    args = ["--algo", "ppo", "--env", "maze:regular-3x3", "--timesteps", "20000",
+            "--hp", "obs=image", "--run-dir", str(run_dir)]  # fmt: skip
+    assert train.main(args) == 0
+    assert json.loads((run_dir / "eval.json").read_text())["optimality_ratio"] == 1.0
+    scored = run_cli("evaluate.py", str(run_dir), "--json")
+    assert scored.returncode == 0, scored.stderr
+    assert json.loads(scored.stdout)["optimality_ratio"] == 1.0
+
+
 def test_count_bonus_decays_with_visits():
     env = CountBonus(envs.make("maze:regular-3x3", step_reward=-1.0), beta=0.5)
     env.reset(seed=0)
