@@ -226,7 +226,8 @@ def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
         f"Written by `{command}`, {workers} runs at a time (each trains on one thread, "
         "so each has about one of the 2 cores). Each run uses "
         "the preset of hyperparams/dqn.yml or ppo.yml and stops at the first evaluation "
-        "(every 1,000 steps) at which the greedy policy is optimal from the maze's start, or "
+        "(every 1,000 steps; 10,000 for PPO on perfect-29x29) at which the greedy policy is "
+        "optimal from the maze's start, or "
         f"after {limit['study']} s ({limit['large']} s for the perfect mazes), the issue's "
         f"targets. Seeds 0-{seeds['study'] - 1} per study maze, 0-{seeds['large'] - 1} per "
         "perfect maze. Steps and seconds are medians over the runs that reached the optimum; "
@@ -250,7 +251,8 @@ def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
         "Each aid of the preset switched the other way, one at a time (the preset's row is the "
         f"table above), seeds 0-{seeds['aids'] - 1}, {limit['aids']} s per run. Presets: "
         "exploring starts everywhere; DQN caps training episodes at 100 steps on the perfect "
-        "mazes; PPO adds the count bonus 0.1/sqrt(N(s')) on the perfect mazes.",
+        "mazes; PPO adds the count bonus 0.1/sqrt(N(s')) on perfect-15x15. On perfect-29x29 "
+        "both learn a linear function of the one-hot state (hyperparams/*.yml say why).",
         "",
         "| maze | setting | learner | optimal runs | env steps to optimal | seconds "
         "| final moves |",
