@@ -251,8 +251,9 @@ def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
         "Each aid of the preset switched the other way, one at a time (the preset's row is the "
         f"table above), seeds 0-{seeds['aids'] - 1}, {limit['aids']} s per run. Presets: "
         "exploring starts everywhere; DQN caps training episodes at 100 steps on the perfect "
-        "mazes; PPO adds the count bonus 0.1/sqrt(N(s')) on perfect-15x15. On perfect-29x29 "
-        "both learn a linear function of the one-hot state (hyperparams/*.yml say why).",
+        "mazes; PPO adds the count bonus 0.1/sqrt(N(s')) on perfect-15x15. DQN on every maze and "
+        "PPO on perfect-29x29 learn a linear function of the one-hot state (hyperparams/*.yml "
+        "say why).",
         "",
         "| maze | setting | learner | optimal runs | env steps to optimal | seconds "
         "| final moves |",

@@ -16,15 +16,14 @@ default:
   exploration_fraction: 0.2
   exploration_final_eps: 0.05
   policy_kwargs: {net_arch: [64, 64]}
-# Mazes: exploring starts and the study's reward (-1 per step, 0 at the goal).
+# Mazes: exploring starts and the study's reward (-1 per step, 0 at the goal), and a Q-network
+# without hidden layer: on the one-hot state it is a table of Q-values, trained by SB3's replay
+# and target network, each gradient step on a batch of 256 transitions, one step per 4 env
+# steps. Measured with benchmarks/deep.py against the [64, 64] MLP of the default (train_freq 1):
+# about 3-5x fewer seconds to the optimum on the study mazes (random-15x15: 6 s against 31-40 s,
+# where the MLP missed the 60 s limit for one seed), and the MLP never reached the goal of
+# perfect-29x29 within 120 s.
 maze:
-  env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
-# Long perfect mazes: a Q-network without hidden layer (on one-hot input, a table of Q-values
-# that each gradient step on a batch of 256 transitions updates), a 100-step training cap (resets
-# to a new random start sooner, so values spread back from the goal faster), one gradient step
-# per 4 env steps. The [64, 64] MLP of the default did not reach the goal of perfect-29x29 in
-# 120 s (95k steps); this one is optimal on both in well under that (benchmarks/results/deep.md).
-maze:perfect-15x15: &long_perfect_maze
   n_timesteps: 300000
   policy_kwargs: {net_arch: []}
   learning_rate: 0.05
@@ -33,5 +32,9 @@ maze:perfect-15x15: &long_perfect_maze
   train_freq: 4
   target_update_interval: 500
   exploration_fraction: 0.1
+  env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
+# Long perfect mazes: a 100-step training cap resets to a new random start sooner, so values
+# spread back from the goal faster.
+maze:perfect-15x15: &long_perfect_maze
   env_kwargs: {max_episode_steps: 100}
 maze:perfect-29x29: *long_perfect_maze
