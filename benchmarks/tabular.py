@@ -3,7 +3,7 @@ optimal from every start, median and IQR over seeds, on the bundled mazes (and t
 when it exists); and seed 000's Fig. 2 (optimal / learned path length against episode for greedy
 Q, Boltzmann and immune Q-learning) and Table 1 (episodes against N_c).
 
-    .venv/bin/python benchmarks/tabular.py            # full: 10 seeds, every maze (~8 minutes)
+    .venv/bin/python benchmarks/tabular.py            # full: 10 seeds, every maze (~12 minutes)
     .venv/bin/python benchmarks/tabular.py --quick    # 3 seeds, small mazes (under a minute)
 
 Writes benchmarks/results/tabular.md (or tabular-quick.md) and PNG plots beside it.
