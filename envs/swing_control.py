@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from envs import TRAINING_ONLY_OPTIONS
 from envs.swing import (
     KNEE_RANGE,
     LEAN_RANGE,
@@ -192,6 +193,12 @@ def rollout(
 _REFERENCE_CACHE: dict[str, dict[str, Any]] = {}
 
 
+def judged_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The env options a policy is judged with: training-only ones (exploring starts) dropped,
+    as `envs.make_for_evaluation` drops them."""
+    return {k: v for k, v in env_kwargs.items() if k not in TRAINING_ONLY_OPTIONS}
+
+
 def reference_amplitude(
     mode: str,
     lead_s: float = ROTATIONAL_LEAD_S,
@@ -208,10 +215,9 @@ def reference_amplitude(
     ``omega``, ``lead_s`` and/or ``lift_lead_s``), ``mode``, ``seed``, ``window_s``,
     ``episode_return``, ``over_the_top`` and the ``env`` kwargs it ran with.
     """
-    # The controller reads the Box observation, decides every decision_dt and is judged from
-    # the default start (exploring starts are a training aid).
-    discrete_only = ("observation", "grid", "hold_until_change", "random_start")
-    env_kwargs = {k: v for k, v in env_kwargs.items() if k not in discrete_only}
+    # The controller reads the Box observation and decides every decision_dt.
+    discrete_only = ("observation", "grid", "hold_until_change")
+    env_kwargs = {k: v for k, v in judged_kwargs(env_kwargs).items() if k not in discrete_only}
     env_kwargs.pop("render_mode", None)
     key = repr((mode, lead_s, lift_lead_s, seed, window_s, sorted(env_kwargs.items())))
     if key not in _REFERENCE_CACHE:
@@ -245,7 +251,7 @@ def evaluate_swing_policy(
     the second; 0 if the reference does not swing), ``mean_reward`` (the mean episode return, J:
     here the one episode's), ``max_amplitude_deg``, ``over_the_top`` and ``seconds``.
     """
-    env_kwargs.pop("random_start", None)  # judged from the default start, like the reference
+    env_kwargs = judged_kwargs(env_kwargs)
     result = rollout(policy, mode, seed=seed, window_s=window_s, **env_kwargs)
     reference = reference_amplitude(mode, seed=seed, window_s=window_s, **env_kwargs)
     ref = reference["reference_amplitude_deg"]
