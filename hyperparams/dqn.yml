@@ -20,9 +20,10 @@ default:
 # without hidden layer: on the one-hot state it is a table of Q-values, trained by SB3's replay
 # and target network, each gradient step on a batch of 256 transitions, one step per 4 env
 # steps. Measured with benchmarks/deep.py against the [64, 64] MLP of the default (train_freq 1):
-# about 3-5x fewer seconds to the optimum on the study mazes (random-15x15: 6 s against 31-40 s,
-# where the MLP missed the 60 s limit for one seed), and the MLP never reached the goal of
-# perfect-29x29 within 120 s.
+# 1.7-4.5x fewer seconds to the optimum on the study mazes (regular-9x9: 12.7 s against 28 s;
+# random-15x15: 6.9 s against 31 s, where the MLP missed the 60 s limit for one seed in a
+# rerun), though sometimes more env steps (regular-9x9: 25k against 18k); the MLP never reached
+# the goal of perfect-29x29 within 120 s.
 maze:
   n_timesteps: 300000
   policy_kwargs: {net_arch: []}
