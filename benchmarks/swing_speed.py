@@ -18,9 +18,10 @@ rows:
 * ``SwingEnv`` for each mode, with the Box and the discrete observation;
 * ``gym.make("Swing-v0")``, Box observation: the same through Gymnasium's default wrappers;
 * the reference controller of each mode (what ``evaluate.py --optimum`` runs), Box;
-* ``SwingWorld.advance`` alone: the physics with its damping, no decisions;
+* ``SwingWorld.advance`` alone: the physics with its damping, no decisions (the compiled loop
+  of ``envs/swing_loop.py``);
 * Chipmunk's ``cpSpaceStep`` alone: the solver for these 5 bodies and 11 joints with no Python
-  around it but the loop, the ceiling for anything that steps this world from Python.
+  around it but the loop, the ceiling for a physics loop in Python.
 
 Other scripts can import ``real_time_factor(mode, physics_dt, seconds)``: the same measurement
 for one ``SwingEnv`` row.

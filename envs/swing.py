@@ -22,8 +22,8 @@ angle is in front of it and a positive lean is the robot leaning back.
 
 from __future__ import annotations
 
+import importlib.util
 import math
-import operator
 from typing import Any
 
 import gymnasium as gym
@@ -183,6 +183,7 @@ _STRIDE = 6
 # p, v, f, a, w, t, transform, ...). ``_Chipmunk`` checks these against the C getters and
 # setters of every body before it uses them.
 _CP_MASS, _CP_MOMENT = 2, 4
+_CP_X, _CP_Y = 8, 9  # the position: a SwingWorld's bodies have their centre of gravity there
 _CP_VX, _CP_VY, _CP_FX, _CP_FY, _CP_ANGLE, _CP_W, _CP_TORQUE = 10, 11, 12, 13, 14, 15, 16
 _CP_FIELDS = 17  # the cpFloats a view covers: up to the torque
 
@@ -216,6 +217,7 @@ class _Chipmunk:
         bodies: list[pymunk.Body],
         direct: bool = True,
         struct_access: bool = True,
+        compiled: bool = True,
     ):
         self.bodies = bodies
         try:
@@ -269,19 +271,24 @@ class _Chipmunk:
         if self.fields is None:
             self.read_velocities = self._read_velocities
         else:
-            fields, velocities = self.fields, operator.itemgetter(_CP_VX, _CP_VY, _CP_W)
-            self.read_velocities = lambda: list(map(velocities, fields))
+            fields = self.fields
+            self.read_velocities = lambda: [
+                x for f in fields for x in (f[_CP_VX], f[_CP_VY], f[_CP_W])
+            ]
+        # swing_loop's compiled loop writes the structs too: only where their fields were checked.
+        self.compiled = (
+            compiled and self.fields is not None and importlib.util.find_spec("numba") is not None
+        )
 
     def constraint(self, joint: pymunk.Constraint):
         """The handle that ``set_phase`` and ``set_anchor_a`` take for ``joint``."""
         return joint._constraint if self.direct else joint
 
-    def _read_velocities(self) -> list[tuple[float, float, float]]:
-        """``(vx, vy, w)`` of every body (with ``fields``, straight from the structs)."""
+    def _read_velocities(self) -> list[float]:
+        """``vx, vy, w`` of every body in one flat list (with ``fields``, straight from the
+        structs)."""
         state = self.read()
-        return [
-            (state[i + _VX], state[i + _VY], state[i + _W]) for i in range(0, len(state), _STRIDE)
-        ]
+        return [state[i + f] for i in range(0, len(state), _STRIDE) for f in (_VX, _VY, _W)]
 
     def _struct_views(self) -> list[memoryview] | None:
         """Views of the bodies' C structs, or None unless Chipmunk's fields lie where
@@ -490,6 +497,7 @@ class SwingWorld:
 
     direct_chipmunk = True
     struct_access = True
+    compiled_loop = True
 
     def __init__(
         self,
@@ -587,10 +595,6 @@ class SwingWorld:
                 body.position = _rotate(tuple(body.position), angle)
                 body.angle = angle
         self._body_list = list(b.values())
-        self._bind_chipmunk()
-        torso_pin = self._lift_pins["torso"][0]
-        self._hip_on_torso = tuple(torso_pin.anchor_b)
-        self._hip_seated_y = self._lift_pins["torso"][1][1]  # the hip on the seat, lift 0
         # Per body: the factors of its kinetic and potential energy, 1/2 m, 1/2 I and m g, and
         # where its vx, vy, w and y lie in read_state()'s list.
         self._energy_terms = [
@@ -598,8 +602,12 @@ class SwingWorld:
             + tuple(_STRIDE * i + field for field in (_VX, _VY, _W, _Y))
             for i, body in enumerate(self._body_list)
         ]
-        # Every body's (vx, vy, w) before the latest step, for ``energy``.
-        self._previous_velocities: list[tuple[float, float, float]] | None = None
+        self._bind_chipmunk()
+        torso_pin = self._lift_pins["torso"][0]
+        self._hip_on_torso = tuple(torso_pin.anchor_b)
+        self._hip_seated_y = self._lift_pins["torso"][1][1]  # the hip on the seat, lift 0
+        # Every body's vx, vy, w before the latest step (one flat list), for ``energy``.
+        self._previous_velocities: list[float] | None = None
         self._last_w = 0.0
         # Candidate turning points (time, angle): each sign change of the rod's angular velocity.
         self._candidates: list[tuple[float, float]] = []
@@ -611,6 +619,7 @@ class SwingWorld:
             self._body_list,
             direct=self.direct_chipmunk,
             struct_access=self.struct_access,
+            compiled=self.compiled_loop,
         )
         handles = dict(zip(self.bodies, cp.handles, strict=True))
         names = list(self.bodies)
@@ -618,6 +627,20 @@ class SwingWorld:
         self._rod, self._seat, self._torso, self._shank = (
             handles[name] for name in ("rod", "seat", "torso", "shank")
         )
+        self._loop = None
+        if cp.compiled:
+            from envs import swing_loop  # compiles (or loads) the loop: only when it is used
+
+            self._loop = swing_loop.Loop(
+                cp.space,
+                self._rod,
+                self._torso,
+                cp.handles,
+                [term[:3] for term in self._energy_terms],
+                self.dt,
+                self._rod_drag,
+                self._robot_drag,
+            )
         # The actuators' targets, set through the same path: (setter, joint) pairs.
         self._lean_servo = (cp.set_phase, cp.constraint(self.lean_joint))
         self._knee_servo = (cp.set_phase, cp.constraint(self.knee_joint))
@@ -629,6 +652,7 @@ class SwingWorld:
     # C pointers do not pickle: a copy (copy.deepcopy, pickle) binds its own space afresh.
     _UNPICKLED = (
         "_chipmunk",
+        "_loop",
         "_rod",
         "_seat",
         "_torso",
@@ -720,10 +744,10 @@ class SwingWorld:
         terms = self._energy_terms
         previous = self._previous_velocities
         if previous is None:  # not stepped yet: the velocities now
-            previous = [(now[vx], now[vy], now[w]) for _, _, _, vx, vy, w, _ in terms]
+            previous = [now[i] for _, _, _, vx, vy, w, _ in terms for i in (vx, vy, w)]
         total = 0.0
-        for (half_mass, half_moment, weight, vx, vy, w, y), (pvx, pvy, pw) in zip(
-            terms, previous, strict=True
+        for (half_mass, half_moment, weight, vx, vy, w, y), pvx, pvy, pw in zip(
+            terms, previous[0::3], previous[1::3], previous[2::3], strict=True
         ):
             v2 = pvx * now[vx] + pvy * now[vy]
             total += half_mass * v2 + half_moment * (pw * now[w]) + weight * now[y]
@@ -760,9 +784,29 @@ class SwingWorld:
         """Run ``steps`` physics steps of ``dt``, applying air drag before each."""
         end = self.steps + steps
         if steps > 0:
-            run = self._run_struct if self._chipmunk.fields is not None else self._run_calls
+            cp = self._chipmunk
+            if self._loop is not None:
+                run = self._run_compiled
+            else:
+                run = self._run_struct if cp.fields is not None else self._run_calls
             run(self.steps + 1, end)
         self.steps = end
+
+    def advance_read(self, steps: int) -> tuple[list[float], float]:
+        """``advance(steps)``, then ``(read_state(), energy())`` (which the compiled loop
+        leaves ready, saving the reads)."""
+        self.advance(steps)
+        if self._loop is not None and steps > 0:
+            loop = self._loop
+            return loop.state, loop.energy
+        state = self._chipmunk.read()
+        return state, self.energy(state)
+
+    def _run_compiled(self, first: int, last: int) -> None:
+        """``_run_struct`` compiled (``swing_loop.run_steps``): the same numbers, bit for bit."""
+        self._last_w, self._previous_velocities, candidates = self._loop(first, last, self._last_w)
+        if candidates:
+            self._candidates += candidates
 
     def _run_struct(self, first: int, last: int) -> None:
         """Physics steps number ``first`` to ``last`` (counted from 1), reading and writing the
@@ -1185,11 +1229,10 @@ class SwingEnv(gym.Env):
         world.set_targets(*self._action_targets[action])
         held = 0
         while True:
-            world.advance(self.substeps)
+            # One read of every body serves the energy, the observation and the info.
+            state, energy = world.advance_read(self.substeps)
             self._steps += 1
             held += 1
-            # One read of every body serves the energy, the observation and the info.
-            state = world.read_state()
             over = self.max_angle is not None and abs(state[self._rod_angle]) > self.max_angle
             truncated = not over and self._steps >= self.max_steps
             obs = self._observe(state)
@@ -1197,7 +1240,7 @@ class SwingEnv(gym.Env):
             if over or truncated or held >= self._max_hold or obs != self._obs:
                 break
         self._obs = obs
-        self._energy = world.energy(state)
+        self._energy = energy
         rewarded = self._rewarded_energy(state)
         reward = rewarded - self._rewarded
         self._rewarded = rewarded

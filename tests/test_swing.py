@@ -135,18 +135,47 @@ def _exact_episode(mode: str, damping, physics_dt: float = swing.PHYSICS_DT):
 # Default damping, none, and drag on the robot but none on the rod (a zero torque every step).
 @pytest.mark.parametrize("damping", [True, False, {"rod_drag_width": 0.0}])
 def test_struct_access_gives_the_c_calls_and_public_apis_numbers(monkeypatch, damping):
-    # SwingWorld reads and writes the bodies' C structs (for speed); a C call for each, and
-    # pymunk's public API, must give the very same episode, bit for bit.
-    assert SwingWorld()._chipmunk.fields is not None
+    # SwingWorld runs its physics loop compiled (swing_loop), reading and writing the bodies' C
+    # structs (for speed); the same loop in Python over the structs, a C call for each read and
+    # write, and pymunk's public API must all give the very same episode, bit for bit.
+    assert SwingWorld()._loop is not None
     for mode in ("combined", "parametric"):
-        fast = _exact_episode(mode, damping)
+        compiled = _exact_episode(mode, damping)
+        monkeypatch.setattr(SwingWorld, "compiled_loop", False)
+        world = SwingWorld()
+        assert world._loop is None and world._chipmunk.fields is not None
+        structs = _exact_episode(mode, damping)
         monkeypatch.setattr(SwingWorld, "struct_access", False)
         assert SwingWorld()._chipmunk.fields is None
         calls = _exact_episode(mode, damping)
         monkeypatch.setattr(SwingWorld, "direct_chipmunk", False)
         public = _exact_episode(mode, damping)
         monkeypatch.undo()
-        assert fast == calls == public
+        assert compiled == structs == calls == public
+
+
+def test_the_compiled_loop_runs_long_advances_as_the_python_loop(monkeypatch):
+    # One advance of many steps (more turning points than the loop's first buffer holds), then
+    # single steps: the state, the turning points and the energy match the Python loop's.
+    def run() -> tuple:
+        world = SwingWorld(angle=0.5)
+        world.set_targets(lean=swing.LEAN_RANGE)
+        world.advance(20000)  # 100 s, about 80 turning points
+        for _ in range(3):
+            world.advance(1)
+        return world.read_state(), world.extremes, world.half_swings(), world.energy()
+
+    compiled = run()
+    # What advance_read gives is what read_state and energy read afterwards.
+    world = SwingWorld(angle=0.3)
+    for steps in (1, 10, 7):
+        state, energy = world.advance_read(steps)
+        assert state == world.read_state() and energy == world.energy()
+    monkeypatch.setattr(SwingWorld, "compiled_loop", False)
+    assert SwingWorld()._loop is None
+    python = run()
+    assert len(compiled[1]) > 64
+    assert compiled == python
 
 
 def test_struct_access_is_refused_where_the_fields_are_not_where_expected(monkeypatch):
@@ -154,7 +183,7 @@ def test_struct_access_is_refused_where_the_fields_are_not_where_expected(monkey
     # As if Chipmunk kept the angular velocity elsewhere: the check fails, the C calls take over.
     monkeypatch.setattr(swing, "_CP_W", swing._CP_ANGLE)
     world = SwingWorld(angle=0.3)
-    assert world._chipmunk.fields is None and world._chipmunk.direct
+    assert world._chipmunk.fields is None and world._chipmunk.direct and world._loop is None
     assert _exact_episode("combined", True, physics_dt=0.01) == expected
 
 
@@ -430,6 +459,7 @@ def test_random_start_spreads_the_starting_angle_and_evaluation_ignores_it():
     assert max(np.abs(angles)) <= swing.RANDOM_START_DEG
     assert min(angles) < -15 and max(angles) > 15  # uniform over +-20 deg, not near 0
     assert env.reset(seed=3)[1]["angle_deg"] == env.reset(seed=3)[1]["angle_deg"]
+
     # Judged from the default start: the same metrics whether training used exploring starts.
     def policy(obs):
         return 0

@@ -1,0 +1,210 @@
+"""The swing's physics loop compiled with numba: ``SwingWorld.advance`` without Python per step.
+
+``SwingWorld._run_struct`` spends about 0.9 us of Python per physics step around Chipmunk's own
+1.6 us (the air drag, the turning-point check, the loop itself). ``run_steps`` below is that
+loop, statement for statement, compiled to a C function: it writes the drag into the bodies' C
+structs, calls ``cpSpaceStep`` and reads the rod's angular velocity back, so the same seed gives
+the same numbers bit for bit (``tests/test_swing.py`` compares the paths).
+
+How it reaches Chipmunk: numba cannot call a cffi function, but it can call a function pointer.
+Every C address (``cpSpaceStep``, the space, each body's struct) comes in as a plain integer,
+and the intrinsics ``_space_step`` and ``_doubles`` turn them into an LLVM call and a pointer to
+doubles. Nothing process-specific is compiled in, so the compiled code is cached on disk
+(``cache=True``). Python calls it through cffi (``Loop``), which costs a fraction of a numba
+dispatch.
+
+envs/swing.py imports this module only when a world is built and numba is installed (numba
+takes a few tenths of a second to import); without it ``SwingWorld`` runs the Python loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import pymunk
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+# Where Chipmunk 7 keeps a body's fields (checked for every body before this loop is used).
+from envs.swing import _CP_ANGLE, _CP_FX, _CP_FY, _CP_TORQUE, _CP_VX, _CP_VY, _CP_W, _CP_X, _CP_Y
+
+# ``run_steps``'s two arrays. ``addresses`` (uint64): cpSpaceStep, the space, the rod, the torso,
+# then every body in SwingWorld's order. ``io`` (double), with n bodies: the inputs (below, then
+# per body its energy terms: half mass, half moment, weight), then the outputs: per body the
+# (vx, vy, w) before the last step, per body the state after it as ``SwingWorld.read_state``
+# gives it (angle, x, y, vx, vy, w), the energy, and the turning-point candidates as (time,
+# angle) pairs.
+_STEP, _SPACE, _ROD, _TORSO, _BODIES = range(5)
+_DT, _LAST_W, _DRAG, _MINUS_ROD_DRAG, _MINUS_ROBOT_DRAG, _TERMS = range(6)
+
+
+def _offsets(n_bodies: int) -> tuple[int, int, int, int]:
+    """Where ``io``'s velocities, state, energy and candidates start, for ``n_bodies``."""
+    velocities = _TERMS + 3 * n_bodies
+    state = velocities + 3 * n_bodies
+    energy = state + 6 * n_bodies
+    return velocities, state, energy, energy + 1
+
+
+_compiled_offsets = numba.njit(cache=True)(_offsets)
+
+
+@intrinsic
+def _space_step(typingctx, step_address, space_address, dt):
+    """``cpSpaceStep(space, dt)``, both pointers given as integers."""
+
+    def codegen(context, builder, signature, args):
+        step, space, delta = args
+        pointer = ir.IntType(8).as_pointer()
+        function = ir.FunctionType(ir.VoidType(), [pointer, ir.DoubleType()])
+        builder.call(
+            builder.inttoptr(step, function.as_pointer()),
+            [builder.inttoptr(space, pointer), delta],
+        )
+        return context.get_dummy_value()
+
+    return types.void(types.uint64, types.uint64, types.float64), codegen
+
+
+@intrinsic
+def _doubles(typingctx, address):
+    """The integer ``address`` as a pointer to doubles."""
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
+
+    return types.CPointer(types.float64)(types.uint64), codegen
+
+
+_SIGNATURE = types.int64(
+    types.CPointer(types.uint64),
+    types.CPointer(types.float64),
+    types.int64,
+    types.int64,
+    types.int64,
+)
+
+
+@numba.cfunc(_SIGNATURE, cache=True)
+def run_steps(addresses, io, n_bodies, first, last):
+    """Physics steps ``first`` to ``last`` (counted from 1), as ``SwingWorld._run_struct``
+    runs them. Returns how many turning-point candidates it wrote into ``io``."""
+    step, space, dt = addresses[_STEP], addresses[_SPACE], io[_DT]
+    rod, torso = _doubles(addresses[_ROD]), _doubles(addresses[_TORSO])
+    drag, minus_rod_drag, minus_robot_drag = (
+        io[_DRAG] != 0.0,
+        io[_MINUS_ROD_DRAG],
+        io[_MINUS_ROBOT_DRAG],
+    )
+    velocities, state, energy, candidates = _compiled_offsets(n_bodies)
+    last_w = io[_LAST_W]
+    found = 0
+    for n in range(first, last + 1):
+        if n == last:
+            for i in range(n_bodies):
+                body = _doubles(addresses[_BODIES + i])
+                io[velocities + 3 * i] = body[_CP_VX]
+                io[velocities + 3 * i + 1] = body[_CP_VY]
+                io[velocities + 3 * i + 2] = body[_CP_W]
+        if drag:
+            # Chipmunk clears forces after each step, so they are set anew every step.
+            rod[_CP_TORQUE] = minus_rod_drag * last_w * abs(last_w)
+            vx = torso[_CP_VX]
+            vy = torso[_CP_VY]
+            k = minus_robot_drag * math.sqrt(vx * vx + vy * vy)
+            torso[_CP_FX] = k * vx
+            torso[_CP_FY] = k * vy
+        _space_step(step, space, dt)
+        w = rod[_CP_W]
+        if (w > 0.0) != (last_w > 0.0) and last_w != 0.0:
+            io[candidates + 2 * found] = n * dt
+            io[candidates + 2 * found + 1] = rod[_CP_ANGLE]
+            found += 1
+        last_w = w
+    io[_LAST_W] = last_w
+    # The state after the last step, and SwingWorld.energy's sum over it, term for term.
+    total = 0.0
+    for i in range(n_bodies):
+        body = _doubles(addresses[_BODIES + i])
+        at = state + 6 * i
+        io[at] = body[_CP_ANGLE]
+        io[at + 1] = body[_CP_X]
+        io[at + 2] = body[_CP_Y]
+        io[at + 3] = body[_CP_VX]
+        io[at + 4] = body[_CP_VY]
+        io[at + 5] = body[_CP_W]
+        term, before = _TERMS + 3 * i, velocities + 3 * i
+        v2 = io[before] * body[_CP_VX] + io[before + 1] * body[_CP_VY]
+        total += (
+            io[term] * v2
+            + io[term + 1] * (io[before + 2] * body[_CP_W])
+            + io[term + 2] * body[_CP_Y]
+        )
+    io[energy] = total
+    return found
+
+
+class Loop:
+    """``run_steps`` bound to one world's space and bodies (cffi pointers) and their energy
+    terms ``(half mass, half moment, weight)``. ``loop(first, last, last_w)`` runs the steps and
+    returns what ``SwingWorld._run_struct`` leaves behind: the rod's last angular velocity,
+    every body's (vx, vy) and w before the last step as one flat list, and the candidates;
+    ``state`` and ``energy`` are then those of ``SwingWorld.read_state`` and ``energy``."""
+
+    def __init__(
+        self,
+        space,
+        rod,
+        torso,
+        bodies: list,
+        terms: list[tuple[float, float, float]],
+        dt: float,
+        rod_drag: float,
+        robot_drag: float,
+    ):
+        ffi = pymunk.ffi
+        self._unpack, self._new = ffi.unpack, ffi.new
+        self._run = ffi.cast(
+            "int64_t (*)(uint64_t *, double *, int64_t, int64_t, int64_t)", run_steps.address
+        )
+        pointers = (ffi.addressof(pymunk.cp, "cpSpaceStep"), space, rod, torso, *bodies)
+        self._addresses = ffi.new("uint64_t[]", [int(ffi.cast("uintptr_t", p)) for p in pointers])
+        self._n = n = len(bodies)
+        inputs = [0.0] * _TERMS
+        inputs[_DT] = dt
+        inputs[_DRAG] = 1.0 if rod_drag > 0.0 or robot_drag > 0.0 else 0.0
+        inputs[_MINUS_ROD_DRAG] = -rod_drag
+        inputs[_MINUS_ROBOT_DRAG] = -robot_drag
+        self._inputs = inputs + [x for term in terms for x in term]
+        self._velocities, self._state, self._energy, self._candidates = _offsets(n)
+        self._io = self._allocate(64)
+
+    def _allocate(self, candidates: int):
+        return self._new(
+            "double[]",
+            self._inputs + [0.0] * (self._candidates - len(self._inputs) + 2 * candidates),
+        )
+
+    def __call__(
+        self, first: int, last: int, last_w: float
+    ) -> tuple[float, list[float], list[tuple[float, float]]]:
+        io, n = self._io, self._n
+        if len(io) < self._candidates + 2 * (last - first + 1):  # room for a candidate a step
+            io = self._io = self._allocate(last - first + 1)
+        io[_LAST_W] = last_w
+        found = self._run(self._addresses, io, n, first, last)
+        velocities = self._unpack(io + self._velocities, 3 * n)
+        if not found:
+            return io[_LAST_W], velocities, []
+        c = self._unpack(io + self._candidates, 2 * found)
+        return io[_LAST_W], velocities, list(zip(c[0::2], c[1::2], strict=True))
+
+    @property
+    def state(self) -> list[float]:
+        return self._unpack(self._io + self._state, 6 * self._n)
+
+    @property
+    def energy(self) -> float:
+        return self._io[self._energy]
