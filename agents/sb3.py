@@ -29,11 +29,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
 from agents.base import Budget, Learner
+from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
 from envs import atomic
 from envs.errors import InputError
 from envs.evaluation import finite_world
+from envs.maze import GridWorld
 from envs.observations import ENCODINGS, CountBonus, EncodeObservation, encode
 
 MODEL_FILE = "model.zip"
@@ -45,8 +47,13 @@ ADAPTER_DEFAULTS: dict[str, Any] = {
     "count_bonus": 0.0,  # beta of the count-based bonus beta / sqrt(N(s')); 0 = off
     "torch_threads": 1,  # about 10% faster than the default for small MLPs on these CPUs
     "image_net": "cnn",  # obs=image: `cnn` (GridCNN, agents/networks.py) or `mlp` (flattened)
+    # `finite`: FiniteVecEnv (agents/finite_vec_env.py) steps all copies of a grid world at once;
+    # `dummy`: SB3's DummyVecEnv over the wrappers (the same transitions, slower). `auto` picks
+    # `finite` for grid worlds and `dummy` for the rest (the swing).
+    "vec_env": "auto",
 }
 IMAGE_NETS = ("cnn", "mlp")
+VEC_ENVS = ("auto", "finite", "dummy")
 # Arguments the adapter itself passes to SB3; a preset or --hp cannot set them. Those a user
 # might try get a reason instead of "unknown hyperparameter".
 RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model",
@@ -112,9 +119,7 @@ class SB3Learner(Learner):
         n_envs = int(self.hp["n_envs"])
         if n_envs < 1:
             raise InputError(f"--hp n_envs={n_envs}: must be at least 1")
-        self.vec_env = DummyVecEnv(
-            [lambda k=k: self._wrap(env if k == 0 else envs.remake(env)) for k in range(n_envs)]
-        )
+        self.vec_env = self._vectorize(env, n_envs)
         sb3_kwargs = {k: v for k, v in self.hp.items() if k not in ADAPTER_DEFAULTS}
         if self.obs_kind == "image":
             sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
@@ -129,6 +134,18 @@ class SB3Learner(Learner):
             )
         except (TypeError, ValueError, AssertionError) as exc:
             raise InputError(f"--algo {self.algo}: bad hyperparameters ({exc})") from None
+
+    def _vectorize(self, env: gym.Env, n_envs: int):
+        kind = self.hp["vec_env"]
+        if kind not in VEC_ENVS:
+            raise InputError(f"--hp vec_env={kind}: expected one of {', '.join(VEC_ENVS)}")
+        grid_world = isinstance(env, GridWorld)  # unwrapped: FiniteVecEnv does the wrappers' job
+        if kind == "finite" and not grid_world:
+            raise InputError("--hp vec_env=finite: needs a maze or the compound maze")
+        copies = [env] + [envs.remake(env) for _ in range(n_envs - 1)]
+        if kind == "dummy" or not grid_world:
+            return DummyVecEnv([lambda e=e: self._wrap(e) for e in copies])
+        return FiniteVecEnv(copies, self.obs_kind, float(self.hp["count_bonus"]))
 
     def _image_policy_kwargs(self, policy_kwargs: dict | None) -> dict:
         """The CNN over the maze image unless `image_net=mlp` or the user named an extractor."""

@@ -101,6 +101,24 @@ def aid_settings(algo: str, spec: str) -> list[tuple[str, list[str]]]:
     ]  # fmt: skip
 
 
+def preset_table() -> list[str]:
+    """The settings that differ between the mazes' presets, as load_preset resolves them."""
+    lines = ["| learner | mazes | exploring starts | count bonus | training cap | hidden layers "
+             "| envs x steps | evaluated every |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for algo in ALGOS:
+        mazes = [("study mazes", "maze:regular-9x9")] + [(n, f"maze:{n}") for n in LARGE]
+        for label, spec in mazes:
+            hp = load_preset(algo, spec)
+            env = hp.get("env_kwargs", {})
+            cap = env.get("max_episode_steps", "4 x free cells")
+            rollout = f"{hp.get('n_envs', 1)} x {hp['n_steps']}" if "n_steps" in hp else "-"
+            lines.append(f"| {algo} | {label} | {'yes' if env.get('random_start') else 'no'} "
+                         f"| {hp.get('count_bonus', 0) or '-'} | {cap} "
+                         f"| {hp['policy_kwargs']['net_arch']} | {rollout} "
+                         f"| {hp['eval_every']:,} steps |")  # fmt: skip
+    return lines
+
+
 def optimal(r: dict) -> bool:
     return r["optimality_ratio"] == 1.0
 
@@ -126,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="2-second runs, one seed (smoke test)")
     p.add_argument("--seeds", type=int, default=3, help="seeds per study maze")
-    p.add_argument("--large-seeds", type=int, default=1, help="seeds per perfect maze")
+    p.add_argument("--large-seeds", type=int, default=3, help="seeds per perfect maze")
     p.add_argument("--aid-seeds", type=int, default=1, help="seeds per aids setting")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                    help="runs at a time (each trains on one thread)")  # fmt: skip
@@ -225,9 +243,8 @@ def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
         "",
         f"Written by `{command}`, {workers} runs at a time (each trains on one thread, "
         "so each has about one of the 2 cores). Each run uses "
-        "the preset of hyperparams/dqn.yml or ppo.yml and stops at the first evaluation "
-        "(every 1,000 steps; 10,000 for PPO on perfect-29x29) at which the greedy policy is "
-        "optimal from the maze's start, or "
+        "the preset of hyperparams/dqn.yml or ppo.yml (the table of presets below) and stops "
+        "at the first evaluation at which the greedy policy is optimal from the maze's start, or "
         f"after {limit['study']} s ({limit['large']} s for the perfect mazes), the issue's "
         f"targets. Seeds 0-{seeds['study'] - 1} per study maze, 0-{seeds['large'] - 1} per "
         "perfect maze. Steps and seconds are medians over the runs that reached the optimum; "
@@ -249,11 +266,11 @@ def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
         "## Exploration aids",
         "",
         "Each aid of the preset switched the other way, one at a time (the preset's row is the "
-        f"table above), seeds 0-{seeds['aids'] - 1}, {limit['aids']} s per run. Presets: "
-        "exploring starts everywhere; DQN caps training episodes at 100 steps on the perfect "
-        "mazes; PPO adds the count bonus 0.1/sqrt(N(s')) on perfect-15x15. DQN on every maze and "
-        "PPO on perfect-29x29 learn a linear function of the one-hot state (hyperparams/*.yml "
-        "say why).",
+        f"table above), seeds 0-{seeds['aids'] - 1}, {limit['aids']} s per run. The presets "
+        "(read from hyperparams/*.yml, which say why; a network of hidden layers [] is linear "
+        "in the one-hot state):",
+        "",
+        *preset_table(),
         "",
         "| maze | setting | learner | optimal runs | env steps to optimal | seconds "
         "| final moves |",

@@ -26,14 +26,17 @@ maze:perfect-15x15:
   batch_size: 256
   gae_lambda: 0.98
   count_bonus: 0.1
-# perfect-29x29: a linear policy and value on the one-hot state (net_arch []), 8 envs, no bonus.
-# It is optimal after 1.9-2.6M steps (150-220 s, seeds 0-2), beyond the 120 s of the issue's
-# target; the [64, 64] preset above never reached the goal in 120 s, nor in 400k steps.
+# perfect-29x29: a linear policy and value on the one-hot state (net_arch []), no bonus, and
+# 64 envs of 32 steps (the same 2048-step rollout as 8 x 256): the policy's forward pass costs
+# about the same for 64 states as for 8, and FiniteVecEnv steps all copies at once, so it runs
+# about 2.5x the steps per second. Optimal after 1.9-2.3M steps either way (seeds 0-2); 8 x 256
+# took 150-220 s, beyond the issue's 120 s. The [64, 64] preset above never reached the goal in
+# 120 s, nor in 400k steps.
 maze:perfect-29x29:
   n_timesteps: 5000000
   eval_every: 10000
   policy_kwargs: {net_arch: []}
   learning_rate: 0.01
-  n_envs: 8
-  n_steps: 256
+  n_envs: 64
+  n_steps: 32
   batch_size: 512
