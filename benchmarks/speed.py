@@ -381,9 +381,10 @@ def sb3_run(which: str, algo: str, steps: int, open8: Path) -> tuple[float, floa
     from stable_baselines3 import DQN, PPO
 
     torch.set_num_threads(1)
-    if which == "ours":
+    if which.startswith("ours"):
         env = envs.make(f"maze:{open8}")
-        learner = ALGOS[algo](env, {"torch_threads": 1}, 0)
+        vec_env = "dummy" if which == "ours-dummy" else "auto"
+        learner = ALGOS[algo](env, {"torch_threads": 1, "vec_env": vec_env}, 0)
         budget = Budget(timesteps=steps)
         monitor = NullMonitor(learner, budget)
         run = lambda: learner.learn(budget, monitor)  # noqa: E731
@@ -416,40 +417,43 @@ class OneHot(gym.ObservationWrapper):
 def sb3_section(plan: Plan, open8: Path) -> tuple[list[str], float]:
     n_steps = 2048  # PPO's rollout: whole rollouts, so that SB3 and ours update alike
     budgets = {"dqn": plan.sb3_steps, "ppo": max(1, round(plan.sb3_steps / n_steps)) * n_steps}
-    kinds = ["ours", "sb3", "sb3-onehot-box"]
+    kinds = ["ours", "sb3", "ours-dummy", "sb3-onehot-box"]
     samples = {(algo, kind): [] for algo in ("dqn", "ppo") for kind in kinds}
     for round_ in range(plan.sb3_rounds):
         for algo in ("dqn", "ppo"):
-            for kind in kinds if round_ == 0 else kinds[:2]:  # the Box variant once
+            for kind in kinds if round_ == 0 else kinds[:2]:  # the last two once
                 samples[algo, kind].append(sb3_run(kind, algo, budgets[algo], open8))
     lines = [
         "| algo | steps | ours: steps/s (wall, CPU) | SB3 on FrozenLake, Discrete (wall, CPU) | "
-        "ratio ours / SB3 (wall, CPU) | SB3 on FrozenLake + one-hot Box wrapper (wall) |",
-        "|---|---|---|---|---|---|",
+        "ratio ours / SB3 (wall, CPU) | ours through DummyVecEnv (wall) "
+        "| SB3 on FrozenLake + one-hot Box wrapper (wall) |",
+        "|---|---|---|---|---|---|---|",
     ]
     worst = np.inf
     for algo in ("dqn", "ppo"):
         steps = budgets[algo]
         best = {k: min(samples[algo, k]) for k in kinds}  # least disturbed run
         cpu = {k: min(s[1] for s in samples[algo, k]) for k in kinds}
-        ours, sb3, box = (steps / best[k][0] for k in kinds)
+        ours, sb3, dummy, box = (steps / best[k][0] for k in kinds)
         ours_c, sb3_c = steps / cpu["ours"], steps / cpu["sb3"]
         worst = min(worst, ours_c / sb3_c)
         lines.append(
             f"| {algo.upper()} | {steps} | {ours:,.0f}, {ours_c:,.0f} | {sb3:,.0f}, {sb3_c:,.0f} | "
-            f"{ours / sb3:.3f}, {ours_c / sb3_c:.3f} | {box:,.0f} |"
+            f"{ours / sb3:.3f}, {ours_c / sb3_c:.3f} | {dummy:,.0f} | {box:,.0f} |"
         )
     text = [
         "## 4. DQN and PPO: our adapters against plain SB3 (target: our wrappers cost <= 5%)",
         "`learn()` for the steps shown (PPO: whole rollouts of 2048), SB3's default "
         f"hyperparameters on both sides, one torch thread, CPU, best of {plan.sb3_rounds}. "
         "Ours: `DQNLearner` / `PPOLearner` "
-        "(`agents/sb3.py`: Monitor, observation encoding `onehot`, the monitor callback at every "
-        "step, evaluation off) on an 8x8 all-free maze (64 states). SB3: the same model class "
-        "on FrozenLake-v1 with the same 8x8 board, holes frozen, is_slippery=False, its "
-        "Discrete state one-hot encoded by SB3 as ours is (the ratio's baseline); the last "
-        "column (one run) feeds SB3 an explicit one-hot Box observation. The ratio by CPU time "
-        "is the one other jobs on the machine disturb least.",
+        "(`agents/sb3.py`: the maze's default `FiniteVecEnv`, which does Monitor's and the "
+        "observation encoding's job, the monitor callback at every step, evaluation off) on an "
+        "8x8 all-free maze (64 states). SB3: the same model class on FrozenLake-v1 with the "
+        "same 8x8 board, holes frozen, is_slippery=False, its Discrete state one-hot encoded by "
+        "SB3 as ours is (the ratio's baseline). The last two columns (one run each): ours with "
+        "`--hp vec_env=dummy` (SB3's DummyVecEnv over Monitor and the encoding wrapper), and "
+        "SB3 fed an explicit one-hot Box observation. The ratio by CPU time is the one other "
+        "jobs on the machine disturb least.",
         "\n".join(lines),
     ]
     return text, worst

@@ -28,10 +28,10 @@ maze:perfect-15x15:
   count_bonus: 0.1
 # perfect-29x29: a linear policy and value on the one-hot state (net_arch []), no bonus, and
 # 64 envs of 32 steps (the same 2048-step rollout as 8 x 256): the policy's forward pass costs
-# about the same for 64 states as for 8, and FiniteVecEnv steps all copies at once, so it runs
-# about 2.5x the steps per second. Optimal after 1.9-2.3M steps either way (seeds 0-2); 8 x 256
-# took 150-220 s, beyond the issue's 120 s. The [64, 64] preset above never reached the goal in
-# 120 s, nor in 400k steps.
+# about the same for 64 states as for 8, and FiniteVecEnv steps all copies at once. Seeds 0-2
+# were optimal after 1.9-2.3M steps and 70-82 s (benchmarks/results/deep.md); 8 x 256 through
+# DummyVecEnv needed 1.9-2.6M steps and 150-220 s, beyond the issue's 120 s. The [64, 64]
+# preset above never reached the goal in 120 s, nor in 400k steps.
 maze:perfect-29x29:
   n_timesteps: 5000000
   eval_every: 10000
