@@ -26,9 +26,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 
-from envs.observations import encode, observation_space
+from envs.observations import CountBonus, EncodeObservation, encode, observation_space
 
 
 class FiniteVecEnv(VecEnv):
@@ -61,15 +62,15 @@ class FiniteVecEnv(VecEnv):
         # A copy: SB3 keeps the observation while the states move on.
         return encode(self.world, states.copy(), self.obs_kind)
 
-    def _reset_copy(self, k: int, seed: int | None = None) -> dict[str, Any]:
-        options = self._options[k] or None
-        state, info = self.worlds[k].reset(seed=seed, options=options)
+    def _reset_copy(self, k: int, seed: int | None = None, options=None) -> dict[str, Any]:
+        state, info = self.worlds[k].reset(seed=seed, options=options or None)
         self._states[k], self._elapsed[k], self._returns[k] = state, 0, 0.0
         return info
 
     def reset(self):
         for k in range(self.num_envs):
-            self.reset_infos[k] = self._reset_copy(k, self._seeds[k])
+            # Seeds and options (set_options) serve this reset only, as in DummyVecEnv.
+            self.reset_infos[k] = self._reset_copy(k, self._seeds[k], self._options[k])
         self._reset_seeds()
         self._reset_options()
         return self._observe(self._states)
@@ -126,7 +127,10 @@ class FiniteVecEnv(VecEnv):
         ]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices=None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
+        # It stands in for these wrappers (SB3's evaluate_policy asks about Monitor).
+        stands_in = (Monitor, EncodeObservation) + ((CountBonus,) if self.beta > 0 else ())
+        wrapped = any(issubclass(w, wrapper_class) for w in stands_in)
+        return [wrapped for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [world.render() for world in self.worlds]

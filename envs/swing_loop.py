@@ -28,15 +28,20 @@ from numba import types
 from numba.extending import intrinsic
 
 # Where Chipmunk 7 keeps a body's fields (checked for every body before this loop is used).
-from envs.swing import _CP_ANGLE, _CP_FX, _CP_FY, _CP_TORQUE, _CP_VX, _CP_VY, _CP_W, _CP_X, _CP_Y
+# They are passed in at run time, not compiled in: numba's disk cache only notices changes to
+# this file, so a compiled-in copy of envs/swing.py's numbers could go stale there.
+from envs import swing
 
 # ``run_steps``'s two arrays. ``addresses`` (uint64): cpSpaceStep, the space, the rod, the torso,
-# then every body in SwingWorld's order. ``io`` (double), with n bodies: the inputs (below, then
-# per body its energy terms: half mass, half moment, weight), then the outputs: per body the
-# (vx, vy, w) before the last step, per body the state after it as ``SwingWorld.read_state``
-# gives it (angle, x, y, vx, vy, w), the energy, and the turning-point candidates as (time,
-# angle) pairs.
-_STEP, _SPACE, _ROD, _TORSO, _BODIES = range(5)
+# the field offsets (``_FIELDS``), then every body in SwingWorld's order. ``io`` (double), with
+# n bodies: the inputs (below, then per body its energy terms: half mass, half moment, weight),
+# then the outputs: per body the (vx, vy, w) before the last step, per body the state after it
+# as ``SwingWorld.read_state`` gives it (angle, x, y, vx, vy, w), the energy, and the
+# turning-point candidates as (time, angle) pairs.
+_FIELDS = ("ANGLE", "X", "Y", "VX", "VY", "FX", "FY", "W", "TORQUE")  # swing._CP_<name>
+_STEP, _SPACE, _ROD, _TORSO = range(4)
+_ANGLE, _X, _Y, _VX, _VY, _FX, _FY, _W, _TORQUE = range(4, 4 + len(_FIELDS))
+_BODIES = 4 + len(_FIELDS)
 _DT, _LAST_W, _DRAG, _MINUS_ROD_DRAG, _MINUS_ROBOT_DRAG, _TERMS = range(6)
 
 
@@ -92,6 +97,9 @@ def run_steps(addresses, io, n_bodies, first, last):
     """Physics steps ``first`` to ``last`` (counted from 1), as ``SwingWorld._run_struct``
     runs them. Returns how many turning-point candidates it wrote into ``io``."""
     step, space, dt = addresses[_STEP], addresses[_SPACE], io[_DT]
+    angle_at, x_at, y_at = addresses[_ANGLE], addresses[_X], addresses[_Y]
+    vx_at, vy_at, fx_at, fy_at = addresses[_VX], addresses[_VY], addresses[_FX], addresses[_FY]
+    w_at, torque_at = addresses[_W], addresses[_TORQUE]
     rod, torso = _doubles(addresses[_ROD]), _doubles(addresses[_TORSO])
     drag, minus_rod_drag, minus_robot_drag = (
         io[_DRAG] != 0.0,
@@ -105,22 +113,22 @@ def run_steps(addresses, io, n_bodies, first, last):
         if n == last:
             for i in range(n_bodies):
                 body = _doubles(addresses[_BODIES + i])
-                io[velocities + 3 * i] = body[_CP_VX]
-                io[velocities + 3 * i + 1] = body[_CP_VY]
-                io[velocities + 3 * i + 2] = body[_CP_W]
+                io[velocities + 3 * i] = body[vx_at]
+                io[velocities + 3 * i + 1] = body[vy_at]
+                io[velocities + 3 * i + 2] = body[w_at]
         if drag:
             # Chipmunk clears forces after each step, so they are set anew every step.
-            rod[_CP_TORQUE] = minus_rod_drag * last_w * abs(last_w)
-            vx = torso[_CP_VX]
-            vy = torso[_CP_VY]
+            rod[torque_at] = minus_rod_drag * last_w * abs(last_w)
+            vx = torso[vx_at]
+            vy = torso[vy_at]
             k = minus_robot_drag * math.sqrt(vx * vx + vy * vy)
-            torso[_CP_FX] = k * vx
-            torso[_CP_FY] = k * vy
+            torso[fx_at] = k * vx
+            torso[fy_at] = k * vy
         _space_step(step, space, dt)
-        w = rod[_CP_W]
+        w = rod[w_at]
         if (w > 0.0) != (last_w > 0.0) and last_w != 0.0:
             io[candidates + 2 * found] = n * dt
-            io[candidates + 2 * found + 1] = rod[_CP_ANGLE]
+            io[candidates + 2 * found + 1] = rod[angle_at]
             found += 1
         last_w = w
     io[_LAST_W] = last_w
@@ -129,18 +137,16 @@ def run_steps(addresses, io, n_bodies, first, last):
     for i in range(n_bodies):
         body = _doubles(addresses[_BODIES + i])
         at = state + 6 * i
-        io[at] = body[_CP_ANGLE]
-        io[at + 1] = body[_CP_X]
-        io[at + 2] = body[_CP_Y]
-        io[at + 3] = body[_CP_VX]
-        io[at + 4] = body[_CP_VY]
-        io[at + 5] = body[_CP_W]
+        io[at] = body[angle_at]
+        io[at + 1] = body[x_at]
+        io[at + 2] = body[y_at]
+        io[at + 3] = body[vx_at]
+        io[at + 4] = body[vy_at]
+        io[at + 5] = body[w_at]
         term, before = _TERMS + 3 * i, velocities + 3 * i
-        v2 = io[before] * body[_CP_VX] + io[before + 1] * body[_CP_VY]
+        v2 = io[before] * body[vx_at] + io[before + 1] * body[vy_at]
         total += (
-            io[term] * v2
-            + io[term + 1] * (io[before + 2] * body[_CP_W])
-            + io[term + 2] * body[_CP_Y]
+            io[term] * v2 + io[term + 1] * (io[before + 2] * body[w_at]) + io[term + 2] * body[y_at]
         )
     io[energy] = total
     return found
@@ -169,8 +175,12 @@ class Loop:
         self._run = ffi.cast(
             "int64_t (*)(uint64_t *, double *, int64_t, int64_t, int64_t)", run_steps.address
         )
-        pointers = (ffi.addressof(pymunk.cp, "cpSpaceStep"), space, rod, torso, *bodies)
-        self._addresses = ffi.new("uint64_t[]", [int(ffi.cast("uintptr_t", p)) for p in pointers])
+        pointers = (ffi.addressof(pymunk.cp, "cpSpaceStep"), space, rod, torso)
+        fields = [getattr(swing, f"_CP_{name}") for name in _FIELDS]
+        bodies_at = [int(ffi.cast("uintptr_t", p)) for p in bodies]
+        self._addresses = ffi.new(
+            "uint64_t[]", [int(ffi.cast("uintptr_t", p)) for p in pointers] + fields + bodies_at
+        )
         self._n = n = len(bodies)
         inputs = [0.0] * _TERMS
         inputs[_DT] = dt

@@ -112,3 +112,20 @@ def test_bad_vec_env_is_an_input_error(env, value, message):
     proc = run_cli("train.py", "--algo", "ppo", "--env", env, "--hp", f"vec_env={value}")
     assert proc.returncode == 2 and proc.stderr.startswith(message), proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_reset_options_serve_the_next_reset_only_as_in_dummy_vec_env():
+    kwargs = {"random_start": True, "max_episode_steps": 5}
+    fast, slow = _pair("maze:regular-5x5", kwargs, "onehot", 0.0, n=2)
+    cell = tuple(int(x) for x in fast.worlds[0].model.cells[5])
+    for vec in (fast, slow):
+        vec.seed(1)
+        vec.reset()
+        vec.set_options({"start": cell})  # for the next reset(), not the episodes' own resets
+    actions = np.random.default_rng(0).integers(0, 4, size=(40, 2))
+    for a in actions:
+        np.testing.assert_array_equal(fast.step(a)[0], slow.step(a)[0])
+    first = fast.reset()
+    np.testing.assert_array_equal(first, slow.reset())
+    assert first.tolist() == [5, 5]
+    assert fast.env_is_wrapped(Monitor) == [True, True]
