@@ -649,7 +649,11 @@ class SwingWorld:
             for pin, anchor, fraction in self._lift_pins.values()
         ]
 
-    # C pointers do not pickle: a copy (copy.deepcopy, pickle) binds its own space afresh.
+    # C pointers do not pickle: a copy (copy.deepcopy, pickle) binds its own space afresh. pymunk
+    # copies bodies and joints but not the solver's accumulated joint impulses (its warm start),
+    # so a copy made mid-episode continues close to the original, not bit for bit: in one combined
+    # episode the observations differed by 0.013 (of the posture's [0, 1]) a step later and by
+    # 2e-5 ten seconds later, the amplitude by 1e-4 deg. A fresh reset() is exact.
     _UNPICKLED = (
         "_chipmunk",
         "_loop",
