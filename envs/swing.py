@@ -799,12 +799,18 @@ class SwingWorld:
     def advance_read(self, steps: int) -> tuple[list[float], float]:
         """``advance(steps)``, then ``(read_state(), energy())`` (which the compiled loop
         leaves ready, saving the reads)."""
-        self.advance(steps)
-        if self._loop is not None and steps > 0:
-            loop = self._loop
-            return loop.state, loop.energy
-        state = self._chipmunk.read()
-        return state, self.energy(state)
+        loop = self._loop
+        if loop is None or steps <= 0:
+            self.advance(steps)
+            state = self._chipmunk.read()
+            return state, self.energy(state)
+        # advance() and _run_compiled() inline: this runs once per decision.
+        first = self.steps + 1
+        self.steps += steps
+        self._last_w, self._previous_velocities, candidates = loop(first, self.steps, self._last_w)
+        if candidates:
+            self._candidates += candidates
+        return loop.state_and_energy()
 
     def _run_compiled(self, first: int, last: int) -> None:
         """``_run_struct`` compiled (``swing_loop.run_steps``): the same numbers, bit for bit."""
@@ -1232,12 +1238,13 @@ class SwingEnv(gym.Env):
             raise ValueError(f"invalid action {action!r} for {self.action_space}")
         world.set_targets(*self._action_targets[action])
         held = 0
+        advance_read, substeps, max_angle = world.advance_read, self.substeps, self.max_angle
         while True:
             # One read of every body serves the energy, the observation and the info.
-            state, energy = world.advance_read(self.substeps)
+            state, energy = advance_read(substeps)
             self._steps += 1
             held += 1
-            over = self.max_angle is not None and abs(state[self._rod_angle]) > self.max_angle
+            over = max_angle is not None and abs(state[self._rod_angle]) > max_angle
             truncated = not over and self._steps >= self.max_steps
             obs = self._observe(state)
             # hold_until_change: the next decision comes when the discrete state changes.

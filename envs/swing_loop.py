@@ -157,7 +157,7 @@ class Loop:
     terms ``(half mass, half moment, weight)``. ``loop(first, last, last_w)`` runs the steps and
     returns what ``SwingWorld._run_struct`` leaves behind: the rod's last angular velocity,
     every body's (vx, vy) and w before the last step as one flat list, and the candidates;
-    ``state`` and ``energy`` are then those of ``SwingWorld.read_state`` and ``energy``."""
+    ``state_and_energy()`` then gives what ``SwingWorld.read_state`` and ``energy`` would."""
 
     def __init__(
         self,
@@ -211,10 +211,7 @@ class Loop:
         c = self._unpack(io + self._candidates, 2 * found)
         return io[_LAST_W], velocities, list(zip(c[0::2], c[1::2], strict=True))
 
-    @property
-    def state(self) -> list[float]:
-        return self._unpack(self._io + self._state, 6 * self._n)
-
-    @property
-    def energy(self) -> float:
-        return self._io[self._energy]
+    def state_and_energy(self) -> tuple[list[float], float]:
+        """After a call: the state as ``SwingWorld.read_state`` gives it, and its energy."""
+        io = self._io
+        return self._unpack(io + self._state, 6 * self._n), io[self._energy]
