@@ -628,9 +628,8 @@ class SwingWorld:
             handles[name] for name in ("rod", "seat", "torso", "shank")
         )
         self._loop = None
-        if cp.compiled:
-            from envs import swing_loop  # compiles (or loads) the loop: only when it is used
-
+        swing_loop = _compiled_loop_module() if cp.compiled else None
+        if swing_loop is not None:
             self._loop = swing_loop.Loop(
                 cp.space,
                 self._rod,
@@ -889,6 +888,17 @@ class SwingWorld:
                 candidates.append((n * dt, cp.get_angle(rod)))
             last_w = w
         self._last_w = last_w
+
+
+def _compiled_loop_module():
+    """envs/swing_loop.py, imported on first use (importing numba takes a few tenths of a second,
+    compiling the loop the first time half a second more), or None where numba will not load:
+    then the Python loop runs, with the same numbers."""
+    try:
+        from envs import swing_loop
+    except Exception:  # noqa: BLE001 - a broken numba install must not break the swing
+        return None
+    return swing_loop
 
 
 class _ExtremeTracker:

@@ -154,6 +154,19 @@ def test_struct_access_gives_the_c_calls_and_public_apis_numbers(monkeypatch, da
         assert compiled == structs == calls == public
 
 
+def test_a_numba_that_will_not_load_leaves_the_python_loop(monkeypatch):
+    import sys
+
+    import envs
+
+    compiled = _exact_episode("combined", True)
+    monkeypatch.delattr(envs, "swing_loop")
+    monkeypatch.setitem(sys.modules, "envs.swing_loop", None)  # importing it raises ImportError
+    world = SwingWorld()
+    assert world._loop is None and world._chipmunk.fields is not None
+    assert _exact_episode("combined", True) == compiled
+
+
 def test_the_compiled_loop_runs_long_advances_as_the_python_loop(monkeypatch):
     # One advance of many steps (more turning points than the loop's first buffer holds), then
     # single steps: the state, the turning points and the energy match the Python loop's.
