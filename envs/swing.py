@@ -22,7 +22,6 @@ angle is in front of it and a positive lean is the robot leaning back.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from typing import Any
 
@@ -276,9 +275,7 @@ class _Chipmunk:
                 x for f in fields for x in (f[_CP_VX], f[_CP_VY], f[_CP_W])
             ]
         # swing_loop's compiled loop writes the structs too: only where their fields were checked.
-        self.compiled = (
-            compiled and self.fields is not None and importlib.util.find_spec("numba") is not None
-        )
+        self.compiled = compiled and self.fields is not None
 
     def constraint(self, joint: pymunk.Constraint):
         """The handle that ``set_phase`` and ``set_anchor_a`` take for ``joint``."""
@@ -803,12 +800,9 @@ class SwingWorld:
             self.advance(steps)
             state = self._chipmunk.read()
             return state, self.energy(state)
-        # advance() and _run_compiled() inline: this runs once per decision.
         first = self.steps + 1
         self.steps += steps
-        self._last_w, self._previous_velocities, candidates = loop(first, self.steps, self._last_w)
-        if candidates:
-            self._candidates += candidates
+        self._run_compiled(first, self.steps)
         return loop.state_and_energy()
 
     def _run_compiled(self, first: int, last: int) -> None:
