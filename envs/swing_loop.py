@@ -4,10 +4,13 @@
 1.6 us (the air drag, the turning-point check, the loop itself). ``run_steps`` below is that
 loop, statement for statement, compiled to a C function: it writes the drag into the bodies' C
 structs, calls ``cpSpaceStep`` and reads the rod's angular velocity back, so the same seed gives
-the same numbers bit for bit (``tests/test_swing.py`` compares the paths).
+the same numbers bit for bit (``tests/test_swing.py`` compares the paths). After the last step it
+also writes every body's state and the total energy, as ``SwingWorld.read_state`` and ``energy``
+give them, which saves ``SwingEnv.step`` two reads (``SwingWorld.advance_read``).
 
 How it reaches Chipmunk: numba cannot call a cffi function, but it can call a function pointer.
 Every C address (``cpSpaceStep``, the space, each body's struct) comes in as a plain integer,
+with the field offsets inside a body's struct,
 and the intrinsics ``_space_step`` and ``_doubles`` turn them into an LLVM call and a pointer to
 doubles. Nothing process-specific is compiled in, so the compiled code is cached on disk
 (``cache=True``). Python calls it through cffi (``Loop``), which costs a fraction of a numba
