@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import inspect
 import io
-import zipfile
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -32,6 +31,7 @@ from agents.base import Budget, Learner
 from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
+from agents.safe_load import load_sb3_weights
 from envs import atomic
 from envs.errors import InputError
 from envs.evaluation import finite_world
@@ -193,13 +193,21 @@ class SB3Learner(Learner):
         self._write(Path(run_dir) / BEST_MODEL_FILE)
 
     def load(self, run_dir: Path) -> None:
-        path = Path(run_dir) / MODEL_FILE
+        """The weights of `model.zip` into the model built from the run's config.
+
+        Never SB3's `load`, which unpickles values of the zip (a run directory is data, not
+        code): agents/safe_load.py reads only `policy.pth`, with torch's weights_only loader.
+        """
+        self._read(Path(run_dir) / MODEL_FILE)
+
+    def load_best(self, run_dir: Path) -> None:
+        """The same for `best_model.zip`."""
+        self._read(Path(run_dir) / BEST_MODEL_FILE)
+
+    def _read(self, path: Path) -> None:
         if not path.is_file():
             raise InputError(f"{path}: no model in this run")
-        try:
-            self.model = self.sb3_class.load(path, env=self.vec_env, device="cpu")
-        except (zipfile.BadZipFile, ValueError, KeyError, RuntimeError, EOFError) as exc:
-            raise InputError(f"{path}: corrupt model ({exc.__class__.__name__})") from None
+        load_sb3_weights(self.model, path)
 
 
 class DQNLearner(SB3Learner):
