@@ -23,6 +23,7 @@ from envs import atomic  # noqa: E402
 
 # (name, title, what it reproduces), in the order RESULTS.md shows them
 BENCHMARKS = [
+    ("holdout", "Held-out mazes", "what a user gets on mazes no preset was tuned on"),
     ("tabular", "Tabular learners", "seed 001's mazes (q, bqsa); seed 000's Fig. 2, Table 1"),
     ("deep", "DQN and PPO", "seed 001's DQN table, and each exploration aid's effect"),
     ("swing_learning", "Learning to swing", "seed 002's amplitude curves, e / alpha / gamma"),
