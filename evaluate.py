@@ -46,6 +46,11 @@ def build_parser() -> Parser:
     )
     p.add_argument("--export", type=Path, metavar="DIR", help="write the policy for a controller")
     p.add_argument(
+        "--best",
+        action="store_true",
+        help="score (or --export, --render) the run's best evaluated policy instead of its final",
+    )
+    p.add_argument(
         "--format",
         choices=("json", "onnx"),
         help="with --export: json (Q-tables, the default for them) or onnx (networks' default)",
@@ -53,14 +58,18 @@ def build_parser() -> Parser:
     return p
 
 
-def load_run(run_dir: Path):
-    """(config, evaluation env, learner) of a run, the model loaded from its files."""
+def load_run(run_dir: Path, best: bool = False):
+    """(config, evaluation env, learner) of a run, the model loaded from its files (the best
+    evaluated model's with `best`)."""
     config = read_config(run_dir)
     if config["algo"] not in ALGOS:
         raise InputError(f"{run_dir}: unknown algo {config['algo']!r} in config.yml")
     env = envs.make_for_evaluation(config["env"], **(config.get("env_kwargs") or {}))
     learner = ALGOS[config["algo"]](env, config.get("hyperparams") or {}, int(config["seed"]))
-    learner.load(Path(run_dir))
+    if best:
+        learner.load_best(Path(run_dir))
+    else:
+        learner.load(Path(run_dir))
     return config, env, learner
 
 
@@ -115,14 +124,14 @@ def show(result: dict, as_json: bool) -> None:
 def cmd_export(args) -> int:
     from agents.export import export_run  # imports torch and onnx: only here
 
-    config, env, learner = load_run(args.run_dir)
+    config, env, learner = load_run(args.run_dir, args.best)
     for path in export_run(config, env, learner, args.export, args.format):
         print(f"wrote {path}")
     return 0
 
 
 def cmd_score(args) -> int:
-    config, env, learner = load_run(args.run_dir)
+    config, env, learner = load_run(args.run_dir, args.best)
     metrics = world_evaluator(env)(learner.policy())
     if args.render:
         render(args.render, config, env, learner.policy())
@@ -240,6 +249,8 @@ def plot_curves(path: Path, curves: dict[str, dict]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.best and (args.compare or args.optimum):
+        raise InputError("--best goes with a RUN_DIR (its best policy), not --compare or --optimum")
     if args.compare:
         return cmd_compare(args)
     if args.optimum:

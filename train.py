@@ -18,9 +18,9 @@ from agents.cli import (
     EVAL_FILE,
     RUN_KEYS,
     Parser,
-    load_preset,
     new_run_dir,
     parse_hp,
+    resolve_settings,
     run_main,
     write_json,
     write_yaml,
@@ -48,6 +48,11 @@ def build_parser() -> Parser:
         metavar="KEY=VALUE",
         help="hyperparameter overrides (repeatable); env.KEY=VALUE sets a world option",
     )
+    p.add_argument(
+        "--preset",
+        metavar="NAME",
+        help="a named preset of hyperparams/<algo>.yml on top of the world's (e.g. seed-constant)",
+    )
     p.add_argument("--run-dir", type=Path, help="default: checkpoints/<env>/<algo>-s<seed>[-N]")
     p.add_argument(
         "--eval-every",
@@ -60,15 +65,15 @@ def build_parser() -> Parser:
 
 def resolve(args) -> dict:
     """Preset + overrides -> the fully resolved configuration (validated, nothing written)."""
-    preset = load_preset(args.algo, args.env)
     hp_over, env_over = parse_hp(args.hp)
-    run_over = {k: hp_over.pop(k) for k in RUN_KEYS if k in hp_over}
-    merged = {**preset, **run_over}
-    env_kwargs = {**merged.get("env_kwargs", {}), **env_over}
-    hyperparams = {k: v for k, v in {**preset, **hp_over}.items() if k not in RUN_KEYS}
+    settings, sources, properties = resolve_settings(
+        args.algo, args.env, {**hp_over, "env_kwargs": env_over}, args.episodes, args.preset
+    )
+    env_kwargs = settings.get("env_kwargs", {})
+    hyperparams = {k: v for k, v in settings.items() if k not in RUN_KEYS}
     episodes, timesteps = args.episodes, args.timesteps
     if episodes is None and timesteps is None:
-        episodes, timesteps = merged.get("n_episodes"), merged.get("n_timesteps")
+        episodes, timesteps = settings.get("n_episodes"), settings.get("n_timesteps")
     for name, value in (
         ("--episodes", episodes),
         ("--timesteps", timesteps),
@@ -76,8 +81,10 @@ def resolve(args) -> dict:
     ):
         if value is not None and (not isinstance(value, int) or value < 1):
             raise InputError(f"{name} {value}: must be a positive integer")
-    eval_every = args.eval_every or merged.get("eval_every") or DEFAULT_EVAL_EVERY
-    max_seconds = merged.get("max_seconds")
+    eval_every = args.eval_every or settings.get("eval_every") or DEFAULT_EVAL_EVERY
+    if not isinstance(eval_every, int) or eval_every < 1:
+        raise InputError(f"eval_every {eval_every}: must be a positive integer")
+    max_seconds = settings.get("max_seconds")
     if max_seconds is not None and (not isinstance(max_seconds, int | float) or max_seconds <= 0):
         raise InputError(f"--hp max_seconds={max_seconds}: must be a positive number of seconds")
     ALGOS[args.algo].check_hyperparams(hyperparams)
@@ -88,9 +95,12 @@ def resolve(args) -> dict:
         "seed": args.seed,
         "budget": {"episodes": episodes, "timesteps": timesteps},
         "eval_every": int(eval_every),
-        "stop_at_optimal": bool(merged.get("stop_at_optimal", False)),
+        "stop_at_optimal": bool(settings.get("stop_at_optimal", False)),
         "max_seconds": max_seconds,
         "hyperparams": {**ALGOS[args.algo].default_hyperparams, **hyperparams},
+        # Which preset entry (or --hp) chose each setting, and the world's properties the
+        # entries matched on (agents/presets.py).
+        "preset": {"name": args.preset, "sources": sources, "world": properties},
     }
 
 
@@ -156,15 +166,21 @@ def main(argv: list[str] | None = None) -> int:
         monitor.logger.close()
         if monitor.last_eval_step is None:
             learner.save(run_dir)
+            monitor.last_eval_episodes = monitor.episodes
         learner.load(run_dir)
         print(f"\ninterrupted: kept the checkpoint of step {monitor.last_eval_step or 0}")
     metrics = evaluate(learner.policy())
+    if monitor.best_metrics is None:  # stopped before its first evaluation
+        monitor.keep_if_best(metrics)
     result = {
         **metrics,
         "timesteps": monitor.last_eval_step if interrupted else monitor.timesteps,
-        "episodes": monitor.episodes,
+        "episodes": monitor.last_eval_episodes if interrupted else monitor.episodes,
         "wall_seconds": round(time.perf_counter() - started, 3),
         "interrupted": interrupted,
+        # The best evaluated policy (best_qtable.npz, best_model.zip, best_genome.npz), at
+        # the step and episode of its evaluation: `evaluate.py RUN --best` scores it.
+        "best": monitor.best_metrics,
     }
     write_json(run_dir / EVAL_FILE, result)
     print("evaluation of the greedy policy:")

@@ -76,3 +76,11 @@ class Learner(ABC):
     @abstractmethod
     def load(self, run_dir: Path) -> None:
         """Restore the model written by `save`; raise InputError if it is missing or corrupt."""
+
+    def save_best(self, run_dir: Path) -> None:  # noqa: B027 - a hook, optional to override
+        """Write the model as the run's best evaluated one (`best_*` files), atomically. The
+        monitor calls it when an evaluation beats every earlier one; by default nothing."""
+
+    def load_best(self, run_dir: Path) -> None:
+        """Restore the model written by `save_best` (`evaluate.py --best`)."""
+        raise InputError(f"{run_dir}: --algo {self.algo} keeps no best model")

@@ -13,11 +13,12 @@ from typing import Any, NoReturn
 
 import yaml
 
+import envs
+from agents.presets import evaluate_formulas, resolve_preset
 from envs import atomic
 from envs.errors import InputError
 
 ROOT = Path(__file__).resolve().parent.parent
-HYPERPARAMS_DIR = ROOT / "hyperparams"
 CONFIG_FILE = "config.yml"
 EVAL_FILE = "eval.json"
 # Preset keys that configure the run rather than the learner.
@@ -70,22 +71,36 @@ def parse_hp(pairs: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
     return hp, env_kwargs
 
 
-def load_preset(algo: str, env_spec: str) -> dict[str, Any]:
-    """RL Zoo convention: hyperparams/<algo>.yml keyed by env; the exact spec wins, then the
-    world's kind (`maze`), then `default`. Entries merge in that order of precedence."""
-    path = HYPERPARAMS_DIR / f"{algo}.yml"
-    if not path.is_file():
-        return {}
-    presets = yaml.safe_load(path.read_text()) or {}
-    kind = env_spec.partition(":")[0]
-    merged: dict[str, Any] = {}
-    for key in ("default", kind, env_spec):
-        entry = presets.get(key) or {}
-        env_kwargs = {**merged.get("env_kwargs", {}), **entry.get("env_kwargs", {})}
-        merged.update(entry)
-        if env_kwargs:
-            merged["env_kwargs"] = env_kwargs
-    return merged
+def load_preset(
+    algo: str, env_spec: str, episodes: int | None = None, name: str | None = None
+) -> dict[str, Any]:
+    """The preset of `hyperparams/<algo>.yml` for a world, formulas computed (`agents.presets`:
+    `default`, the world's kind, the rules its properties match, the exact spec, the named
+    preset). `episodes` stands for `n_episodes` in the formulas (the preset's own if None)."""
+    settings, _, _ = resolve_settings(algo, env_spec, {}, episodes, name)
+    return settings
+
+
+def resolve_settings(
+    algo: str,
+    env_spec: str,
+    overrides: dict[str, Any],
+    episodes: int | None = None,
+    name: str | None = None,
+) -> tuple[dict[str, Any], dict[str, str], dict[str, int]]:
+    """Preset + `overrides` (`--hp`, world options under `env_kwargs`), formulas computed:
+    (settings, {setting: the preset entry or `--hp` that set it}, the world's properties)."""
+    properties = envs.world_properties(env_spec)
+    preset, sources = resolve_preset(algo, env_spec, properties, name)
+    settings = {**preset, **{k: v for k, v in overrides.items() if k != "env_kwargs"}}
+    sources.update({k: "--hp" for k in overrides if k != "env_kwargs"})
+    env_over = overrides.get("env_kwargs") or {}
+    if env_over or "env_kwargs" in preset:
+        settings["env_kwargs"] = {**preset.get("env_kwargs", {}), **env_over}
+    sources.update({f"env.{k}": "--hp" for k in env_over})
+    if episodes is not None:
+        settings["n_episodes"] = episodes
+    return evaluate_formulas(settings, properties, sources), sources, properties
 
 
 def new_run_dir(base: Path) -> Path:

@@ -477,11 +477,14 @@ class Evolution(Learner):
     def save_best(self, run_dir: Path) -> None:
         self._write(Path(run_dir) / BEST_GENOME_FILE)
 
-    def load(self, run_dir: Path) -> None:
-        arch, genome, meta = read_genome(Path(run_dir) / GENOME_FILE, expected=self.arch)
+    def load(self, run_dir: Path, name: str = GENOME_FILE) -> None:
+        arch, genome, meta = read_genome(Path(run_dir) / name, expected=self.arch)
         self.best = genome
         self.best_fitness = meta["fitness"]
         self.generation = meta["generation"]
+
+    def load_best(self, run_dir: Path) -> None:
+        self.load(run_dir, BEST_GENOME_FILE)
 
     # -- internals --------------------------------------------------------------------------
     def _pool(self):

@@ -4,7 +4,7 @@ Tabular learners call `on_episode(return, length)` after each episode; SB3 adapt
 `record_episode` and `at_step` from their callback. Every `eval_every` environment steps the
 monitor scores the greedy policy with the world's own evaluator, logs DESIGN.md's TensorBoard
 tags through SB3's logger (so tabular and SB3 curves share one x axis: environment steps), and
-checkpoints the learner atomically; it also keeps the best model if the learner can save one.
+checkpoints the learner atomically; it also keeps the best evaluated model (`save_best`).
 """
 
 from __future__ import annotations
@@ -93,8 +93,10 @@ class TrainingMonitor:
         self.returns: deque[float] = deque(maxlen=EPISODE_WINDOW)
         self.lengths: deque[int] = deque(maxlen=EPISODE_WINDOW)
         self.last_eval_step: int | None = None
+        self.last_eval_episodes = 0
         self.last_metrics: dict = {}
         self.best_score: tuple | None = None
+        self.best_metrics: dict | None = None
         self.stop = False
         self.started = time.perf_counter()
         by_episodes = budget.episodes is not None
@@ -138,6 +140,7 @@ class TrainingMonitor:
         """Score the greedy policy now, log it and checkpoint the learner."""
         metrics = self.evaluate_fn(self.learner.policy())
         self.last_metrics, self.last_eval_step = metrics, self.timesteps
+        self.last_eval_episodes = self.episodes
         if self.returns:
             self.logger.record("rollout/ep_rew_mean", sum(self.returns) / len(self.returns))
             self.logger.record("rollout/ep_len_mean", sum(self.lengths) / len(self.lengths))
@@ -152,11 +155,7 @@ class TrainingMonitor:
         self.logger.record("time/fps", int(self.timesteps / elapsed))
         self.logger.dump(step=self.timesteps)
         self.learner.save(self.run_dir)
-        score = score_of(metrics)
-        save_best = getattr(self.learner, "save_best", None)
-        if save_best is not None and (self.best_score is None or score > self.best_score):
-            self.best_score = score
-            save_best(self.run_dir)
+        self.keep_if_best(metrics)
         if self.stop_at_optimal and is_optimal(metrics):
             self.stop = True
         if self.bar is not None and not self.bar.disable:
@@ -168,6 +167,17 @@ class TrainingMonitor:
                 }
             )
         return metrics
+
+    def keep_if_best(self, metrics: dict) -> bool:
+        """Save the learner as the run's best if `metrics` beat every earlier evaluation (the
+        first of equals is kept); `best_metrics` then holds them, with the step and episode."""
+        score = score_of(metrics)
+        if self.best_score is not None and score <= self.best_score:
+            return False
+        self.best_score = score
+        self.best_metrics = {**metrics, "timesteps": self.timesteps, "episodes": self.episodes}
+        self.learner.save_best(self.run_dir)
+        return True
 
     def learner_stats(self) -> dict[str, float]:
         stats = getattr(self.learner, "stats", None)

@@ -11,18 +11,23 @@ from envs import atomic
 from envs.errors import InputError
 
 QTABLE_FILE = "qtable.npz"
+BEST_QTABLE_FILE = "best_qtable.npz"  # the best evaluated table of the run
 
 
 def new_qtable(n_states: int, n_actions: int, q_init: float) -> np.ndarray:
     return np.full((n_states, n_actions), float(q_init))
 
 
-def save_qtable(run_dir: Path, q: np.ndarray, **extra: np.ndarray) -> None:
-    atomic.save_npz(Path(run_dir) / QTABLE_FILE, q=q, **extra)
+def save_qtable(
+    run_dir: Path, q: np.ndarray, name: str = QTABLE_FILE, **extra: np.ndarray
+) -> None:
+    atomic.save_npz(Path(run_dir) / name, q=q, **extra)
 
 
-def load_qtable(run_dir: Path, shape: tuple[int, int]) -> dict[str, np.ndarray]:
-    path = Path(run_dir) / QTABLE_FILE
+def load_qtable(
+    run_dir: Path, shape: tuple[int, int], name: str = QTABLE_FILE
+) -> dict[str, np.ndarray]:
+    path = Path(run_dir) / name
     if not path.is_file():
         raise InputError(f"{path}: no Q-table in this run")
     try:

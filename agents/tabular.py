@@ -24,7 +24,7 @@ import numpy as np
 from agents.base import Budget, Learner
 from agents.exploration import EXPLORATION_DEFAULTS, make_explorer
 from agents.monitor import TrainingMonitor
-from agents.qtable import load_qtable, new_qtable, save_qtable
+from agents.qtable import BEST_QTABLE_FILE, load_qtable, new_qtable, save_qtable
 from envs.errors import InputError
 
 
@@ -53,6 +53,12 @@ class QTableAgent(Learner):
 
     def load(self, run_dir: Path) -> None:
         self.Q = load_qtable(run_dir, (self.n_states, self.n_actions))["q"]
+
+    def save_best(self, run_dir: Path) -> None:
+        save_qtable(run_dir, self.Q, BEST_QTABLE_FILE)
+
+    def load_best(self, run_dir: Path) -> None:
+        self.Q = load_qtable(run_dir, (self.n_states, self.n_actions), BEST_QTABLE_FILE)["q"]
 
 
 class TabularLearner(QTableAgent):

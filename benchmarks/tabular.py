@@ -35,7 +35,7 @@ import envs  # noqa: E402
 from agents import ALGOS  # noqa: E402
 from agents.base import Budget  # noqa: E402
 from agents.cli import RUN_KEYS, load_preset  # noqa: E402
-from agents.monitor import TrainingMonitor, is_optimal  # noqa: E402
+from agents.monitor import NullLogger, TrainingMonitor, is_optimal  # noqa: E402
 from benchmarks.common import Target, machine_lines, run_all, write_results  # noqa: E402
 from envs.evaluation import FiniteEvaluator, finite_world, optimum  # noqa: E402
 
@@ -55,25 +55,14 @@ class FastEvaluator(FiniteEvaluator):
         super().__init__(env, returns=False)
 
 
-class _NullLogger:
-    """Stands in for SB3's logger: the benchmark keeps its curves in memory, not on disk."""
-
-    def record(self, *args, **kwargs) -> None:
-        """Drop the value."""
-
-    def dump(self, *args, **kwargs) -> None:
-        """Nothing to write."""
-
-    def close(self) -> None:
-        """Nothing to close."""
-
-
 class BenchMonitor(TrainingMonitor):
-    """The training monitor without logs or checkpoints: scores every episode, keeps the curve
-    of the chosen metric and stops at the first optimal greedy policy (unless `full_curve`)."""
+    """The training monitor without logs or checkpoints: scores every episode until the first
+    optimal greedy policy, keeping the curve of the chosen metric; then (unless `full_curve`)
+    training goes on to the end of the budget unscored, so the run's final policy is what a
+    user gets at the end of `train.py`."""
 
     def __init__(self, learner, evaluate: FastEvaluator, budget: Budget, full_curve: bool):
-        super().__init__(Path("."), learner, evaluate, budget, eval_every=1, logger=_NullLogger())
+        super().__init__(Path("."), learner, evaluate, budget, eval_every=1, logger=NullLogger())
         self.full_curve = full_curve
         self.curve: dict[str, list[float]] = {}
         self.solved_at: int | None = None
@@ -86,7 +75,8 @@ class BenchMonitor(TrainingMonitor):
                 self.curve.setdefault(key, []).append(metrics[key])
         if self.solved_at is None and is_optimal(metrics):
             self.solved_at = self.episodes
-            self.stop = not self.full_curve
+            if not self.full_curve:
+                self.eval_every = 1 << 62  # no more scoring until the end of the budget
         return metrics
 
 
@@ -99,6 +89,7 @@ class Config:
     algo: str
     hp: dict = field(default_factory=dict)
     env_kwargs: dict = field(default_factory=dict)
+    preset: str | None = None  # a named preset (`train.py --preset`) on top of the world's
 
     def __hash__(self) -> int:
         return hash(self.name)
@@ -106,7 +97,7 @@ class Config:
 
 def resolved(config: Config, spec: str) -> tuple[dict, dict, int]:
     """(hyperparams, env_kwargs, episode budget) as train.py would resolve them."""
-    preset = load_preset(config.algo, spec)
+    preset = load_preset(config.algo, spec, name=config.preset)
     hp = {k: v for k, v in preset.items() if k not in RUN_KEYS}
     hp.update(config.hp)
     env_kwargs = {**preset.get("env_kwargs", {}), **config.env_kwargs}
@@ -120,6 +111,7 @@ class RunResult:
     spec: str
     seed: int
     solved_at: int | None  # episodes until the greedy policy was optimal (None: not in budget)
+    final_optimal: bool  # the policy at the end of the budget is optimal from every start
     timesteps: int
     seconds: float
     curve: dict[str, list[float]]  # metric -> value after each episode
@@ -145,11 +137,13 @@ def run_one(job: tuple[Config, str, int, int | None, bool]) -> RunResult:
     monitor = BenchMonitor(learner, scorer, budget, full_curve)
     started = time.perf_counter()
     learner.learn(budget, monitor)
+    final = scorer(learner.policy())
     return RunResult(
         config.name,
         spec,
         seed,
         monitor.solved_at,
+        is_optimal(final),
         monitor.timesteps,
         time.perf_counter() - started,
         monitor.curve,
@@ -193,6 +187,11 @@ LEARNERS = [
     # presets' beta: round(0.25 * 4) on the mazes, round(0.125 * 8) on the compound maze).
     Config("immune, Rand(s), N_c const", "immune", {"clone_beta_schedule": "constant"},
            {"random_start": True}),
+    # The first wave's defaults (e = 0.1 and alpha = 0.5 held constant from Q0 = 0), which
+    # reach the optimum sooner on some mazes but often do not end on it.
+    Config("q, first-wave", "q", preset="first-wave"),
+    Config("sarsa, first-wave", "sarsa", preset="first-wave"),
+    Config("bqsa, first-wave", "bqsa", preset="first-wave"),
 ]  # fmt: skip
 RULES = [  # each exploration rule on Q-learning's preset
     Config("q + greedy", "q", {"explore": "greedy"}),
@@ -275,7 +274,11 @@ def episodes_table(results: list[RunResult], configs: list[Config], specs: list[
     rule = "|---|" + "---|" * len(configs)
     rows = [head, rule]
     for spec in specs:
-        cells = [fmt_summary([r.solved_at for r in by(results, c.name, spec)]) for c in configs]
+        cells = []
+        for c in configs:
+            runs = by(results, c.name, spec)
+            final = sum(r.final_optimal for r in runs)
+            cells.append(f"{fmt_summary([r.solved_at for r in runs])} · {final}/{len(runs)}")
         rows.append(f"| {spec} ({optimal_moves(spec):.3g}) | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -398,12 +401,23 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
     results = run_all(run_one, jobs, workers, "episodes to optimal")
     SEED001.update(seed001_rows(results, specs))
     solved = sum(r.solved_at is not None for r in results)
+    final = sum(r.final_optimal for r in results)
     TARGETS.append(
         Target(
             "tabular runs optimal within their budget (every learner, maze, seed)",
             "all",
-            f"{solved} of {len(results)}",
+            f"{solved} of {len(results)} reached the optimum; {final} end on an optimal policy",
             None,
+        )
+    )
+    learners = [r for r in results if r.config in {c.name for c in LEARNERS[:5]}]
+    TARGETS.append(
+        Target(
+            "q, sarsa, bqsa (both bases), immune with their default presets: the final policy "
+            "optimal on every bundled world and seed",
+            "all",
+            f"{sum(r.final_optimal for r in learners)} of {len(learners)}",
+            all(r.final_optimal for r in learners),
         )
     )
     budgets = f"{plan.maze_budget} episodes on the mazes" + (
@@ -412,10 +426,12 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
     return [
         "## Episodes until the greedy policy is optimal from every start",
         f"Median [IQR] over {seeds} seeds (0..{seeds - 1}); (k/n) where only k runs were "
-        f"optimal within the budget ({budgets}); ∞ counts an unsolved run. Every learner "
-        "runs its own preset (`hyperparams/<algo>.yml`, as `train.py`) with the overrides "
-        "its column names; the greedy policy is scored after every episode. The compound "
-        "maze counts optimal as cheapest (cost ratio 1) from all its starts.",
+        f"optimal within the budget ({budgets}); ∞ counts an unsolved run. After the `·`: "
+        "how many runs end the budget on an optimal policy (the final policy). "
+        "Every learner runs its own preset (`hyperparams/<algo>.yml`, as `train.py`) with the "
+        "overrides its column names; the greedy policy is scored after every episode until "
+        "it is first optimal, then once at the end. The compound maze counts optimal as "
+        "cheapest (cost ratio 1) from all its starts.",
         "### Learners",
         episodes_table(results, LEARNERS, specs),
         "### Exploration rules (on Q-learning's preset)",

@@ -63,11 +63,26 @@ def make(spec: str, **kwargs) -> gym.Env:
 # World options that shape training only: evaluation scores from the world's own starts with
 # its default step cap, whatever exploring starts or truncation a learner trained with.
 TRAINING_ONLY_OPTIONS = ("random_start", "max_episode_steps")
+# Reward options: evaluation reports returns in the world's default reward, whatever shaping a
+# learner trained with (DQN's -1 per step, the swing's oscillation energy), so the curves of
+# every learner on one world share one scale.
+REWARD_OPTIONS = ("step_reward", "goal_reward", "reward")
+FINITE_KINDS = ("maze", "compound")
 
 
 def make_for_evaluation(spec: str, **kwargs) -> gym.Env:
-    """The world as the evaluator sees it: `make` without the training-only options."""
-    return make(spec, **{k: v for k, v in kwargs.items() if k not in TRAINING_ONLY_OPTIONS})
+    """The world as the evaluator sees it: `make` without the training-only options, in the
+    world's default reward."""
+    dropped = TRAINING_ONLY_OPTIONS + REWARD_OPTIONS
+    return make(spec, **{k: v for k, v in kwargs.items() if k not in dropped})
+
+
+def world_properties(spec: str) -> dict[str, int]:
+    """What presets match on (`agents.presets`): a finite world's size, starts, goals, longest
+    shortest path and loops (`GridWorld.properties`); empty for the swing."""
+    if spec.partition(":")[0] not in FINITE_KINDS:
+        return {}
+    return make(spec).unwrapped.properties()
 
 
 def remake(env: gym.Env) -> gym.Env:

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from envs.errors import InputError
 from envs.finite import FiniteModel, grid_model
 from envs.grid import Cell, Grid, load_grid
-from envs.planning import shortest_steps
+from envs.planning import has_loops, shortest_steps
 from envs.render import grid_ansi, grid_rgb
 
 MAZE_DIR = Path(__file__).parent / "mazes"
@@ -85,6 +85,20 @@ class GridWorld(gym.Env):
     @property
     def P(self):
         return self.model.P
+
+    def properties(self) -> dict[str, int]:
+        """What presets may match on (`agents.presets`): the size, the starts and goals, the
+        longest shortest path from a start, and whether some cells have several routes."""
+        rows, cols = self.grid.shape
+        return {
+            "free_cells": int(self.model.n_states),
+            "starts": len(self.model.starts),
+            "goals": len(self.model.goals),
+            "optimal_steps": int(self.distances[self.model.starts].max()),
+            "loops": int(has_loops(self.model)),
+            "rows": int(rows),
+            "cols": int(cols),
+        }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -46,6 +46,29 @@ def shortest_steps(model: FiniteModel) -> np.ndarray:
     return np.array(dist_list, dtype=np.int64)
 
 
+def has_loops(model: FiniteModel) -> bool:
+    """Whether two states are joined by more than one route: the graph of moves between
+    distinct states (taken both ways) has a cycle, i.e. edges > states - components."""
+    moving = model.next_state != np.arange(model.n_states)[:, None]
+    s, a = np.nonzero(moving)
+    t = model.next_state[s, a]
+    pairs = np.unique(np.stack([np.minimum(s, t), np.maximum(s, t)], axis=1), axis=0)
+    parent = list(range(model.n_states))
+
+    def root(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for u, v in pairs.tolist():
+        ru, rv = root(u), root(v)
+        if ru == rv:
+            return True  # this edge closes a cycle
+        parent[ru] = rv
+    return False
+
+
 def cheapest_costs(model: FiniteModel) -> np.ndarray:
     """Least total action cost from each state to a goal (Dijkstra backwards); inf if none."""
     best = np.full(model.n_states, np.inf)

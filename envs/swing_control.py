@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from envs import TRAINING_ONLY_OPTIONS
+from envs import REWARD_OPTIONS, TRAINING_ONLY_OPTIONS
 from envs.swing import (
     KNEE_RANGE,
     LEAN_RANGE,
@@ -194,9 +194,10 @@ _REFERENCE_CACHE: dict[str, dict[str, Any]] = {}
 
 
 def judged_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The env options a policy is judged with: training-only ones (exploring starts) dropped,
-    as `envs.make_for_evaluation` drops them."""
-    return {k: v for k, v in env_kwargs.items() if k not in TRAINING_ONLY_OPTIONS}
+    """The env options a policy is judged with: training-only ones (exploring starts) and reward
+    shaping dropped, as `envs.make_for_evaluation` drops them."""
+    dropped = TRAINING_ONLY_OPTIONS + REWARD_OPTIONS
+    return {k: v for k, v in env_kwargs.items() if k not in dropped}
 
 
 def reference_amplitude(

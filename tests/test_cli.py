@@ -94,11 +94,14 @@ def test_run_directory_layout_and_last_line(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == f"run: {run_dir}"
     names = {p.name for p in run_dir.iterdir()}
-    assert {"config.yml", "qtable.npz", "progress.csv", "eval.json"} <= names
+    assert {"config.yml", "qtable.npz", "best_qtable.npz", "progress.csv", "eval.json"} <= names
     assert any(n.startswith("events.out.tfevents") for n in names)
     config = yaml.safe_load((run_dir / "config.yml").read_text())
     assert config["algo"] == "q" and config["env"] == "maze:regular-5x5" and config["seed"] == 0
-    assert config["hyperparams"]["alpha"] == 0.5  # fully resolved: the preset's values are there
+    # fully resolved: the preset's values are there, with the entry that chose each
+    assert config["hyperparams"]["alpha"] == 1.0 and config["hyperparams"]["gamma"] == 0.99
+    assert config["preset"]["sources"]["alpha"] == "maze"
+    assert config["preset"]["sources"]["gamma"] == "default"
     assert config["budget"] == {"episodes": 50, "timesteps": None}
     # evaluate.py scores the run the same way train.py did
     scored = run_cli("evaluate.py", str(run_dir), "--json")
@@ -106,6 +109,7 @@ def test_run_directory_layout_and_last_line(tmp_path):
     saved = json.loads((run_dir / "eval.json").read_text())
     for key, value in json.loads(scored.stdout).items():
         assert saved[key] == value
+    assert set(saved["best"]) >= set(json.loads(scored.stdout)) | {"timesteps", "episodes"}
 
 
 def test_default_run_dir_gets_a_suffix_when_taken(tmp_path):
