@@ -1,5 +1,6 @@
 # SB3 DQN presets (RL Zoo convention: exact --env spec, then world kind, then default).
-# Tuned on the bundled mazes with benchmarks/deep.py (results: benchmarks/results/deep.md).
+# Entries by world kind and properties (agents/presets.py); none names a bundled maze.
+# Measured with benchmarks/deep.py (bundled mazes) and benchmarks/holdout.py (held-out mazes).
 default:
   n_timesteps: 100000
   eval_every: 1000
@@ -16,26 +17,29 @@ default:
   exploration_fraction: 0.2
   exploration_final_eps: 0.05
   policy_kwargs: {net_arch: [64, 64]}
-# Mazes: exploring starts and the study's reward (-1 per step, 0 at the goal), and a Q-network
-# without hidden layer: on the one-hot state it is a table of Q-values, trained by SB3's replay
-# and target network, each gradient step on a batch of 256 transitions, one step per 4 env
-# steps. Measured with benchmarks/deep.py against the [64, 64] MLP of the default (train_freq 1):
-# 1.7-4.5x fewer seconds to the optimum on the study mazes (regular-9x9: 12.7 s against 28 s;
-# random-15x15: 6.9 s against 31 s, where the MLP missed the 60 s limit for one seed in a
-# rerun), though sometimes more env steps (regular-9x9: 25k against 18k); the MLP never reached
-# the goal of perfect-29x29 within 120 s.
+# Any maze. Exploring starts and the study's reward (-1 per step, 0 at the goal), a 100-step
+# training cap (a new random start sooner, so values spread back from the goal faster), and a
+# Q-network without hidden layer: on the one-hot state a table of Q-values, trained by SB3's
+# replay and target network (several times faster than the [64, 64] MLP of the default entry,
+# which never reached the goal of a 112-move maze within 120 s: benchmarks/results/deep.md).
+# Chosen on the tune split of benchmarks/holdout.py, reported on its report split:
+# - gamma 0.999: with -1 per step, neighbouring states' values differ by gamma^d, 0.99^200 =
+#   0.13 at 200 moves from the goal, less than the network's noise (0.99 left 21 of 511 states
+#   of a 200-move maze with a wrong greedy action after 230k steps, 0/3 seeds optimal in
+#   150 s); 0.999^200 = 0.82 (3/3 seeds optimal).
+# - 8 copies stepped at once (FiniteVecEnv), 2 gradient steps of 256 per 8 transitions: the
+#   same updates per transition as train_freq 4 on one copy, at 1.7x the steps per second
+#   (the 200-move maze: 122-160k steps, 50-64 s, against 175-258k steps, 100-149 s).
 maze:
   n_timesteps: 300000
+  gamma: 0.999
+  n_envs: 8
   policy_kwargs: {net_arch: []}
   learning_rate: 0.05
   learning_starts: 1000
   batch_size: 256
-  train_freq: 4
+  train_freq: 1
+  gradient_steps: 2
   target_update_interval: 500
   exploration_fraction: 0.1
-  env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
-# Long perfect mazes: a 100-step training cap resets to a new random start sooner, so values
-# spread back from the goal faster.
-maze:perfect-15x15: &long_perfect_maze
-  env_kwargs: {max_episode_steps: 100}
-maze:perfect-29x29: *long_perfect_maze
+  env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0, max_episode_steps: 100}

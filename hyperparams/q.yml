@@ -12,6 +12,20 @@ default:
   epsilon_schedule: constant
 # The compound maze (seed 000): reward 100 minus the action's cost (1 or 3); optimal means
 # cheapest from all 368 starts, which each episode samples one at a time.
+# Any maze (agents/presets.py: entries by kind and by the world's properties; none names a
+# bundled maze). Chosen on the tune split of benchmarks/holdout.py and reported on its report
+# split (results: benchmarks/results/holdout.md, seeds and mazes disjoint from the tuning ones).
+# Optimistic initial values (Q0 = 1: no return of a maze exceeds its goal reward, +1 by default,
+# 0 with the study's -1/0 reward) and greedy selection: every untried action looks best until
+# tried, so exploration is systematic and ends by itself, and the final greedy policy is stable
+# (e = 0.1 held constant never settles: the ALGORITHMS note in agents/TABULAR.md). The world is
+# deterministic, so alpha = 1 is the exact backup. 50 episodes per start: an open room where
+# every cell is a start needs every start's path learned (500 episodes visit 91 starts ~5 times).
+maze:
+  n_episodes: =max(500, 50 * starts)
+  alpha: 1.0
+  q_init: 1.0
+  explore: greedy
 compound:
   n_episodes: 20000
   eval_every: 20000
@@ -28,3 +42,16 @@ swing:
   epsilon_schedule: exponential
   epsilon_decay: 0.95
   epsilon_end: 0.0
+# The first wave's maze defaults, e-greedy with e = 0.1 and alpha = 0.5 held constant from
+# Q0 = 0 (the seeds' runs hold their settings constant): `train.py --preset first-wave` (mazes only;
+# elsewhere it changes nothing).
+# Kept for the reproduction tables; its final policy often flips between optimal and failing
+# (benchmarks/results/holdout-tune.md measured it).
+first-wave:
+  maze:
+    n_episodes: 500
+    alpha: 0.5
+    q_init: 0.0
+    explore: egreedy
+    epsilon: 0.1
+    epsilon_schedule: constant
