@@ -51,7 +51,7 @@ def build_parser() -> Parser:
     p.add_argument(
         "--preset",
         metavar="NAME",
-        help="a named preset of hyperparams/<algo>.yml on top of the world's (e.g. seed-constant)",
+        help="a named preset of hyperparams/<algo>.yml on top of the world's (e.g. first-wave)",
     )
     p.add_argument("--run-dir", type=Path, help="default: checkpoints/<env>/<algo>-s<seed>[-N]")
     p.add_argument(
@@ -66,6 +66,11 @@ def build_parser() -> Parser:
 def resolve(args) -> dict:
     """Preset + overrides -> the fully resolved configuration (validated, nothing written)."""
     hp_over, env_over = parse_hp(args.hp)
+    if "env_kwargs" in hp_over:  # --hp env_kwargs={...}: merged, env.KEY=VALUE winning
+        given = hp_over.pop("env_kwargs")
+        if not isinstance(given, dict):
+            raise InputError(f"--hp env_kwargs={given}: expected a mapping, or use env.KEY=VALUE")
+        env_over = {**given, **env_over}
     settings, sources, properties = resolve_settings(
         args.algo, args.env, {**hp_over, "env_kwargs": env_over}, args.episodes, args.preset
     )
@@ -81,6 +86,10 @@ def resolve(args) -> dict:
     ):
         if value is not None and (not isinstance(value, int) or value < 1):
             raise InputError(f"{name} {value}: must be a positive integer")
+    if args.episodes is not None or args.timesteps is not None:
+        sources.update(n_episodes="--episodes", n_timesteps="--timesteps")
+    if args.eval_every is not None:
+        sources["eval_every"] = "--eval-every"
     eval_every = args.eval_every or settings.get("eval_every") or DEFAULT_EVAL_EVERY
     if not isinstance(eval_every, int) or eval_every < 1:
         raise InputError(f"eval_every {eval_every}: must be a positive integer")
@@ -166,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         monitor.logger.close()
         if monitor.last_eval_step is None:
             learner.save(run_dir)
-            monitor.last_eval_episodes = monitor.episodes
+            monitor.last_eval_step, monitor.last_eval_episodes = monitor.timesteps, monitor.episodes
         learner.load(run_dir)
         print(f"\ninterrupted: kept the checkpoint of step {monitor.last_eval_step or 0}")
     metrics = evaluate(learner.policy())

@@ -139,8 +139,6 @@ class TrainingMonitor:
     def evaluate(self) -> dict:
         """Score the greedy policy now, log it and checkpoint the learner."""
         metrics = self.evaluate_fn(self.learner.policy())
-        self.last_metrics, self.last_eval_step = metrics, self.timesteps
-        self.last_eval_episodes = self.episodes
         if self.returns:
             self.logger.record("rollout/ep_rew_mean", sum(self.returns) / len(self.returns))
             self.logger.record("rollout/ep_len_mean", sum(self.lengths) / len(self.lengths))
@@ -155,6 +153,9 @@ class TrainingMonitor:
         self.logger.record("time/fps", int(self.timesteps / elapsed))
         self.logger.dump(step=self.timesteps)
         self.learner.save(self.run_dir)
+        # Set after the checkpoint is on disk: a Ctrl-C before this keeps the previous one.
+        self.last_metrics, self.last_eval_step = metrics, self.timesteps
+        self.last_eval_episodes = self.episodes
         self.keep_if_best(metrics)
         if self.stop_at_optimal and is_optimal(metrics):
             self.stop = True
@@ -174,9 +175,9 @@ class TrainingMonitor:
         score = score_of(metrics)
         if self.best_score is not None and score <= self.best_score:
             return False
+        self.learner.save_best(self.run_dir)  # first the file, then the record of it
         self.best_score = score
         self.best_metrics = {**metrics, "timesteps": self.timesteps, "episodes": self.episodes}
-        self.learner.save_best(self.run_dir)
         return True
 
     def learner_stats(self) -> dict[str, float]:

@@ -12,15 +12,17 @@ options in `env_kwargs` merge the same way):
    `rows`, `cols`); ops `<`, `<=`, `>`, `>=`, `==`, `!=`;
 4. an exact `--env` spec (for a user's own preset files; the bundled ones name no maze);
 5. a named preset, `train.py --preset NAME`: the entry keyed `NAME` (any key that is not one of
-   the above), e.g. `seed-constant`, the seeds' own constant settings, for the reproduction
-   tables. A name entry may hold world-kind sub-entries (`maze:`, `swing:`...) that apply on
-   that kind only.
+   the above), e.g. `first-wave`, the first wave's constant e-greedy settings, for the
+   reproduction tables. A named entry may hold world-kind sub-entries (`maze:`, `swing:`...)
+   that apply on that kind only.
 
 A value may be a formula, a string starting with `=`: `n_episodes: =max(500, 4 * starts)`,
 `epsilon_decay: =0.8 * n_episodes`. A formula reads the world's properties and the other
 settings' numeric values (`n_episodes` is the run's episode budget, `--episodes` included), with
-`+ - * / // **`, `min`, `max`, `round`, `int`, `sqrt`, `log`, `ceil`. It is evaluated over a
-parsed syntax tree, never by `eval`: a preset file is data.
+`+ - * / // **`, `min`, `max`, `round`, `int`, `sqrt`, `log`, `ceil` (one argument each but
+`min` and `max`); world options (`env_kwargs`) may be formulas but are not readable by name. It
+is computed over its parsed syntax tree, never by `eval` (a preset file is data), and every
+value on the way must be a finite number within 2**63.
 
 `resolve_preset` returns the merged settings and where each came from; `train.py` records both
 in `config.yml` (`preset.sources`, `preset.world`).
@@ -53,6 +55,7 @@ BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
           ast.Div: operator.truediv, ast.FloorDiv: operator.floordiv,
           ast.Pow: operator.pow}  # fmt: skip
 MAX_FORMULA = 200  # characters
+MAX_INT = 2**63  # the largest integer a formula may reach, on the way or at the end
 
 
 @dataclass(frozen=True)
@@ -110,6 +113,16 @@ def read_presets(algo: str, directory: Path = HYPERPARAMS_DIR) -> tuple[dict[str
     return {str(k): v or {} for k, v in presets.items()}, str(path)
 
 
+def check_key(key: str, source: str) -> None:
+    """A key that starts like a rule (`maze when ...`) but is not one is an error, not a
+    named preset that silently never applies."""
+    words = key.split()
+    if len(words) > 1 and words[0] in KINDS and RULE.match(key) is None:
+        raise InputError(
+            f"{source}: entry {key!r}: a rule reads `{words[0]} where <property> <op> <number>`"
+        )
+
+
 def is_world_key(key: str) -> bool:
     """`default`, a kind, a rule or an exact spec: an entry chosen by the world, not by name."""
     return key == "default" or key in KINDS or key.partition(":")[0] in KINDS or bool(
@@ -133,6 +146,7 @@ def matching_entries(
     kind = spec.partition(":")[0]
     keys = [k for k in ("default", kind) if k in presets]
     for key in presets:
+        check_key(key, source)
         rule = parse_rule(key, source)
         if rule is not None and rule.matches(kind, properties):
             keys.append(key)
@@ -147,7 +161,10 @@ def matching_entries(
             )
         own = {k: v for k, v in presets[name].items() if k not in KINDS}
         entries.append((name, own))
-        if isinstance(presets[name].get(kind), dict):
+        for sub in KINDS:
+            if sub in presets[name] and not isinstance(presets[name][sub], dict | type(None)):
+                raise InputError(f"{source}: entry {name!r}: {sub} must hold key: value settings")
+        if presets[name].get(kind):
             entries.append((f"{name}.{kind}", presets[name][kind]))
     return entries
 
@@ -185,17 +202,42 @@ def is_formula(value: Any) -> bool:
     return isinstance(value, str) and value.startswith("=")
 
 
-def evaluate_formula(text: str, names: dict[str, float], where: str) -> float | int:
-    """The value of `=<expression>` over `names`, computed from its syntax tree."""
+def parse_formula(text: str, where: str) -> ast.Expression:
+    """The syntax tree of `=<expression>`; too long or unreadable is an InputError."""
     body = text[1:].strip()
     if len(body) > MAX_FORMULA:
         raise InputError(f"{where}: formula longer than {MAX_FORMULA} characters")
     try:
-        tree = ast.parse(body, mode="eval")
-    except SyntaxError:
+        return ast.parse(body, mode="eval")
+    except (SyntaxError, ValueError, UnicodeError, RecursionError, MemoryError):
         raise InputError(f"{where}: cannot read formula {text!r}") from None
 
-    def value(node: ast.AST) -> float:
+
+def formula_names(text: str, where: str) -> set[str]:
+    tree = parse_formula(text, where)
+    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} - set(FUNCTIONS)
+
+
+def checked_number(x: Any, text: str, where: str) -> int | float:
+    """A plain int or float within bounds: no bool, no complex, no huge integer."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise InputError(f"{where}: {text!r} does not give a real number")
+    if isinstance(x, int) and abs(x) > MAX_INT:
+        raise InputError(f"{where}: {text!r} gives a number beyond 2**63")
+    if isinstance(x, float) and not math.isfinite(x):
+        raise InputError(f"{where}: {text!r} is not finite")
+    return x
+
+
+def evaluate_formula(text: str, names: dict[str, float], where: str) -> float | int:
+    """The value of `=<expression>` over `names`, computed from its syntax tree; every
+    intermediate value is a bounded int or float, so nothing can hang or fill the memory."""
+    tree = parse_formula(text, where)
+
+    def value(node: ast.AST) -> int | float:
+        return checked_number(raw(node), text, where)
+
+    def raw(node: ast.AST):
         if isinstance(node, ast.Constant) and type(node.value) in (int, float):
             return node.value
         if isinstance(node, ast.Name):
@@ -208,30 +250,32 @@ def evaluate_formula(text: str, names: dict[str, float], where: str) -> float | 
             return -v if isinstance(node.op, ast.USub) else v
         if isinstance(node, ast.BinOp) and type(node.op) in BINARY:
             left, right = value(node.left), value(node.right)
-            if isinstance(node.op, ast.Pow) and abs(right) > 64:
-                raise InputError(f"{where}: exponent too large in {text!r}")
+            if isinstance(node.op, ast.Pow) and (
+                abs(right) > 64 or (isinstance(left, int) and abs(left) > 2**16)
+            ):
+                raise InputError(f"{where}: power too large in {text!r}")
             return BINARY[type(node.op)](left, right)
         if (
             isinstance(node, ast.Call)
             and isinstance(node.func, ast.Name)
             and node.func.id in FUNCTIONS
             and not node.keywords
+            and (node.func.id in ("min", "max") or len(node.args) == 1)
         ):
             return FUNCTIONS[node.func.id](*(value(a) for a in node.args))
         raise InputError(
             f"{where}: {text!r} may use numbers, names, + - * / // ** and "
-            f"{', '.join(FUNCTIONS)} only"
+            f"{', '.join(FUNCTIONS)} (one argument but for min and max) only"
         )
 
     try:
         result = value(tree.body)
-    except (ZeroDivisionError, OverflowError, ValueError, TypeError) as exc:
+    except InputError:
+        raise
+    except (ZeroDivisionError, OverflowError, ValueError, TypeError, RecursionError) as exc:
         raise InputError(f"{where}: cannot compute {text!r} ({exc})") from None
-    if isinstance(result, float):
-        if not math.isfinite(result):
-            raise InputError(f"{where}: {text!r} is not finite")
-        if result.is_integer() and abs(result) < 2**53:
-            return int(result)
+    if isinstance(result, float) and result.is_integer() and abs(result) < 2**53:
+        return int(result)
     return result
 
 
@@ -239,33 +283,32 @@ def evaluate_formulas(
     settings: dict[str, Any], names: dict[str, float], sources: dict[str, str]
 ) -> dict[str, Any]:
     """`settings` with every formula replaced by its value (`env_kwargs` values included).
-    A formula may read another setting's numeric value, formula or not; a cycle is an error."""
+    A formula reads the world's properties and the other top-level settings' numeric values,
+    formula or not (a cycle is an error); world options are not readable by name."""
     names = dict(names)
     for k, v in settings.items():
         if isinstance(v, int | float) and not isinstance(v, bool) and k not in names:
             names[k] = v
     todo = {k: v for k, v in settings.items() if is_formula(v)}
-    env = dict(settings.get("env_kwargs") or {})
-    todo.update({f"env.{k}": v for k, v in env.items() if is_formula(v)})
     done: dict[str, Any] = {}
     while todo:
         progressed = False
         for key, text in list(todo.items()):
             where = f"{sources.get(key, 'preset')}: {key}"
-            try:
-                tree_names = {n.id for n in ast.walk(ast.parse(text[1:].strip(), mode="eval"))
-                              if isinstance(n, ast.Name)} - set(FUNCTIONS)  # fmt: skip
-            except SyntaxError:
-                raise InputError(f"{where}: cannot read formula {text!r}") from None
-            if tree_names & set(todo) - {key}:
+            if formula_names(text, where) & set(todo) - {key}:
                 continue  # depends on a formula not computed yet
-            done[key] = evaluate_formula(text, names, where)
-            names[key.removeprefix("env.")] = done[key]
+            done[key] = names[key] = evaluate_formula(text, names, where)
             del todo[key]
             progressed = True
         if not progressed:
             raise InputError(f"preset formulas depend on each other in a cycle: {', '.join(todo)}")
     out = {k: done.get(k, v) for k, v in settings.items()}
+    env = settings.get("env_kwargs") or {}
     if env:
-        out["env_kwargs"] = {k: done.get(f"env.{k}", v) for k, v in env.items()}
+        out["env_kwargs"] = {
+            k: evaluate_formula(v, names, f"{sources.get('env.' + k, 'preset')}: env.{k}")
+            if is_formula(v)
+            else v
+            for k, v in env.items()
+        }
     return out

@@ -105,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--split", choices=("tune", "report"), default="report")
     p.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
     p.add_argument("--quick", action="store_true", help="two small mazes, one seed, no deep runs")
+    p.add_argument("--preset", help="a named preset for every run (train.py --preset)")
+    p.add_argument("--mazes", nargs="+", metavar="NAME", help="only these mazes (for tuning)")
     p.add_argument("--hp", nargs="+", default=[], metavar="KEY=VALUE",
                    help="extra --hp for every run (for tuning on the tune split; the reported "
                         "runs use none)")  # fmt: skip
@@ -117,12 +119,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         seeds, algos = seeds[:1], [a for a in algos if a not in DEEP]
     mazes = write_mazes(args.split, args.quick)
+    if args.mazes:
+        mazes = {name: path for name, path in mazes.items() if name in args.mazes}
     tag = f"holdout-{args.split}" + ("-quick" if args.quick else "")
     runs_dir = RESULTS / "runs" / tag
     jobs = []
     for algo in algos:
         extra = ("--hp", f"max_seconds={2 if args.quick else ES_SECONDS}") if algo == "es" else ()
         extra += tuple(x for item in args.hp for x in ("--hp", item))
+        if args.preset:
+            extra += ("--preset", args.preset)
         for name, path in mazes.items():
             for seed in seeds:
                 jobs.append((algo, name, str(path), seed, extra,
@@ -136,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     if set(algos) != set(ALGOS):
         command += " --algos " + " ".join(algos)
+    if args.preset:
+        command += f" --preset {args.preset}"
+    if args.mazes:
+        command += " --mazes " + " ".join(args.mazes)
     if args.hp:
         command += " --hp " + " ".join(args.hp)
     markdown = report(by_algo, mazes, seeds, args, command)
@@ -174,6 +184,12 @@ def targets(by_algo: dict[str, list[dict]]) -> list[Target]:
     return out
 
 
+def extra_flags(args) -> str:
+    """The flags a tuning run added to every command, as Markdown."""
+    flags = [f"--hp {h}" for h in args.hp] + ([f"--preset {args.preset}"] if args.preset else [])
+    return " ".join(f"`{f}`" for f in flags)
+
+
 def report(by_algo, mazes, seeds, args, command: str) -> str:
     lines = [
         f"# Held-out mazes ({args.split} split): default presets, no flags",
@@ -181,7 +197,8 @@ def report(by_algo, mazes, seeds, args, command: str) -> str:
         f"Written by `{command}`, {args.workers} runs at a time. {len(mazes)} mazes of "
         f"`envs.generators.holdout_mazes('{args.split}')` x seeds "
         f"{', '.join(map(str, seeds))}; each run is `python train.py --algo A --env maze:FILE "
-        "--seed S` with nothing else (es: `--hp max_seconds=" + str(ES_SECONDS) + "`). "
+        "--seed S` with " + (extra_flags(args) or "nothing else")
+        + " (es: `--hp max_seconds=" + str(ES_SECONDS) + "`). "
         "*Final* is the policy at the end of the run (what `evaluate.py RUN` scores), *best* the "
         "best evaluated one (`evaluate.py RUN --best`); a run counts when its policy is optimal "
         "from every start of the maze. Seconds: the whole `train.main` call (start-up, "

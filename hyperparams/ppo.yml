@@ -19,15 +19,20 @@ default:
 # never reached the goal of a 112-move maze in 120 s, nor in 400k steps: benchmarks/deep.py);
 # 64 copies of 32 steps (a 2048-step rollout), all stepped at once by FiniteVecEnv, whose
 # forward pass costs about the same for 64 states as for 8. Chosen on the tune split of
-# benchmarks/holdout.py, reported on its report split. Learning rate 0.02: on the tune split's
-# 200-move maze 2.1-2.2M steps and 58-64 s (0.01: 2.6-3.6M steps, 90-140 s). gamma 0.999, which
-# DQN needs, left PPO short of that maze (0/3 in 150 s).
+# benchmarks/holdout.py, reported on its report split. gamma 0.999, which DQN needs, left PPO
+# short of the tune split's 200-move maze (0/3 in 150 s).
 maze:
   n_timesteps: 5000000
   eval_every: 10000
   policy_kwargs: {net_arch: []}
-  learning_rate: 0.02
+  learning_rate: 0.01
   n_envs: 64
   n_steps: 32
   batch_size: 512
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0}
+# One route between any two cells: a faster policy cannot settle on a longer route, so twice the
+# learning rate. Tune split, the 200-move maze: 2.1-2.2M steps and 58-64 s at 0.02 against
+# 2.6-3.6M steps and 90-140 s at 0.01. With loops 0.02 settled on longer routes (3 of 12 loop-maze
+# runs ended at 0.93-0.98 of optimal; 0.01: 24 of 24 loop and room runs optimal).
+maze where loops == 0:
+  learning_rate: 0.02

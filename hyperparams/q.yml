@@ -46,7 +46,7 @@ swing:
 # Q0 = 0 (the seeds' runs hold their settings constant): `train.py --preset first-wave` (mazes only;
 # elsewhere it changes nothing).
 # Kept for the reproduction tables; its final policy often flips between optimal and failing
-# (benchmarks/results/holdout-tune.md measured it).
+# (`python benchmarks/holdout.py --split tune --preset first-wave` measures it).
 first-wave:
   maze:
     n_episodes: 500

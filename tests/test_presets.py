@@ -135,3 +135,33 @@ def test_unknown_named_preset_is_one_error_line(capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and re.match(r"error: --preset nope: .*first-wave", err[0])
+
+
+@pytest.mark.parametrize(
+    "formula",
+    ["=(((9**64)**64)**64)**64", "=round(1, -10**8)", "=(-8)**(1/3)", "=(-8)**0.5",
+     "=" + "1+" * 30000 + "1", "=1e308 * 10", "=2**62 * 4", "=1\udcff"],
+)  # fmt: skip
+def test_formulas_that_would_hang_or_crash_are_one_error(formula):
+    with pytest.raises(InputError):
+        evaluate_formula(formula, {}, "w")
+
+
+def test_a_misspelt_rule_is_an_error_not_a_silent_name(tmp_path):
+    write(tmp_path, "x.yml", "default: {a: 1}\n'maze when starts > 1': {a: 2}\n")
+    with pytest.raises(InputError, match="a rule reads"):
+        resolve_preset("x", "maze:m.csv", {"starts": 2}, directory=tmp_path)
+
+
+def test_hp_env_kwargs_mapping_merges_with_env_keys(tmp_path):
+    args = train.build_parser().parse_args(
+        ["--algo", "q", "--env", "maze:regular-5x5", "--episodes", "3",
+         "--hp", "env_kwargs={random_start: true, max_episode_steps: 7}",
+         "env.max_episode_steps=9"]
+    )  # fmt: skip
+    config = train.resolve(args)
+    assert config["env_kwargs"] == {"random_start": True, "max_episode_steps": 9}
+    assert config["preset"]["sources"]["n_episodes"] == "--episodes"
+    bad = train.build_parser().parse_args(["--algo", "q", "--hp", "env_kwargs=abc"])
+    with pytest.raises(InputError, match="env_kwargs"):
+        train.resolve(bad)
