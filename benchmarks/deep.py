@@ -247,7 +247,9 @@ def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
         "at the first evaluation at which the greedy policy is optimal from the maze's start, or "
         f"after {limit['study']} s ({limit['large']} s for the perfect mazes), the issue's "
         f"targets. Seeds 0-{seeds['study'] - 1} per study maze, 0-{seeds['large'] - 1} per "
-        "perfect maze. Steps and seconds are medians over the runs that reached the optimum; "
+        "perfect maze. *Optimal runs* counts the runs whose final policy (the one the run "
+        "ends with, `eval.json`) is optimal; with `stop_at_optimal` it is the first optimal "
+        "one. Steps and seconds are medians over the runs that reached the optimum; "
         "seconds are training wall clock (evaluations included, start-up not); final moves "
         "are each seed's greedy path length at the end. Each run's command is in "
         "`results/deep.json` (`runs`).",

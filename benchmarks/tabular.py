@@ -237,7 +237,7 @@ class Plan:
 
 # 10 seeds keep `make bench` within its 30 minutes (20 seeds: about 20 minutes for this script
 # alone, most of it the compound maze); `--seeds 20` for the tighter medians.
-FULL = Plan(10, [], True, 2000, 20000, 10, 3000, 5, 1500)
+FULL = Plan(10, [], True, 1000, 20000, 10, 3000, 5, 1500)
 QUICK = Plan(3, ["regular-5x5", "random-7x7", "perfect-11x11"], False, 500, 2000, 2, 200, 2, 100)
 
 

@@ -30,6 +30,8 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
+from envs.errors import InputError
+
 # --- The swing ---------------------------------------------------------------------------------
 GRAVITY = 9.81  # m/s^2
 SWING_LENGTH = 1.80  # m, pivot to the hinge at the seat: the study's "1.80 m rod"
@@ -118,7 +120,7 @@ def damping_coefficients(damping: bool | str | dict[str, float]) -> dict[str, fl
     False (none), a preset's name, or a dict overriding some of the defaults."""
     if isinstance(damping, str):
         if damping not in DAMPING_PRESETS:
-            raise ValueError(
+            raise InputError(
                 f"damping must be one of {', '.join(DAMPING_PRESETS)}, True, False or a dict, "
                 f"not {damping!r}"
             )
@@ -126,7 +128,7 @@ def damping_coefficients(damping: bool | str | dict[str, float]) -> dict[str, fl
     if isinstance(damping, dict):
         unknown = set(damping) - set(DEFAULT_DAMPING)
         if unknown:
-            raise ValueError(f"unknown damping keys {sorted(unknown)}")
+            raise InputError(f"unknown damping keys {sorted(unknown)}")
         return {**DEFAULT_DAMPING, **damping}
     if damping:
         return dict(DEFAULT_DAMPING)
@@ -1099,25 +1101,25 @@ class SwingEnv(gym.Env):
         render_mode: str | None = None,
     ):
         if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
+            raise InputError(f"mode must be one of {MODES}, not {mode!r}")
         if observation not in ("box", "discrete"):
-            raise ValueError(f"observation must be 'box' or 'discrete', not {observation!r}")
+            raise InputError(f"observation must be 'box' or 'discrete', not {observation!r}")
         if hold_until_change and observation != "discrete":
-            raise ValueError("hold_until_change needs observation='discrete'")
+            raise InputError("hold_until_change needs observation='discrete'")
         if reward not in REWARDS:
-            raise ValueError(f"reward must be one of {', '.join(REWARDS)}, not {reward!r}")
+            raise InputError(f"reward must be one of {', '.join(REWARDS)}, not {reward!r}")
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
+            raise InputError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         substeps = round(decision_dt / physics_dt)
         if substeps < 1 or abs(substeps * physics_dt - decision_dt) > 1e-9 * decision_dt:
-            raise ValueError(
+            raise InputError(
                 f"decision_dt ({decision_dt}) must be a positive multiple of physics_dt "
                 f"({physics_dt})"
             )
         if episode_seconds <= 0:
-            raise ValueError(f"episode_seconds must be positive, not {episode_seconds}")
+            raise InputError(f"episode_seconds must be positive, not {episode_seconds}")
         if grid is not None and (len(grid) != 2 or min(grid) < 1):
-            raise ValueError(f"grid must be (n_angle, n_velocity) >= 1, not {grid!r}")
+            raise InputError(f"grid must be (n_angle, n_velocity) >= 1, not {grid!r}")
         damping_coefficients(damping)  # checks it now, not at the first reset
         self.mode = mode
         self.reward = reward
