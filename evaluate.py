@@ -25,7 +25,7 @@ from envs import atomic
 from envs.errors import InputError
 from envs.evaluation import finite_world, optimal_costs, toward_goal, world_evaluator, world_optimum
 from envs.render import grid_rgb
-from train import print_metrics
+from train import build_learner, print_metrics
 
 CURVE_METRICS = ("eval/optimality_ratio", "eval/mean_reward", "eval/amplitude_deg")
 X_KEY = "time/total_timesteps"
@@ -64,8 +64,13 @@ def load_run(run_dir: Path, best: bool = False):
     config = read_config(run_dir)
     if config["algo"] not in ALGOS:
         raise InputError(f"{run_dir}: unknown algo {config['algo']!r} in config.yml")
-    env = envs.make_for_evaluation(config["env"], **(config.get("env_kwargs") or {}))
-    learner = ALGOS[config["algo"]](env, config.get("hyperparams") or {}, int(config["seed"]))
+    hyperparams, env_kwargs = config.get("hyperparams") or {}, config.get("env_kwargs") or {}
+    if not isinstance(hyperparams, dict) or not isinstance(env_kwargs, dict):
+        raise InputError(f"{run_dir}/config.yml: hyperparams and env_kwargs must be mappings")
+    if not isinstance(config["seed"], int) or isinstance(config["seed"], bool):
+        raise InputError(f"{run_dir}/config.yml: seed must be an integer")
+    env = envs.make_for_evaluation(config["env"], **env_kwargs)
+    learner = build_learner({**config, "hyperparams": hyperparams}, env)
     if best:
         learner.load_best(Path(run_dir))
     else:

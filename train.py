@@ -39,7 +39,7 @@ def build_parser() -> Parser:
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=int, help="episode budget")
     budget.add_argument("--timesteps", type=int, help="environment-step budget")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="0 to 2**32 - 1")
     p.add_argument(
         "--hp",
         action="extend",
@@ -65,6 +65,8 @@ def build_parser() -> Parser:
 
 def resolve(args) -> dict:
     """Preset + overrides -> the fully resolved configuration (validated, nothing written)."""
+    if not 0 <= args.seed < 2**32:
+        raise InputError(f"--seed {args.seed}: must be an integer from 0 to 2**32 - 1")
     hp_over, env_over = parse_hp(args.hp)
     if "env_kwargs" in hp_over:  # --hp env_kwargs={...}: merged, env.KEY=VALUE winning
         given = hp_over.pop("env_kwargs")
@@ -113,6 +115,16 @@ def resolve(args) -> dict:
     }
 
 
+def build_learner(config: dict, env):
+    """The learner of a resolved config; a hyperparameter of the wrong type is an InputError."""
+    try:
+        return ALGOS[config["algo"]](env, config["hyperparams"], config["seed"])
+    except InputError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"--algo {config['algo']}: bad hyperparameter value ({exc})") from None
+
+
 def print_metrics(metrics: dict, file=None) -> None:
     file = file or sys.stdout  # looked up now, so redirect_stdout works
     width = max(len(k) for k in metrics)
@@ -136,10 +148,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     config = resolve(args)
     env = envs.make(config["env"], **config["env_kwargs"])
-    learner = ALGOS[config["algo"]](env, config["hyperparams"], config["seed"])
+    learner = build_learner(config, env)
     evaluate = world_evaluator(envs.make_for_evaluation(config["env"], **config["env_kwargs"]))
 
     if args.run_dir is not None:
+        if args.run_dir.exists() and not args.run_dir.is_dir():
+            raise InputError(f"--run-dir {args.run_dir}: exists and is not a directory")
         if args.run_dir.exists() and any(args.run_dir.iterdir()):
             raise InputError(f"--run-dir {args.run_dir}: exists and is not empty")
         args.run_dir.mkdir(parents=True, exist_ok=True)

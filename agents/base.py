@@ -7,6 +7,7 @@ episodes to a `TrainingMonitor` (which evaluates, logs and checkpoints), gives i
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,24 @@ class Budget:
         )
 
 
+def check_finite(hyperparams: dict[str, Any]) -> None:
+    """NaN and infinities are no one's hyperparameter: refuse them up front (nested lists and
+    mappings included) rather than let them poison a table or a network mid-run."""
+
+    def walk(key: str, value: Any) -> None:
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InputError(f"--hp {key}={value}: must be a finite number")
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(f"{key}.{k}", v)
+        elif isinstance(value, list | tuple):
+            for v in value:
+                walk(key, v)
+
+    for key, value in hyperparams.items():
+        walk(key, value)
+
+
 class Learner(ABC):
     """Base class of all learners (SB3-style: small overridable hooks, type hints).
 
@@ -54,6 +73,7 @@ class Learner(ABC):
 
     @classmethod
     def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
+        check_finite(hyperparams)
         unknown = sorted(set(hyperparams) - set(cls.default_hyperparams))
         if unknown:
             known = ", ".join(sorted(cls.default_hyperparams)) or "none"

@@ -15,7 +15,10 @@ BEST_QTABLE_FILE = "best_qtable.npz"  # the best evaluated table of the run
 
 
 def new_qtable(n_states: int, n_actions: int, q_init: float) -> np.ndarray:
-    return np.full((n_states, n_actions), float(q_init))
+    value = float(q_init)
+    if not np.isfinite(value):
+        raise InputError(f"--hp q_init={q_init}: must be a finite number")
+    return np.full((n_states, n_actions), value)
 
 
 def save_qtable(

@@ -27,7 +27,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
-from agents.base import Budget, Learner
+from agents.base import Budget, Learner, check_finite
 from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
@@ -92,6 +92,7 @@ class SB3Learner(Learner):
 
     @classmethod
     def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
+        check_finite(hyperparams)
         reserved = sorted(set(hyperparams) & set(RESERVED_WHY))
         if reserved:
             key = reserved[0]

@@ -313,3 +313,26 @@ def test_max_seconds_ends_a_run_on_a_scored_policy(tmp_path):
     assert result["episodes"] < 100000000 and not result["interrupted"]
     config = yaml.safe_load((run_dir / "config.yml").read_text())
     assert config["max_seconds"] == 0.5
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["--seed", "-1"], ["--hp", "alpha=abc"], ["--hp", "q_init=nan"], ["--hp", "q_init=.inf"],
+     ["--hp", "epsilon=.nan"], ["--hp", "env_kwargs=abc"]],
+)  # fmt: skip
+def test_bad_values_are_one_error_line_and_write_nothing(tmp_path, args):
+    run_dir = tmp_path / "run"
+    proc = run_cli("train.py", "--algo", "q", "--env", "maze:regular-3x3", "--run-dir",
+                   str(run_dir), *args)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in proc.stderr
+    assert not run_dir.exists()
+
+
+def test_run_dir_that_is_a_file_is_one_error_line(tmp_path):
+    target = tmp_path / "file"
+    target.write_text("x")
+    proc = run_cli("train.py", "--algo", "q", "--env", "maze:regular-3x3", "--run-dir", str(target))
+    assert proc.returncode == 2 and proc.stderr.startswith("error: --run-dir")
+    assert target.read_text() == "x"

@@ -1,0 +1,39 @@
+"""Atomic writes hold Ctrl-C until the file is whole, then deliver it."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+
+from envs import atomic
+
+
+def test_ctrl_c_inside_a_write_arrives_after_the_rename(tmp_path, monkeypatch):
+    target = tmp_path / "f.bin"
+    real_replace = os.replace
+
+    def replace_after_ctrl_c(src, dst):
+        os.kill(os.getpid(), signal.SIGINT)  # lands between the write and the rename
+        real_replace(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", replace_after_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        atomic.write_bytes(target, b"whole")
+    assert target.read_bytes() == b"whole"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.bin"]  # no temporary file left
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_custom_handler_gets_the_held_signal_once(tmp_path):
+    calls = []
+    previous = signal.signal(signal.SIGTERM, lambda s, f: calls.append(s))
+    try:
+        with atomic.signals_held():
+            os.kill(os.getpid(), signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGTERM)
+            assert calls == []
+        assert calls == [signal.SIGTERM]
+    finally:
+        signal.signal(signal.SIGTERM, previous)
