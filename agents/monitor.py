@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 from tqdm import tqdm
 
 from agents.base import Budget, Learner
+from envs.atomic import signals_held
 
 if TYPE_CHECKING:
     from stable_baselines3.common.logger import Logger
@@ -137,8 +138,15 @@ class TrainingMonitor:
         return time.perf_counter() - self.started
 
     def evaluate(self) -> dict:
-        """Score the greedy policy now, log it and checkpoint the learner."""
+        """Score the greedy policy now, log it and checkpoint the learner. Ctrl-C and SIGTERM
+        are held until the logs and checkpoints are written (a KeyboardInterrupt inside the
+        TensorBoard writer's queue could leave its lock taken, and `close` then hangs)."""
         metrics = self.evaluate_fn(self.learner.policy())
+        with signals_held():
+            self._log_and_save(metrics)
+        return metrics
+
+    def _log_and_save(self, metrics: dict) -> None:
         if self.returns:
             self.logger.record("rollout/ep_rew_mean", sum(self.returns) / len(self.returns))
             self.logger.record("rollout/ep_len_mean", sum(self.lengths) / len(self.lengths))
@@ -167,7 +175,6 @@ class TrainingMonitor:
                     if k in metrics
                 }
             )
-        return metrics
 
     def keep_if_best(self, metrics: dict) -> bool:
         """Save the learner as the run's best if `metrics` beat every earlier evaluation (the
