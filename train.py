@@ -88,8 +88,10 @@ def resolve(args) -> dict:
     ):
         if value is not None and (not isinstance(value, int) or value < 1):
             raise InputError(f"{name} {value}: must be a positive integer")
-    if args.episodes is not None or args.timesteps is not None:
-        sources.update(n_episodes="--episodes", n_timesteps="--timesteps")
+    if args.episodes is not None:
+        sources["n_episodes"] = "--episodes"
+    if args.timesteps is not None:
+        sources["n_timesteps"] = "--timesteps"
     if args.eval_every is not None:
         sources["eval_every"] = "--eval-every"
     eval_every = args.eval_every or settings.get("eval_every") or DEFAULT_EVAL_EVERY

@@ -176,16 +176,15 @@ class TrainingMonitor:
                 }
             )
 
-    def keep_if_best(self, metrics: dict) -> bool:
+    def keep_if_best(self, metrics: dict) -> None:
         """Save the learner as the run's best if `metrics` beat every earlier evaluation (the
         first of equals is kept); `best_metrics` then holds them, with the step and episode."""
         score = score_of(metrics)
         if self.best_score is not None and score <= self.best_score:
-            return False
+            return
         self.learner.save_best(self.run_dir)  # first the file, then the record of it
         self.best_score = score
         self.best_metrics = {**metrics, "timesteps": self.timesteps, "episodes": self.episodes}
-        return True
 
     def learner_stats(self) -> dict[str, float]:
         stats = getattr(self.learner, "stats", None)

@@ -34,6 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 import envs  # noqa: E402
 import train  # noqa: E402
+from agents.monitor import is_optimal  # noqa: E402
 from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results  # noqa: E402
 from envs import atomic  # noqa: E402
 from envs.generators import holdout_mazes  # noqa: E402
@@ -67,14 +68,9 @@ def run_job(job: tuple) -> dict:
     return result
 
 
-def optimal(metrics: dict) -> bool:
-    key = "cost_ratio" if "cost_ratio" in metrics else "optimality_ratio"
-    return metrics.get(key, 0.0) >= 1.0 - 1e-12
-
-
 def summarize(runs: list[dict]) -> dict:
-    final = sum(optimal(r) for r in runs)
-    best = sum(optimal(r.get("best", r)) for r in runs)
+    final = sum(is_optimal(r) for r in runs)
+    best = sum(is_optimal(r.get("best", r)) for r in runs)
     secs = [r["seconds"] for r in runs]
     return {
         "runs": len(runs),
@@ -83,7 +79,7 @@ def summarize(runs: list[dict]) -> dict:
         "median_s": statistics.median(secs),
         "worst_s": max(secs),
         "failed": [f"{r['maze']} s{r['seed']} ({r['optimality_ratio']:.2f})"
-                   for r in runs if not optimal(r)],  # fmt: skip
+                   for r in runs if not is_optimal(r)],  # fmt: skip
     }
 
 
@@ -153,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     out = write_results(
         name, args.quick, markdown + "\n\n## Machine\n\n" + "\n".join(machine_lines()),
         targets(by_algo), command, time.perf_counter() - started,
-        summary={a: {k: v for k, v in summarize(rs).items()} for a, rs in by_algo.items()},
+        summary={a: summarize(rs) for a, rs in by_algo.items()},
         runs=[{k: r[k] for k in ("algo", "maze", "seed", "seconds", "optimality_ratio",
                                  "success_rate", "timesteps", "episodes", "command")}
               | {"best_optimality_ratio": r.get("best", r)["optimality_ratio"]}

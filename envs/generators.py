@@ -134,7 +134,8 @@ def room_maze(rows: int, cols: int, pillars: float = 0.3, seed: int = 0) -> np.n
 
 def random_free_cells(free: np.ndarray, n: int, rng: np.random.Generator, avoid=()) -> list:
     """`n` distinct free cells, none of them in `avoid`."""
-    cells = [tuple(map(int, rc)) for rc in np.argwhere(free) if tuple(rc) not in set(avoid)]
+    avoid = set(avoid)
+    cells = [tuple(map(int, rc)) for rc in np.argwhere(free) if tuple(rc) not in avoid]
     return [cells[k] for k in rng.choice(len(cells), size=n, replace=False)]
 
 

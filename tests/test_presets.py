@@ -162,6 +162,7 @@ def test_hp_env_kwargs_mapping_merges_with_env_keys(tmp_path):
     config = train.resolve(args)
     assert config["env_kwargs"] == {"random_start": True, "max_episode_steps": 9}
     assert config["preset"]["sources"]["n_episodes"] == "--episodes"
+    assert config["preset"]["sources"].get("n_timesteps") != "--timesteps"  # not given
     bad = train.build_parser().parse_args(["--algo", "q", "--hp", "env_kwargs=abc"])
     with pytest.raises(InputError, match="env_kwargs"):
         train.resolve(bad)
