@@ -8,19 +8,26 @@ python evaluate.py RUN_DIR --export DIR [--format json|onnx]
 
 from __future__ import annotations
 
+import signal
+import sys
+
+if __name__ == "__main__":  # Ctrl-C while the libraries load: exit 130, no traceback
+    signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
+
 import csv
 import io
 import json
-import sys
+import os
 from pathlib import Path
 
 import numpy as np
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 import envs
 from agents import ALGOS
-from agents.cli import EVAL_FILE, Parser, read_config, run_main
+from agents.cli import EVAL_FILE, Parser, read_config, run_script
 from envs import atomic
 from envs.errors import InputError
 from envs.evaluation import finite_world, optimal_costs, toward_goal, world_evaluator, world_optimum
@@ -170,29 +177,57 @@ def cmd_optimum(args) -> int:
 
 
 def read_curves(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
+    """The evaluation curves of a run's progress.csv; InputError if it is not such a file."""
     path = Path(run_dir) / "progress.csv"
     if not path.is_file():
         raise InputError(f"{path}: missing (not a run directory?)")
     curves: dict[str, list[tuple[float, float]]] = {}
-    with path.open(newline="") as f:
-        for row in csv.DictReader(f):
-            if not row.get(X_KEY):
-                continue
-            for key in CURVE_METRICS:
-                if row.get(key):
-                    curves.setdefault(key, []).append((float(row[X_KEY]), float(row[key])))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as f:
+            reader = csv.DictReader(f)
+            for row in reader:
+                if not row.get(X_KEY):
+                    continue
+                for key in CURVE_METRICS:
+                    if row.get(key):
+                        point = _number(row[X_KEY], path, reader), _number(row[key], path, reader)
+                        curves.setdefault(key, []).append(point)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{path}: corrupt progress file ({exc.__class__.__name__})") from None
     return curves
+
+
+def _number(text: str, path: Path, reader) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(
+            f"{path}:{reader.line_num}: {text[:40]!r} is not a number (corrupt progress file)"
+        ) from None
+
+
+MAX_EVAL_BYTES = 16 * 2**20  # an eval.json holds one evaluation's metrics: kilobytes
+
+
+def read_eval(run_dir: Path) -> dict:
+    """A run's eval.json: a JSON object (of at most MAX_EVAL_BYTES)."""
+    path = Path(run_dir) / EVAL_FILE
+    try:
+        if not path.is_file() or path.stat().st_size > MAX_EVAL_BYTES:
+            raise OSError
+        result = json.loads(path.read_bytes())
+    except (OSError, ValueError, RecursionError):
+        raise InputError(f"{path}: missing or corrupt") from None
+    if not isinstance(result, dict):
+        raise InputError(f"{path}: corrupt (not a JSON object)")
+    return result
 
 
 def cmd_compare(args) -> int:
     rows, curves = [], {}
     for run_dir in args.compare:
         config = read_config(run_dir)
-        eval_path = Path(run_dir) / EVAL_FILE
-        try:
-            result = json.loads(eval_path.read_text())
-        except (OSError, ValueError):
-            raise InputError(f"{eval_path}: missing or corrupt") from None
+        result = read_eval(run_dir)
         rows.append((str(run_dir), config["algo"], config["env"], config["seed"], result))
         curves[str(run_dir)] = read_curves(run_dir)
     keys = [
@@ -216,8 +251,8 @@ def cmd_compare(args) -> int:
         )
     else:
         table = Table(*["run", "algo", "env", "seed", *keys], box=None, header_style="bold")
-        for r, a, e, s, res in rows:
-            table.add_row(r, a, e, str(s), *(_fmt(res.get(k)) for k in keys))
+        for r, a, e, s, res in rows:  # (Text: a "[" in a value is no rich markup)
+            table.add_row(*map(Text, (r, a, e, str(s), *(_fmt(res.get(k)) for k in keys))))
         Console(width=max(120, sum(len(r[0]) + 60 for r in rows[:1]))).print(table)
     if args.plot:
         plot_curves(args.plot, curves)
@@ -252,8 +287,23 @@ def plot_curves(path: Path, curves: dict[str, dict]) -> None:
     atomic.write_bytes(path, buffer.getvalue())
 
 
+def check_output(flag: str, path: Path | None) -> None:
+    """An output file must be writable where it is named: checked before any work is done."""
+    if path is None:
+        return
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InputError(f"{flag} {path}: is a directory, name a file")
+    if not folder.is_dir():
+        raise InputError(f"{flag} {path}: no folder {folder} to write into")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {path}: folder {folder} is not writable")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    check_output("--render", args.render)
+    check_output("--plot", args.plot)
     if args.best and (args.compare or args.optimum):
         raise InputError("--best goes with a RUN_DIR (its best policy), not --compare or --optimum")
     if args.compare:
@@ -270,4 +320,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(run_main(main))
+    run_script(main)

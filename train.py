@@ -8,6 +8,11 @@ from __future__ import annotations
 
 import signal
 import sys
+
+if __name__ == "__main__":  # Ctrl-C while the libraries load: exit 130, no traceback
+    signal.signal(signal.SIGINT, lambda signum, frame: sys.exit(130))
+
+import shutil
 import time
 from pathlib import Path
 
@@ -20,12 +25,14 @@ from agents.cli import (
     Parser,
     new_run_dir,
     parse_hp,
+    read_config,
     resolve_settings,
-    run_main,
+    run_script,
     write_json,
     write_yaml,
 )
 from agents.monitor import TrainingMonitor
+from agents.resume import resumed_logger
 from envs.errors import InputError
 from envs.evaluation import world_evaluator
 
@@ -34,12 +41,12 @@ DEFAULT_EVAL_EVERY = 1000
 
 def build_parser() -> Parser:
     p = Parser(prog="train.py", description=__doc__.splitlines()[0])
-    p.add_argument("--algo", required=True, choices=sorted(ALGOS), help="the learner")
-    p.add_argument("--env", default=envs.DEFAULT_ENV, help="world spec, e.g. maze:random-10x10")
+    p.add_argument("--algo", choices=sorted(ALGOS), help="the learner (required unless --resume)")
+    p.add_argument("--env", help=f"world spec (default {envs.DEFAULT_ENV})")
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=int, help="episode budget")
     budget.add_argument("--timesteps", type=int, help="environment-step budget")
-    p.add_argument("--seed", type=int, default=0, help="0 to 2**32 - 1")
+    p.add_argument("--seed", type=int, help="0 (the default) to 2**32 - 1")
     p.add_argument(
         "--hp",
         action="extend",
@@ -60,11 +67,26 @@ def build_parser() -> Parser:
         help=f"env steps between evaluations (default: the preset's, else {DEFAULT_EVAL_EVERY})",
     )
     p.add_argument("--progress", action="store_true", help="show a progress bar")
+    p.add_argument(
+        "--resume",
+        type=Path,
+        metavar="RUN_DIR",
+        help="continue a stopped, interrupted or killed run from its last checkpoint "
+        "(with the run's own settings; --episodes/--timesteps set a new budget)",
+    )
     return p
+
+
+# What --resume takes from the command line; the rest comes from the run's config.yml.
+RESUME_FLAGS = ("resume", "episodes", "timesteps", "progress")
 
 
 def resolve(args) -> dict:
     """Preset + overrides -> the fully resolved configuration (validated, nothing written)."""
+    if args.algo is None:
+        raise InputError("--algo is required (or --resume RUN_DIR)")
+    args.seed = 0 if args.seed is None else args.seed
+    args.env = envs.DEFAULT_ENV if args.env is None else args.env
     if not 0 <= args.seed < 2**32:
         raise InputError(f"--seed {args.seed}: must be an integer from 0 to 2**32 - 1")
     hp_over, env_over = parse_hp(args.hp)
@@ -137,51 +159,95 @@ def print_metrics(metrics: dict, file=None) -> None:
         print(f"  {key:<{width}}  {shown}", file=file)
 
 
-def stop_on_sigterm() -> None:
-    """`kill` (SIGTERM, as schedulers send) stops a run as cleanly as Ctrl-C does."""
+def resumed(args) -> tuple[dict, Path]:
+    """The config of the run `--resume` names, with a new budget if one is given."""
+    given = [f"--{k.replace('_', '-')}" for k, v in vars(args).items()
+             if k not in RESUME_FLAGS and v not in (None, [])]  # fmt: skip
+    if given:
+        raise InputError(f"--resume takes the run's own settings: drop {given[0]}")
+    run_dir = args.resume
+    config = read_config(run_dir)
+    if args.episodes is not None or args.timesteps is not None:
+        for name, value in (("--episodes", args.episodes), ("--timesteps", args.timesteps)):
+            if value is not None and value < 1:
+                raise InputError(f"{name} {value}: must be a positive integer")
+        config["budget"] = {"episodes": args.episodes, "timesteps": args.timesteps}
+    ALGOS[config["algo"]].check_hyperparams(config["hyperparams"])
+    return config, run_dir
 
-    def handler(signum, frame):
-        raise KeyboardInterrupt
 
-    signal.signal(signal.SIGTERM, handler)
+def make_run_dir(args, config: dict) -> Path:
+    if args.run_dir is None:
+        return new_run_dir(
+            Path("checkpoints") / envs.slug(config["env"]) / f"{config['algo']}-s{config['seed']}"
+        )
+    if args.run_dir.exists() and not args.run_dir.is_dir():
+        raise InputError(f"--run-dir {args.run_dir}: exists and is not a directory")
+    if args.run_dir.exists() and any(args.run_dir.iterdir()):
+        raise InputError(f"--run-dir {args.run_dir}: exists and is not empty")
+    try:
+        args.run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--run-dir {args.run_dir}: cannot create ({exc.strerror})") from None
+    return args.run_dir
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    config = resolve(args)
+    config, run_dir = resumed(args) if args.resume is not None else (resolve(args), None)
     env = envs.make(config["env"], **config["env_kwargs"])
     learner = build_learner(config, env)
     evaluate = world_evaluator(envs.make_for_evaluation(config["env"], **config["env_kwargs"]))
-
-    if args.run_dir is not None:
-        if args.run_dir.exists() and not args.run_dir.is_dir():
-            raise InputError(f"--run-dir {args.run_dir}: exists and is not a directory")
-        if args.run_dir.exists() and any(args.run_dir.iterdir()):
-            raise InputError(f"--run-dir {args.run_dir}: exists and is not empty")
-        args.run_dir.mkdir(parents=True, exist_ok=True)
-        run_dir = args.run_dir
-    else:
-        run_dir = new_run_dir(
-            Path("checkpoints") / envs.slug(config["env"]) / f"{config['algo']}-s{config['seed']}"
-        )
-    write_yaml(run_dir / CONFIG_FILE, config)
-    print(f"training {config['algo']} on {config['env']} (seed {config['seed']}) -> {run_dir}")
-
     budget = Budget(**config["budget"])
-    monitor = TrainingMonitor(
-        run_dir,
-        learner,
-        evaluate,
-        budget,
-        config["eval_every"],
-        stop_at_optimal=config["stop_at_optimal"],
-        max_seconds=config["max_seconds"],
-        progress=args.progress,
-    )
+    state, logger = None, None
+    if run_dir is not None:  # --resume: the checkpoint, or a fresh start if the run made none
+        if (run_dir / learner.checkpoint_file).exists():
+            state = learner.resume(run_dir)
+        logger = resumed_logger(run_dir, state["monitor"]["timesteps"] if state else 0)
+        write_yaml(run_dir / CONFIG_FILE, config)  # (a new budget)
+        where = "its last checkpoint" if state else "the start (it made no checkpoint)"
+        print(f"resuming {config['algo']} on {config['env']} from {where} -> {run_dir}")
+    else:
+        run_dir = make_run_dir(args, config)
+    try:
+        if args.resume is None:
+            write_yaml(run_dir / CONFIG_FILE, config)
+            print(
+                f"training {config['algo']} on {config['env']} (seed {config['seed']}) -> {run_dir}"
+            )
+        monitor = TrainingMonitor(
+            run_dir,
+            learner,
+            evaluate,
+            budget,
+            config["eval_every"],
+            stop_at_optimal=config["stop_at_optimal"],
+            max_seconds=config["max_seconds"],
+            progress=args.progress,
+            logger=logger,
+        )
+    except KeyboardInterrupt:
+        if args.resume is None:  # nothing learned yet: leave no run directory
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise
+    if state is not None:
+        monitor.restore(state["monitor"], run_dir)
+    default_dir = args.run_dir is None and args.resume is None
+    logdir = run_dir.parent.parent if default_dir else run_dir  # all the world's runs
+    return train(learner, monitor, evaluate, run_dir, args.resume is None, logdir)
+
+
+def train(
+    learner, monitor: TrainingMonitor, evaluate, run_dir: Path, new_run: bool, logdir: Path
+) -> int:
+    """Learn within the monitor's budget, write eval.json, print the evaluation: exit code 0,
+    or 130 when Ctrl-C / SIGTERM stopped it (the last checkpoint is kept; a new run stopped
+    before its first checkpoint leaves no run directory)."""
     started = time.perf_counter()
     interrupted = False
     try:
-        learner.learn(budget, monitor)
+        if not (monitor.stop or monitor.budget.exhausted(monitor.episodes, monitor.timesteps)):
+            learner.learn(monitor.budget, monitor)
         monitor.close()
     except KeyboardInterrupt:
         # Ctrl-C or SIGTERM. Keep the last checkpoint (written atomically at the last
@@ -189,11 +255,13 @@ def main(argv: list[str] | None = None) -> int:
         interrupted = True
         monitor.bar.close()
         monitor.logger.close()
-        if monitor.last_eval_step is None:
-            learner.save(run_dir)
-            monitor.last_eval_step, monitor.last_eval_episodes = monitor.timesteps, monitor.episodes
+        if monitor.last_eval_step is None:  # before the first checkpoint: nothing learned
+            if new_run:
+                shutil.rmtree(run_dir, ignore_errors=True)
+            print("\ninterrupted before the first checkpoint: nothing kept")
+            return 130
         learner.load(run_dir)
-        print(f"\ninterrupted: kept the checkpoint of step {monitor.last_eval_step or 0}")
+        print(f"\ninterrupted: kept the checkpoint of step {monitor.last_eval_step}")
     metrics = evaluate(learner.policy())
     if monitor.best_metrics is None:  # stopped before its first evaluation
         monitor.keep_if_best(metrics)
@@ -210,11 +278,10 @@ def main(argv: list[str] | None = None) -> int:
     write_json(run_dir / EVAL_FILE, result)
     print("evaluation of the greedy policy:")
     print_metrics(metrics)
-    print(f"tensorboard --logdir {run_dir.parent.parent if args.run_dir is None else run_dir}")
+    print(f"tensorboard --logdir {logdir}")
     print(f"run: {run_dir}")
     return 130 if interrupted else 0
 
 
 if __name__ == "__main__":
-    stop_on_sigterm()
-    sys.exit(run_main(main))
+    run_script(main)

@@ -1,73 +1,15 @@
 """Evolutionary neural networks (`--algo es`): small MLP policies evolved by a genetic algorithm.
 
-Seed 002 names "Evolutionary Neural Networks" in its abstract as the study's most promising
-learner for the swing ("implemented for solely parametric, and combined parametric and
-rotational pumping"), and says nothing more: no network, input encoding, operators, fitness or
-budget. Everything below is therefore our choice, made for these worlds and measured with
-benchmarks/evolution.py:
-
-**Policy.** An MLP (`hidden`, default one layer of 16 `relu` units; `activation=tanh`) maps an
-observation to one output per action; the action is the argmax (the first one on ties).
-Inputs: a Box observation flattened and multiplied by fixed constants (`obs_scale`; the swing
-preset divides the angle by 0.5 rad and the rate by 1.25 rad/s, so a 30-degree swing gives
-inputs of about +-1, and leaves the posture in [0, 1]); a finite world's state index one-hot
-encoded (as `envs.observations` and SB3 do), whose first layer has no bias (it would be
-redundant there, and a shared bias couples the states: learnt against an action where it is
-wrong, it keeps that action out everywhere). The network computes in float64: in numpy during
-rollouts and for `policy()`, in torch for export (`torch_policy`: the same layers on the same
-float64 numbers, float32 observations in, int64 actions out), so both pick the same actions.
-Why relu: with tanh, inputs of about +-1 and N(0, 1/fan_in) weights the units stay near their
-linear range, and a linear policy cannot pump parametrically (a half-plane of (angle, rate)
-switches twice per swing period, standing pumping four times); tanh runs with sigma 0.3 sat
-at 0.45-0.6 of the reference amplitude after 25 generations where relu ones reached it (tanh
-with sigma 1 did too, on 3 of 4 seeds).
-
-**Genome.** The flat float64 vector of the layers' weights and biases (`Architecture`: each
-layer's (out, in) weight matrix row-major, then its bias, as `torch.nn.Linear` holds them).
-Initial genomes: every weight and bias N(0, init_scale^2 / fan_in).
-
-**Generation.** A simple GA in the manner of Such et al. (2017), "Deep Neuroevolution":
-1. every genome plays `rollouts` seeded episodes; its fitness is their mean return (the swing's
-   reward is the change of mechanical energy, so that is the energy gained), or with
-   `fitness=amplitude` their mean final amplitude (`info["amplitude_deg"]`, the last half
-   swing; an episode ended over the top scores the angle it reached). All genomes of a
-   generation play the same reset seeds, derived from the run seed and the generation number
-   (common random numbers: a genome is compared with its rivals on the same starts, and a run
-   is reproducible);
-2. the genomes are ranked by fitness (stable sort: ties keep population order, elites first);
-3. the `elite` best are copied unchanged into the next generation. They play the new seeds
-   there too, so a genome that was lucky on one set of starts does not stay on top;
-4. the other places go to children: a parent chosen by truncation selection (uniformly among
-   the `parents` best) or, with `selection=tournament`, the best of `tournament_size` genomes
-   drawn at random; with probability `crossover` a second parent is chosen the same way and the
-   child takes each gene from either (uniform crossover); then Gaussian mutation adds
-   sigma * N(0, 1) to each gene with probability `mutation_rate` (default 1: every gene).
-sigma follows a schedule over generations (`sigma_schedule` constant | linear | exponential,
-`sigma_end`, `sigma_decay`, as `agents.schedules`): on the swing wide steps find the pumping
-rhythm and smaller ones tune its timing; the maze preset keeps it constant.
-
-Why a GA with truncation and elitism, not CMA-ES or OpenAI-ES (pycma is not installed either):
-the fitness is that of a discrete-action rollout, flat almost everywhere in the weights (many
-weight vectors give the same action sequence), where ranking needs no gradient estimate or
-step-size adaptation to keep moving, and in a deterministic world elitism never loses the best
-policy found. Crossover is off by default: the genes of two networks need not line up (hidden
-units can be permuted), so swapping them rarely helps; it is there to try (`crossover=0.5`).
-Sparse mutation (`mutation_rate`) is for one-hot inputs, where each state has its own weights:
-changing 5% of them changes the action of about one state per child, not of all of them.
-
-**Budget.** Every rollout step counts as an environment step and every rollout as an episode
-(`monitor.record_episode`); the budget is checked between generations, so a run may pass it by
-less than one generation. After each generation the learner reports `monitor.at_step(total
-steps)` (evaluation, logging and checkpoint when due), and that generation's
-`evolution/best_fitness`, `evolution/mean_fitness`, `evolution/sigma` and
-`evolution/generation` go to the logs (progress.csv, TensorBoard) whether or not it was
-evaluated. `rollout_steps` caps the rollouts' length (training only: evaluation plays the
-world's whole episode).
-
-**Parallelism.** `workers` > 1 evaluates the population in that many processes (multiprocessing,
-`spawn` context: no forked copy of torch's threads), each rebuilding the world from its spec.
-A genome's fitness depends only on the genome and the generation's seeds, and results come back
-in population order, so a run is the same bit for bit whatever the number of workers.
+Seed 002 names "Evolutionary Neural Networks" as its most promising swing learner and says
+nothing more; everything here is our choice, measured with benchmarks/evolution.py and
+explained in agents/EVOLUTION.md. In short: an MLP (`hidden`, `activation`; one-hot inputs on
+finite worlds, scaled Box inputs on the swing) whose flat float64 weights are the genome
+(`agents/genome.py`: the network, its torch twin and `genome.npz`); each generation every genome plays `rollouts` episodes on the same seeds, the
+`elite` best survive unchanged, the others are children of truncation (or tournament) selection
+with optional uniform `crossover` and Gaussian mutation of scale `sigma` (on a schedule). Every
+rollout step counts as an environment step; `workers` > 1 plays the population in processes
+with the same result bit for bit. A checkpoint holds the population and the generator, so a
+resumed run continues bit for bit.
 """
 
 from __future__ import annotations
@@ -75,7 +17,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import signal
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -84,190 +25,26 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import load_env_creator
 
+from agents import checkpoint
 from agents.base import Budget, Learner
+from agents.genome import (
+    BEST_GENOME_FILE,
+    FORMAT_VERSION,
+    GENOME_FILE,
+    MAX_GENOME_BYTES,
+    Architecture,
+    architecture_for,
+    read_genome,
+    torch_module,
+)
 from agents.monitor import TrainingMonitor
+from agents.safe_load import load_npz
 from agents.schedules import KINDS, make_schedule
 from envs import atomic
 from envs.errors import InputError
 
-GENOME_FILE = "genome.npz"
-BEST_GENOME_FILE = "best_genome.npz"
-FORMAT_VERSION = 1
-ACTIVATIONS = ("tanh", "relu")
 FITNESS = ("return", "amplitude")
 SELECTIONS = ("truncation", "tournament")
-
-
-# --- the network ---------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Architecture:
-    """Layer sizes (inputs, hidden..., outputs), activation and input encoding of an MLP policy.
-
-    `obs_kind` is `discrete` (the input is a state index, one-hot encoded over `sizes[0]`
-    states) or `box` (the flattened observation times `obs_scale`).
-    """
-
-    sizes: tuple[int, ...]
-    activation: str
-    obs_kind: str
-    obs_scale: tuple[float, ...]
-
-    @property
-    def shapes(self) -> list[tuple[int, int]]:
-        return [(n_out, n_in) for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:], strict=True)]
-
-    def has_bias(self, layer: int) -> bool:
-        """On a one-hot input the first layer's bias is redundant (each state has its own
-        weight column), and a shared one couples the states: a bias against one action, learnt
-        where it is wrong, makes it hard to pick anywhere. So that layer has none."""
-        return layer > 0 or self.obs_kind != "discrete"
-
-    def layer_sizes(self, layer: int) -> int:
-        n_out, n_in = self.shapes[layer]
-        return n_out * n_in + (n_out if self.has_bias(layer) else 0)
-
-    @property
-    def n_params(self) -> int:
-        return sum(self.layer_sizes(k) for k in range(len(self.shapes)))
-
-    def unflatten(self, genome: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
-        """The genome as [(weight (out, in), bias (out,) or None), ...], views into it."""
-        layers, i = [], 0
-        for k, (n_out, n_in) in enumerate(self.shapes):
-            w = genome[i : i + n_out * n_in].reshape(n_out, n_in)
-            i += n_out * n_in
-            b = None
-            if self.has_bias(k):
-                b = genome[i : i + n_out]
-                i += n_out
-            layers.append((w, b))
-        return layers
-
-    def init_genome(self, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
-        """Weights and biases N(0, scale^2 / fan_in)."""
-        parts = []
-        for k, (_, n_in) in enumerate(self.shapes):
-            parts.append(rng.normal(0.0, scale / math.sqrt(n_in), self.layer_sizes(k)))
-        return np.concatenate(parts)
-
-    def inputs(self, obs: Any) -> np.ndarray:
-        """A batch (B, n_in) of float64 network inputs for an observation or a batch of them."""
-        if self.obs_kind == "discrete":
-            states = np.asarray(obs, dtype=np.int64).reshape(-1)
-            return np.eye(self.sizes[0], dtype=np.float64)[states]
-        x = np.asarray(obs, dtype=np.float64).reshape(-1, self.sizes[0])
-        return x * np.asarray(self.obs_scale, dtype=np.float64)
-
-    def forward(self, layers, x: np.ndarray) -> np.ndarray:
-        """Output of the network (B, n_actions) for inputs (B, n_in)."""
-        for k, (w, b) in enumerate(layers):
-            x = x @ w.T if b is None else x @ w.T + b
-            if k < len(layers) - 1:
-                x = np.tanh(x) if self.activation == "tanh" else np.maximum(x, 0.0)
-        return x
-
-    def act(self, layers, obs: Any) -> np.ndarray:
-        """Greedy actions (int64, shape (B,)) for an observation or a batch."""
-        if self.obs_kind == "discrete":
-            # The first layer on a one-hot input is its weight column: the same numbers as the
-            # product with the one-hot vector (that adds exact zeros), only sooner.
-            states = np.asarray(obs, dtype=np.int64).reshape(-1)
-            x = layers[0][0].T[states]  # no bias (has_bias)
-            if len(layers) > 1:
-                x = np.tanh(x) if self.activation == "tanh" else np.maximum(x, 0.0)
-                x = self.forward(layers[1:], x)
-            return x.argmax(axis=-1)
-        return self.forward(layers, self.inputs(obs)).argmax(axis=-1)
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        return {
-            "sizes": np.array(self.sizes, dtype=np.int64),
-            "activation": np.array(self.activation),
-            "obs_kind": np.array(self.obs_kind),
-            "obs_scale": np.array(self.obs_scale, dtype=np.float64),
-        }
-
-
-def architecture_for(env: gym.Env, hp: dict[str, Any]) -> Architecture:
-    """The MLP for `env`'s spaces and the hyperparameters (checked: InputError if bad)."""
-    if not isinstance(env.action_space, gym.spaces.Discrete):
-        raise InputError(f"--algo es: needs a discrete action space, got {env.action_space}")
-    hidden = hp["hidden"]
-    if isinstance(hidden, int) and not isinstance(hidden, bool):
-        hidden = [hidden]
-    if not isinstance(hidden, list | tuple) or not all(
-        isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden
-    ):
-        raise InputError(f"--hp hidden={hp['hidden']}: expected a list of positive layer sizes")
-    activation = hp["activation"]
-    if activation not in ACTIVATIONS:
-        raise InputError(f"--hp activation={activation}: expected one of {', '.join(ACTIVATIONS)}")
-    space = env.observation_space
-    if isinstance(space, gym.spaces.Discrete):
-        if hp["obs_scale"] is not None:
-            raise InputError("--hp obs_scale: only for Box observations (states are one-hot)")
-        n_in, kind, scale = int(space.n), "discrete", ()
-    elif isinstance(space, gym.spaces.Box):
-        n_in, kind = int(np.prod(space.shape)), "box"
-        raw = 1.0 if hp["obs_scale"] is None else hp["obs_scale"]
-        # A list scales the first dimensions (the rest stay as they are): the swing presets
-        # scale angle and rate whatever the mode's number of posture inputs.
-        values = list(raw) if isinstance(raw, list | tuple) else [raw] * n_in
-        try:
-            scale = tuple(float(v) for v in values) + (1.0,) * (n_in - len(values))
-        except (TypeError, ValueError):
-            raise InputError(f"--hp obs_scale={raw}: expected a number or a list") from None
-        if len(values) > n_in or not all(math.isfinite(v) for v in scale):
-            raise InputError(
-                f"--hp obs_scale={raw}: expected a finite number or at most {n_in} of them "
-                "(one per observation dimension)"
-            )
-    else:
-        raise InputError(f"--algo es: needs a Discrete or Box observation space, got {space}")
-    sizes = (n_in, *(int(h) for h in hidden), int(env.action_space.n))
-    return Architecture(sizes, activation, kind, scale)
-
-
-def torch_module(arch: Architecture, genome: np.ndarray):
-    """The network of `genome` as a `torch.nn.Module`: float32 raw observations in (B, n_obs),
-    or state indices (B, 1) for a finite world; int64 actions (B,) out, the argmax of float64
-    outputs, so the actions equal the numpy policy's."""
-    import torch
-    from torch import nn
-
-    class MLPPolicy(nn.Module):
-        def __init__(self):
-            super().__init__()
-            self.discrete = arch.obs_kind == "discrete"
-            layers: list[nn.Module] = []
-            for k, (w, b) in enumerate(arch.unflatten(np.asarray(genome, dtype=np.float64))):
-                # skip_init: no random initialisation, so torch's global generator is untouched
-                linear = nn.utils.skip_init(
-                    nn.Linear, w.shape[1], w.shape[0], bias=b is not None, dtype=torch.float64
-                )
-                with torch.no_grad():
-                    linear.weight.copy_(torch.from_numpy(w.copy()))
-                    if b is not None:
-                        linear.bias.copy_(torch.from_numpy(b.copy()))
-                layers.append(linear)
-                if k < len(arch.sizes) - 2:
-                    layers.append(nn.Tanh() if arch.activation == "tanh" else nn.ReLU())
-            self.net = nn.Sequential(*layers)
-            self.register_buffer("obs_scale", torch.tensor(arch.obs_scale, dtype=torch.float64))
-            self.register_buffer("states", torch.arange(arch.sizes[0], dtype=torch.float64))
-
-        def logits(self, obs: torch.Tensor) -> torch.Tensor:
-            x = obs.to(torch.float64)
-            if self.discrete:
-                x = (x.reshape(-1, 1) == self.states).to(torch.float64)  # one-hot
-            else:
-                x = x.reshape(x.shape[0], -1) * self.obs_scale
-            return self.net(x)
-
-        def forward(self, obs: torch.Tensor) -> torch.Tensor:
-            return self.logits(obs).argmax(dim=-1)
-
-    return MLPPolicy().eval()
 
 
 # --- rollouts (in this process or in workers) ------------------------------------------------
@@ -329,11 +106,20 @@ def rollout_seeds(seed: int, generation: int, k: int) -> list[int]:
 
 
 # --- the learner ---------------------------------------------------------------------------------
-def _positive_int(hp: dict, key: str, minimum: int = 1) -> int:
+def _positive_int(hp: dict, key: str, minimum: int = 1, maximum: int | None = None) -> int:
     value = hp[key]
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise InputError(f"--hp {key}={value}: must be an integer >= {minimum}")
+    if maximum is not None and value > maximum:
+        raise InputError(f"--hp {key}={value}: must be an integer from {minimum} to {maximum}")
     return value
+
+
+MAX_WORKERS = 1024
+MAX_ROLLOUTS = 100_000  # episodes per genome per generation
+# population x weights per genome: half of what a genome file may unpack to (float64), so the
+# checkpoint of any run that starts can be read back.
+MAX_POPULATION_WEIGHTS = MAX_GENOME_BYTES // 16
 
 
 def _number(hp: dict, key: str, low: float, high: float, low_open: bool = False) -> float:
@@ -354,6 +140,7 @@ class Evolution(Learner):
     """`--algo es`: a GA over the weights of a small MLP policy (module docstring)."""
 
     algo = "es"
+    checkpoint_file = GENOME_FILE
     default_hyperparams = {
         "population": 32,
         "elite": 2,  # copied unchanged into the next generation
@@ -382,6 +169,12 @@ class Evolution(Learner):
         hp = self.hp
         self.arch = architecture_for(env, hp)
         self.population = _positive_int(hp, "population", 2)
+        if self.population * self.arch.n_params > MAX_POPULATION_WEIGHTS:
+            raise InputError(
+                f"--hp population={self.population}: {self.population} genomes of "
+                f"{self.arch.n_params} weights is over {MAX_POPULATION_WEIGHTS} in all "
+                "(a smaller population or hidden)"
+            )
         self.elite = _positive_int(hp, "elite", 0)
         if self.elite >= self.population:
             raise InputError(
@@ -396,7 +189,7 @@ class Evolution(Learner):
             raise InputError(
                 f"--hp parents={self.parents}: must be at most population={self.population}"
             )
-        self.tournament_size = _positive_int(hp, "tournament_size")
+        self.tournament_size = _positive_int(hp, "tournament_size", maximum=MAX_ROLLOUTS)
         self.crossover = _number(hp, "crossover", 0.0, 1.0)
         self.mutation_rate = _number(hp, "mutation_rate", 0.0, 1.0, low_open=True)
         if hp["sigma_schedule"] not in KINDS:
@@ -410,15 +203,19 @@ class Evolution(Learner):
             self.sigma_at = make_schedule(hp["sigma_schedule"], sigma, sigma_end, sigma_decay)
         except InputError as exc:
             raise InputError(f"--hp sigma_decay={sigma_decay}: {exc}") from None
-        self.rollouts = _positive_int(hp, "rollouts")
+        self.rollouts = _positive_int(hp, "rollouts", maximum=MAX_ROLLOUTS)
         if hp["fitness"] not in FITNESS:
             raise InputError(f"--hp fitness={hp['fitness']}: expected one of {', '.join(FITNESS)}")
         from envs.evaluation import finite_world
 
         if hp["fitness"] == "amplitude" and finite_world(env) is not None:
             raise InputError("--hp fitness=amplitude: only for the swing (mazes score returns)")
-        self.max_steps = None if hp["rollout_steps"] is None else _positive_int(hp, "rollout_steps")
-        self.workers = _positive_int(hp, "workers")
+        self.max_steps = (
+            None
+            if hp["rollout_steps"] is None
+            else _positive_int(hp, "rollout_steps", maximum=2**31 - 1)
+        )
+        self.workers = _positive_int(hp, "workers", maximum=MAX_WORKERS)
         self.config = RolloutConfig(self.arch, hp["fitness"], self.max_steps)
         init_scale = _number(hp, "init_scale", 0.0, math.inf, low_open=True)
         self.genomes = np.stack(
@@ -471,8 +268,8 @@ class Evolution(Learner):
             "evolution/generation": float(self.generation),
         }
 
-    def save(self, run_dir: Path) -> None:
-        self._write(Path(run_dir) / GENOME_FILE)
+    def save(self, run_dir: Path, monitor_state: dict | None = None) -> None:
+        self._write(Path(run_dir) / GENOME_FILE, monitor_state)
 
     def save_best(self, run_dir: Path) -> None:
         self._write(Path(run_dir) / BEST_GENOME_FILE)
@@ -485,6 +282,35 @@ class Evolution(Learner):
 
     def load_best(self, run_dir: Path) -> None:
         self.load(run_dir, BEST_GENOME_FILE)
+
+    def training_state(self) -> dict:
+        return {
+            **super().training_state(),
+            "env_steps": self.env_steps,
+            "mean_fitness": self.mean_fitness,
+        }
+
+    def resume(self, run_dir: Path) -> dict:
+        """The checkpoint's best genome, whole population, generator and counters."""
+        path = Path(run_dir) / GENOME_FILE
+        self.load(run_dir)
+        arrays = load_npz(path, MAX_GENOME_BYTES, "genome")
+        state = checkpoint.from_array(arrays.get(checkpoint.NPZ_KEY), path)
+        population = arrays.get("population")
+        if (
+            population is None
+            or population.shape != self.genomes.shape
+            or population.dtype != np.float64
+        ):
+            raise InputError(f"{path}: checkpoint's population does not fit this run's")
+        if not np.isfinite(population).all():
+            raise InputError(f"{path}: checkpoint's population holds NaN or infinite weights")
+        self.genomes = population.copy()
+        learner = state["learner"]
+        self.restore_training_state(learner, path)
+        self.env_steps = checkpoint.field(learner, "env_steps", int, path)
+        self.mean_fitness = float(checkpoint.field(learner, "mean_fitness", (int, float), path))
+        return state
 
     # -- internals --------------------------------------------------------------------------
     def _pool(self):
@@ -559,7 +385,11 @@ class Evolution(Learner):
             monitor.logger.dump(step=self.env_steps)
         return monitor.at_step(self.env_steps)
 
-    def _write(self, path: Path) -> None:
+    def _write(self, path: Path, monitor_state: dict | None = None) -> None:
+        extra = {}
+        if monitor_state is not None:  # a checkpoint: all a resumed run needs
+            extra[checkpoint.NPZ_KEY] = checkpoint.to_array(self.checkpoint_state(monitor_state))
+            extra["population"] = self.genomes
         atomic.save_npz(
             path,
             genome=self.best,
@@ -567,63 +397,5 @@ class Evolution(Learner):
             generation=np.int64(self.generation),
             version=np.int64(FORMAT_VERSION),
             **self.arch.to_arrays(),
+            **extra,
         )
-
-
-GENOME_KEYS = ("genome", "sizes", "activation", "obs_kind", "obs_scale", "version")
-
-
-def read_genome(path: Path, expected: Architecture | None = None):
-    """(Architecture, genome, {"fitness", "generation"}) from a `genome.npz`; InputError if it
-    is missing, corrupt, or (given `expected`) of another architecture."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no genome in this run")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in GENOME_KEYS if k not in data.files]
-            if missing:
-                raise InputError(f"{path}: corrupt genome (no {missing[0]})")
-            arrays = {k: data[k] for k in data.files}
-    except InputError:
-        raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
-        raise InputError(f"{path}: corrupt genome ({exc.__class__.__name__})") from None
-    try:
-        version = int(arrays["version"])
-        sizes = tuple(int(s) for s in arrays["sizes"].reshape(-1))
-        arch = Architecture(
-            sizes,
-            str(arrays["activation"]),
-            str(arrays["obs_kind"]),
-            tuple(float(v) for v in arrays["obs_scale"].reshape(-1)),
-        )
-        genome = np.asarray(arrays["genome"], dtype=np.float64).reshape(-1)
-        fitness = float(arrays.get("fitness", math.nan))
-        generation = int(arrays.get("generation", 0))
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{path}: corrupt genome ({exc.__class__.__name__})") from None
-    if version != FORMAT_VERSION:
-        raise InputError(f"{path}: genome format {version}, expected {FORMAT_VERSION}")
-    if (
-        len(sizes) < 2
-        or min(sizes) < 1
-        or arch.activation not in ACTIVATIONS
-        or arch.obs_kind not in ("box", "discrete")
-        or len(arch.obs_scale) != (sizes[0] if arch.obs_kind == "box" else 0)
-    ):
-        raise InputError(f"{path}: corrupt genome (bad architecture)")
-    if genome.size != arch.n_params:
-        raise InputError(
-            f"{path}: corrupt genome ({genome.size} weights, the network {list(sizes)} has "
-            f"{arch.n_params})"
-        )
-    if not np.isfinite(genome).all():
-        raise InputError(f"{path}: corrupt genome (weights not finite)")
-    if expected is not None and arch != expected:
-        raise InputError(
-            f"{path}: genome of a network {list(sizes)} {arch.activation} ({arch.obs_kind}), "
-            f"this run's is {list(expected.sizes)} {expected.activation} ({expected.obs_kind})"
-            + (" with other obs_scale" if arch.sizes == expected.sizes else "")
-        )
-    return arch, genome, {"fitness": fitness, "generation": generation}

@@ -93,6 +93,10 @@ class Explorer:
     def end_episode(self) -> None:
         self.episode += 1
 
+    def restore(self, episode: int) -> None:
+        """Continue the schedules from `episode` finished episodes (a resumed run)."""
+        self.episode = episode
+
     def stats(self) -> dict[str, float]:
         """Values worth logging (e.g. the current epsilon)."""
         return {}
@@ -237,6 +241,10 @@ class Hypermutation(Explorer):
 
     def end_episode(self) -> None:
         super().end_episode()
+        self.n_clones = self.clone_count()
+
+    def restore(self, episode: int) -> None:
+        super().restore(episode)
         self.n_clones = self.clone_count()
 
     def stats(self) -> dict[str, float]:

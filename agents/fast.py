@@ -293,7 +293,9 @@ def learn(learner, budget, monitor) -> bool:
     batchable = _batchable(monitor)
     s0 = -1
     if not budget.exhausted(monitor.episodes, monitor.timesteps):
-        s0, _ = world.reset(seed=learner.seed)  # the first reset, in Python, seeds the world
+        seed = learner.first_reset_seed()
+        if seed is not None:  # the first reset, in Python, seeds the world
+            s0, _ = world.reset(seed=seed)
     while not budget.exhausted(monitor.episodes, monitor.timesteps):
         max_eps, max_steps = _remaining(budget, monitor.episodes, monitor.timesteps)
         if batchable:

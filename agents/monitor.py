@@ -5,6 +5,8 @@ Tabular learners call `on_episode(return, length)` after each episode; SB3 adapt
 monitor scores the greedy policy with the world's own evaluator, logs DESIGN.md's TensorBoard
 tags through SB3's logger (so tabular and SB3 curves share one x axis: environment steps), and
 checkpoints the learner atomically; it also keeps the best evaluated model (`save_best`).
+Each checkpoint carries the monitor's `state()` (agents/checkpoint.py), which `restore` puts
+back when `train.py --resume` continues the run.
 """
 
 from __future__ import annotations
@@ -18,7 +20,9 @@ from typing import TYPE_CHECKING
 from tqdm import tqdm
 
 from agents.base import Budget, Learner
+from agents.checkpoint import field
 from envs.atomic import signals_held
+from envs.errors import InputError
 
 if TYPE_CHECKING:
     from stable_baselines3.common.logger import Logger
@@ -46,6 +50,20 @@ class NullLogger:
 
     def close(self) -> None:
         """Nothing to close."""
+
+
+def signal_safe_logger(folder: Path, output_formats: list) -> Logger:
+    """SB3's logger writing `output_formats` into `folder`, whose `dump` (ours and SB3's own,
+    in its learning loop) holds Ctrl-C and SIGTERM until the row is written: an interrupt inside
+    the TensorBoard writer's queue could leave its lock taken, and `close` would then hang."""
+    from stable_baselines3.common.logger import Logger
+
+    class SignalSafeLogger(Logger):
+        def dump(self, step: int = 0) -> None:
+            with signals_held():
+                super().dump(step)
+
+    return SignalSafeLogger(str(folder), output_formats)
 
 
 def is_optimal(metrics: dict) -> bool:
@@ -85,9 +103,10 @@ class TrainingMonitor:
         self.stop_at_optimal = stop_at_optimal
         self.max_seconds = max_seconds
         if logger is None:
-            from stable_baselines3.common.logger import configure  # imports torch: only here
+            from stable_baselines3.common.logger import make_output_format  # imports torch
 
-            logger = configure(str(self.run_dir), ["csv", "tensorboard"])
+            formats = [make_output_format(f, str(self.run_dir)) for f in ("csv", "tensorboard")]
+            logger = signal_safe_logger(self.run_dir, formats)
         self.logger = logger
         self.episodes = 0
         self.timesteps = 0
@@ -130,8 +149,6 @@ class TrainingMonitor:
         self.timesteps = timesteps
         if self.last_eval_step is None or self.timesteps - self.last_eval_step >= self.eval_every:
             self.evaluate()
-            if self.max_seconds is not None and self.elapsed() >= self.max_seconds:
-                self.stop = True  # checked at evaluations, so the run ends on a scored policy
         return not (self.stop or self.budget.exhausted(self.episodes, self.timesteps))
 
     def elapsed(self) -> float:
@@ -160,13 +177,16 @@ class TrainingMonitor:
         self.logger.record("time/total_timesteps", self.timesteps)
         self.logger.record("time/fps", int(self.timesteps / elapsed))
         self.logger.dump(step=self.timesteps)
-        self.learner.save(self.run_dir)
+        self.keep_if_best(metrics)  # first: the checkpoint's state then records the best
+        optimal_stop = self.stop_at_optimal and is_optimal(metrics)
+        self.learner.save(self.run_dir, {**self.state(), "stop": optimal_stop})
         # Set after the checkpoint is on disk: a Ctrl-C before this keeps the previous one.
         self.last_metrics, self.last_eval_step = metrics, self.timesteps
         self.last_eval_episodes = self.episodes
-        self.keep_if_best(metrics)
-        if self.stop_at_optimal and is_optimal(metrics):
-            self.stop = True
+        # Out of time is checked at evaluations, so the run ends on a scored policy; a resumed
+        # run gets max_seconds afresh.
+        out_of_time = self.max_seconds is not None and self.elapsed() >= self.max_seconds
+        self.stop = self.stop or optimal_stop or out_of_time
         if self.bar is not None and not self.bar.disable:
             self.bar.set_postfix(
                 {
@@ -185,6 +205,42 @@ class TrainingMonitor:
         self.learner.save_best(self.run_dir)  # first the file, then the record of it
         self.best_score = score
         self.best_metrics = {**metrics, "timesteps": self.timesteps, "episodes": self.episodes}
+
+    def state(self) -> dict:
+        """The counters a resumed run needs (JSON values): steps, episodes, the episode windows,
+        the best evaluation so far, whether stop_at_optimal has stopped the run."""
+        return {
+            "episodes": self.episodes,
+            "timesteps": self.timesteps,
+            "returns": list(self.returns),
+            "lengths": list(self.lengths),
+            "best_score": None if self.best_score is None else list(self.best_score),
+            "best_metrics": self.best_metrics,
+            "stop": self.stop,
+        }
+
+    def restore(self, state: dict, where: Path | str) -> None:
+        """Continue from a checkpoint's `state()`: the checkpoint is this run's last evaluation."""
+        self.episodes = field(state, "episodes", int, where)
+        self.timesteps = field(state, "timesteps", int, where)
+        best, best_metrics = state.get("best_score"), state.get("best_metrics")
+        try:
+            self.returns.extend(float(x) for x in field(state, "returns", list, where))
+            self.lengths.extend(int(x) for x in field(state, "lengths", list, where))
+            self.best_score = None if best is None else tuple(float(x) for x in best)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"{where}: checkpoint's episode windows or best score corrupt"
+            ) from None
+        if best_metrics is not None and not isinstance(best_metrics, dict):
+            raise InputError(f"{where}: checkpoint's best_metrics is not a mapping")
+        self.best_metrics = best_metrics
+        self.stop = field(state, "stop", bool, where)
+        self.last_eval_step, self.last_eval_episodes = self.timesteps, self.episodes
+        if self.budget.episodes is not None:
+            self.bar.update(self.episodes)
+        else:
+            self.bar.update(self.timesteps)
 
     def learner_stats(self) -> dict[str, float]:
         stats = getattr(self.learner, "stats", None)

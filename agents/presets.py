@@ -58,6 +58,19 @@ MAX_FORMULA = 200  # characters
 MAX_INT = 2**63  # the largest integer a formula may reach, on the way or at the end
 
 
+class Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading `1e-3` as the number it is: YAML 1.1 wants a dot and a
+    signed exponent (`1.0e-3`) and reads `1e-3` as a string, YAML 1.2 and every user a float.
+    Used for preset files and `--hp` values."""
+
+
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
 @dataclass(frozen=True)
 class Rule:
     """A `<kind> where ...` entry key, parsed."""
@@ -103,7 +116,7 @@ def read_presets(algo: str, directory: Path = HYPERPARAMS_DIR) -> tuple[dict[str
     if not path.is_file():
         return {}, str(path)
     try:
-        presets = yaml.safe_load(path.read_text()) or {}
+        presets = yaml.load(path.read_text(), Loader=Loader) or {}  # noqa: S506 (safe)
     except yaml.YAMLError as exc:
         raise InputError(f"{path}: not a YAML preset file ({exc.__class__.__name__})") from None
     if not isinstance(presets, dict) or not all(

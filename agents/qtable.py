@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from agents import checkpoint
+from agents.safe_load import load_npz
 from envs import atomic
 from envs.errors import InputError
 
@@ -21,27 +22,23 @@ def new_qtable(n_states: int, n_actions: int, q_init: float) -> np.ndarray:
     return np.full((n_states, n_actions), value)
 
 
-def save_qtable(
-    run_dir: Path, q: np.ndarray, name: str = QTABLE_FILE, **extra: np.ndarray
-) -> None:
+def save_qtable(run_dir: Path, q: np.ndarray, name: str = QTABLE_FILE, **extra: np.ndarray) -> None:
     atomic.save_npz(Path(run_dir) / name, q=q, **extra)
 
 
 def load_qtable(
     run_dir: Path, shape: tuple[int, int], name: str = QTABLE_FILE
 ) -> dict[str, np.ndarray]:
+    """The arrays of a Q-table file, `q` checked against the world's `shape`. The file may
+    unpack to no more than the table, a checkpoint's state and a little slack."""
     path = Path(run_dir) / name
-    if not path.is_file():
-        raise InputError(f"{path}: no Q-table in this run")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise InputError(f"{path}: corrupt Q-table ({exc})") from None
+    limit = 8 * shape[0] * shape[1] + checkpoint.MAX_BYTES + 2**20
+    arrays = load_npz(path, limit, "Q-table")
     q = arrays.get("q")
-    if q is None or q.shape != tuple(shape):
-        got = None if q is None else q.shape
-        raise InputError(f"{path}: Q-table shape {got} does not fit the world {tuple(shape)}")
+    if q is None or q.shape != tuple(shape) or q.dtype.kind != "f":
+        got = None if q is None else f"{q.dtype} {q.shape}"
+        raise InputError(f"{path}: Q-table {got} does not fit the world {tuple(shape)}")
     if not np.isfinite(q).all():
         raise InputError(f"{path}: Q-table holds NaN or infinite values")
+    arrays["q"] = q.astype(np.float64)
     return arrays

@@ -11,7 +11,8 @@ training counters and SB3's other members are not read (a loaded run is evaluate
 not trained on).
 
 Sizes are capped (the zip, the number of members, each member decompressed) and the file must
-be a regular file. Any problem raises `InputError` naming the file.
+be a regular file. Any problem raises `InputError` naming the file. `load_npz` gives `.npz` run
+files (Q-tables, genomes) the same caps, with `allow_pickle=False`.
 """
 
 from __future__ import annotations
@@ -24,16 +25,22 @@ import warnings
 import zipfile
 import zlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import torch
+import numpy as np
 
 from envs.errors import InputError
+from envs.grid import check_npy_header
+
+if TYPE_CHECKING:
+    import torch
 
 MAX_ZIP_BYTES = 256 * 2**20
 MAX_MEMBER_BYTES = 256 * 2**20
 MAX_MEMBERS = 64
 DATA_MEMBER = "data"
 POLICY_MEMBER = "policy.pth"
+OPTIMIZER_MEMBER = "policy.optimizer.pth"
 # What zipfile and zlib raise on a damaged or unsupported archive (encrypted members raise
 # RuntimeError, unknown compression NotImplementedError).
 ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OSError,
@@ -98,6 +105,38 @@ def read_members(path: Path, blob: bytes, names: tuple[str, ...]) -> dict[str, b
     return members
 
 
+def load_npz(path: Path, max_bytes: int, what: str = "file") -> dict[str, np.ndarray]:
+    """Every array of the `.npz` at `path`, refusing pickled objects, a file or a decompressed
+    total over `max_bytes` (a 2 MB zip may inflate to gigabytes), FIFOs and devices."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no {what} in this run")
+    blob = read_capped(path, max_bytes)
+    try:
+        with zipfile.ZipFile(io.BytesIO(blob)) as archive:
+            infos = archive.infolist()
+            total = sum(info.file_size for info in infos)
+            if len(infos) > MAX_MEMBERS or total > max_bytes:
+                raise InputError(
+                    f"{path}: {len(infos)} arrays of {total} bytes unpacked, more than the "
+                    f"{max_bytes} bytes a {what} of this run may hold"
+                )
+            # Every member a .npy holding the data its header claims: np.load would return
+            # another member's raw bytes, and allocate whatever size a header claims.
+            for info in infos:
+                where = f"{path}: corrupt {what}: member {info.filename!r}"
+                if not info.filename.endswith(".npy"):
+                    raise InputError(f"{where} is not an array")
+                with archive.open(info) as member:
+                    check_npy_header(member, info.file_size, where)
+        with np.load(io.BytesIO(blob), allow_pickle=False) as data:
+            return {name: data[name] for name in data.files}
+    except InputError:
+        raise
+    except (*ZIP_ERRORS, KeyError, OverflowError) as exc:
+        raise InputError(f"{path}: corrupt {what} ({exc.__class__.__name__})") from None
+
+
 def check_data(path: Path, raw: bytes) -> None:
     """SB3's `data` member must be a JSON object; its values are never decoded."""
     try:
@@ -112,6 +151,8 @@ def check_data(path: Path, raw: bytes) -> None:
 
 def read_state_dict(path: Path, raw: bytes, expected: dict[str, torch.Tensor]) -> dict:
     """`policy.pth` loaded with weights_only=True and checked against `expected` tensors."""
+    import torch  # only here: loading a Q-table or a genome needs no torch
+
     where = f"{path}: member {POLICY_MEMBER}"
     try:
         with warnings.catch_warnings():  # (a warning would break the one-line error contract)
@@ -151,3 +192,40 @@ def load_sb3_weights(model, path: Path) -> None:
         raise InputError(
             f"{path}: weights do not fit the network ({exc.__class__.__name__})"
         ) from None
+
+
+def load_sb3_optimizer(model, path: Path) -> None:
+    """The optimizer state of the SB3 zip at `path` into `model.policy.optimizer` (a resumed
+    run), with the same weights-only loader and caps as the weights."""
+    import torch
+
+    path = Path(path)
+    raw = read_members(path, read_capped(path), (OPTIMIZER_MEMBER,))[OPTIMIZER_MEMBER]
+    where = f"{path}: member {OPTIMIZER_MEMBER}"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+        if not isinstance(state, dict):
+            raise TypeError("not a mapping")
+        optimizer = model.policy.optimizer
+        optimizer.load_state_dict(state)
+        for group in optimizer.param_groups:
+            for param in group["params"]:
+                for value in optimizer.state.get(param, {}).values():
+                    if (
+                        isinstance(value, torch.Tensor)
+                        and value.ndim
+                        and value.shape != param.shape
+                    ):
+                        raise ValueError("a moment of the wrong shape")
+    except Exception as exc:  # noqa: BLE001 - any failure on untrusted bytes is bad input
+        raise InputError(
+            f"{where} is not this model's optimizer state ({exc.__class__.__name__})"
+        ) from None
+
+
+def read_zip_member(path: Path, name: str) -> bytes:
+    """One member of the zip at `path`, with the caps above."""
+    path = Path(path)
+    return read_members(path, read_capped(path), (name,))[name]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import inspect
 import io
+import zipfile
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -27,11 +28,13 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
-from agents.base import Budget, Learner, check_finite
+from agents import checkpoint
+from agents.base import Budget, Learner
 from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
-from agents.safe_load import load_sb3_weights
+from agents.safe_load import load_sb3_optimizer, load_sb3_weights, read_zip_member
+from agents.sb3_args import check_sb3_args
 from envs import atomic
 from envs.errors import InputError
 from envs.evaluation import finite_world
@@ -89,23 +92,22 @@ class MonitorCallback(BaseCallback):
 class SB3Learner(Learner):
     sb3_class: ClassVar[type[BaseAlgorithm]]
     default_hyperparams = ADAPTER_DEFAULTS
+    checkpoint_file = MODEL_FILE
+
+    @classmethod
+    def known_hyperparams(cls) -> set[str]:
+        return set(ADAPTER_DEFAULTS) | (
+            set(inspect.signature(cls.sb3_class.__init__).parameters) - RESERVED
+        )
 
     @classmethod
     def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
-        check_finite(hyperparams)
         reserved = sorted(set(hyperparams) & set(RESERVED_WHY))
         if reserved:
             key = reserved[0]
             raise InputError(f"--hp {key}: reserved, not a hyperparameter ({RESERVED_WHY[key]})")
-        known = set(ADAPTER_DEFAULTS) | (
-            set(inspect.signature(cls.sb3_class.__init__).parameters) - RESERVED
-        )
-        unknown = sorted(set(hyperparams) - known)
-        if unknown:
-            raise InputError(
-                f"--hp {unknown[0]}: unknown hyperparameter for --algo {cls.algo} "
-                f"(known: {', '.join(sorted(known))})"
-            )
+        super().check_hyperparams(hyperparams)  # finite, known, the adapter keys' types
+        check_sb3_args(cls.sb3_class, hyperparams, ADAPTER_DEFAULTS)  # agents/sb3_args.py
 
     def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
@@ -122,6 +124,8 @@ class SB3Learner(Learner):
             raise InputError(f"--hp n_envs={n_envs}: must be at least 1")
         self.vec_env = self._vectorize(env, n_envs)
         sb3_kwargs = {k: v for k, v in self.hp.items() if k not in ADAPTER_DEFAULTS}
+        if isinstance(sb3_kwargs.get("train_freq"), list):  # YAML's [n, unit]: SB3's tuple
+            sb3_kwargs["train_freq"] = tuple(sb3_kwargs["train_freq"])
         if self.obs_kind == "image":
             sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
         try:
@@ -135,6 +139,11 @@ class SB3Learner(Learner):
             )
         except (TypeError, ValueError, AssertionError) as exc:
             raise InputError(f"--algo {self.algo}: bad hyperparameters ({exc})") from None
+        except MemoryError:
+            raise InputError(
+                f"--algo {self.algo}: out of memory building the model (buffer_size, "
+                "n_steps * n_envs or net_arch too large)"
+            ) from None
 
     def _vectorize(self, env: gym.Env, n_envs: int):
         kind = self.hp["vec_env"]
@@ -170,7 +179,12 @@ class SB3Learner(Learner):
     def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
         self.model.set_logger(monitor.logger)
         total = budget.timesteps if budget.timesteps is not None else 10**12
-        self.model.learn(total_timesteps=total, callback=MonitorCallback(monitor))
+        done = self.model.num_timesteps  # > 0 when resumed: SB3 continues its counter
+        self.model.learn(
+            total_timesteps=max(total - done, 0),
+            callback=MonitorCallback(monitor),
+            reset_num_timesteps=done == 0,
+        )
 
     def policy(self):
         model, world, kind = self.model, self.world, self.obs_kind
@@ -182,13 +196,39 @@ class SB3Learner(Learner):
 
         return act
 
-    def _write(self, path: Path) -> None:
+    def _write(self, path: Path, monitor_state: dict | None = None) -> None:
         buffer = io.BytesIO()
         self.model.save(buffer)
+        if monitor_state is not None:  # a checkpoint: our state as one more member, as JSON
+            with zipfile.ZipFile(buffer, "a") as archive:
+                document = checkpoint.to_json_bytes(self.checkpoint_state(monitor_state))
+                archive.writestr(checkpoint.ZIP_MEMBER, document)
         atomic.write_bytes(path, buffer.getvalue())
 
-    def save(self, run_dir: Path) -> None:
-        self._write(Path(run_dir) / MODEL_FILE)
+    def save(self, run_dir: Path, monitor_state: dict | None = None) -> None:
+        self._write(Path(run_dir) / MODEL_FILE, monitor_state)
+
+    def training_state(self) -> dict:
+        """SB3's counters; the step counter drives its schedules. Its generators are not kept:
+        a resumed DQN/PPO run continues, it does not replay the uninterrupted one."""
+        return {"num_timesteps": self.model.num_timesteps, "n_updates": self.model._n_updates}
+
+    def restore_training_state(self, state: dict, where: Path | str) -> None:
+        self.model.num_timesteps = checkpoint.field(state, "num_timesteps", int, where)
+        self.model._n_updates = checkpoint.field(state, "n_updates", int, where)
+        if isinstance(self.model, DQN):
+            # The replay buffer is not in the checkpoint (SB3 would pickle it): refill it for
+            # learning_starts steps before training on it again.
+            self.model.learning_starts += self.model.num_timesteps
+
+    def resume(self, run_dir: Path) -> dict:
+        """Weights, optimizer state and counters of `model.zip`; never SB3's unpickling load."""
+        path = Path(run_dir) / MODEL_FILE
+        self._read(path)
+        load_sb3_optimizer(self.model, path)
+        state = checkpoint.from_json_bytes(read_zip_member(path, checkpoint.ZIP_MEMBER), path)
+        self.restore_training_state(state["learner"], path)
+        return state
 
     def save_best(self, run_dir: Path) -> None:
         self._write(Path(run_dir) / BEST_MODEL_FILE)

@@ -14,6 +14,7 @@ needs one, `end_episode`): its update rule on one screen, CleanRL style, named a
 
 from __future__ import annotations
 
+import math
 from abc import abstractmethod
 from pathlib import Path
 from typing import Any
@@ -21,18 +22,31 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from agents import checkpoint
 from agents.base import Budget, Learner
-from agents.exploration import EXPLORATION_DEFAULTS, make_explorer
+from agents.exploration import EXPLORATION_DEFAULTS, EXPLORERS, make_explorer
 from agents.monitor import TrainingMonitor
-from agents.qtable import BEST_QTABLE_FILE, load_qtable, new_qtable, save_qtable
+from agents.qtable import BEST_QTABLE_FILE, QTABLE_FILE, load_qtable, new_qtable, save_qtable
+from agents.schedules import KINDS, make_schedule
 from envs.errors import InputError
+from envs.validate import Rule, check, shown
+
+# The range of each scheduled exploration setting, its start and its end (agents/exploration.py).
+EXPLORATION_RANGES = {
+    "epsilon": (0.0, 1.0),
+    "temperature": (0.0, math.inf),
+    "clone_beta": (0.0, math.inf),
+}
 
 
 class QTableAgent(Learner):
     """A learner whose model is a Q-table over a finite world; its policy is argmax Q."""
 
+    checkpoint_file = QTABLE_FILE
+
     def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
+        self.check_hyperparams(hyperparams)  # also when built from a run's config.yml
         if not isinstance(env.observation_space, gym.spaces.Discrete) or not isinstance(
             env.action_space, gym.spaces.Discrete
         ):
@@ -48,11 +62,22 @@ class QTableAgent(Learner):
         q = self.Q
         return lambda obs: q[np.asarray(obs, dtype=np.int64)].argmax(axis=-1)
 
-    def save(self, run_dir: Path) -> None:
-        save_qtable(run_dir, self.Q)
+    def save(self, run_dir: Path, monitor_state: dict | None = None) -> None:
+        extra = {}
+        if monitor_state is not None:
+            extra[checkpoint.NPZ_KEY] = checkpoint.to_array(self.checkpoint_state(monitor_state))
+        save_qtable(run_dir, self.Q, **extra)
 
     def load(self, run_dir: Path) -> None:
         self.Q = load_qtable(run_dir, (self.n_states, self.n_actions))["q"]
+
+    def resume(self, run_dir: Path) -> dict:
+        arrays = load_qtable(run_dir, (self.n_states, self.n_actions))
+        where = Path(run_dir) / QTABLE_FILE
+        state = checkpoint.from_array(arrays.get(checkpoint.NPZ_KEY), where)
+        self.Q = arrays["q"]
+        self.restore_training_state(state["learner"], where)
+        return state
 
     def save_best(self, run_dir: Path) -> None:
         save_qtable(run_dir, self.Q, BEST_QTABLE_FILE)
@@ -79,6 +104,27 @@ class TabularLearner(QTableAgent):
         **EXPLORATION_DEFAULTS,
     }
 
+    @classmethod
+    def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
+        """The base check (types), then the exploration rules' settings, every one of them
+        whichever rule `explore` picks (an `epsilon=2` is an error with `explore=greedy` too):
+        the rule's name, each schedule's kind, its start and end in range, its decay valid for
+        its kind. alpha and gamma are checked by `__init__`, before anything is written."""
+        super().check_hyperparams(hyperparams)
+        hp = {**cls.default_hyperparams, **hyperparams}
+        check("--hp explore", hp["explore"], Rule("str", choices=tuple(EXPLORERS)))
+        for name, (low, high) in EXPLORATION_RANGES.items():
+            for key in (name, f"{name}_end"):
+                if key in hyperparams:
+                    check(f"--hp {key}", hp[key], Rule("number", low, high))
+            kind = hp[f"{name}_schedule"]
+            check(f"--hp {name}_schedule", kind, Rule("str", choices=KINDS))
+            try:
+                make_schedule(kind, hp[name], hp[f"{name}_end"], hp[f"{name}_decay"])
+            except InputError as exc:
+                raise InputError(f"--hp {name}_decay={shown(hp[name + '_decay'])}: {exc}") from None
+        check("--hp clone_n", hp["clone_n"], Rule("int", 1))
+
     def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
         self.alpha = float(self.hp["alpha"])
@@ -88,6 +134,26 @@ class TabularLearner(QTableAgent):
         if not 0.0 <= self.gamma <= 1.0:
             raise InputError(f"--hp gamma={self.gamma}: must be in [0, 1]")
         self.explorer = make_explorer(self.hp, self.n_actions)
+        self.env_seeded = False  # the first reset seeds the world (not again when resumed)
+
+    def first_reset_seed(self) -> int | None:
+        """The seed of the next `env.reset`: the run's seed the first time, then None."""
+        seeded, self.env_seeded = self.env_seeded, True
+        return None if seeded else self.seed
+
+    def training_state(self) -> dict:
+        world_rng = self.env.unwrapped.np_random
+        return {
+            **super().training_state(),
+            "world_rng": checkpoint.generator_state(world_rng),
+            "episode": self.explorer.episode,
+        }
+
+    def restore_training_state(self, state: dict, where: Path | str) -> None:
+        super().restore_training_state(state, where)
+        checkpoint.restore_generator(self.env.unwrapped.np_random, state.get("world_rng"), where)
+        self.explorer.restore(checkpoint.field(state, "episode", int, where))
+        self.env_seeded = True
 
     def act(self, s: int) -> int:
         """The behaviour policy: the exploration rule applied to Q(s, .)."""
@@ -110,10 +176,8 @@ class TabularLearner(QTableAgent):
 
     def learn_python(self, budget: Budget, monitor: TrainingMonitor) -> None:
         """The episode loop in Python: any world, any exploration rule, any update rule."""
-        first = True
         while not budget.exhausted(monitor.episodes, monitor.timesteps):
-            s, _ = self.env.reset(seed=self.seed if first else None)
-            first = False
+            s, _ = self.env.reset(seed=self.first_reset_seed())
             a = self.act(s)
             ep_return, length, done = 0.0, 0, False
             while not done:
@@ -210,6 +274,13 @@ class BQSA(TabularLearner):
 
     def stats(self) -> dict[str, float]:
         return {**super().stats(), "train/backward_updates": float(self.backward_updates)}
+
+    def training_state(self) -> dict:
+        return {**super().training_state(), "backward_updates": self.backward_updates}
+
+    def restore_training_state(self, state: dict, where: Path | str) -> None:
+        super().restore_training_state(state, where)
+        self.backward_updates = checkpoint.field(state, "backward_updates", int, where)
 
 
 class ImmuneQLearning(QLearning):

@@ -30,6 +30,8 @@ BENCHMARKS = [
     ("evolution", "Evolved networks", "seed 002's evolutionary nets on the swing"),
     ("speed", "Speed", "env.step, tabular throughput, SB3 overhead, swing real-time factor"),
     ("swing_speed", "Swing simulation speed", "simulated seconds per wall-clock second"),
+    ("hostile", "Hostile input", "every hostile case ends in success or one clean error"),
+    ("faults", "Faults", "kill -9 and Ctrl-C at random moments, then --resume"),
 ]  # fmt: skip
 SEED001_LEARNERS = ["q", "bqsa", "dqn", "ppo"]
 

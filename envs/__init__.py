@@ -13,6 +13,7 @@ import gymnasium as gym
 from gymnasium.envs.registration import EnvSpec, load_env_creator
 
 from envs.errors import InputError
+from envs.options import check_world_options
 
 ENV_IDS = {"maze": "Maze-v0", "compound": "CompoundMaze-v0", "swing": "Swing-v0"}
 SWING_MODES = ("rotational", "parametric", "combined")
@@ -51,6 +52,11 @@ def make(spec: str, **kwargs) -> gym.Env:
     env_id, spec_kwargs = parse_spec(spec)
     entry_point = gym.spec(env_id).entry_point
     env_class = load_env_creator(entry_point)
+    clash = sorted(set(kwargs) & set(spec_kwargs))
+    if clash:
+        raise InputError(f"--hp env.{clash[0]}: set by --env {spec!r}; change it there")
+    # The options' types and ranges (envs/options.py), named as the command line sets them.
+    check_world_options(env_id, kwargs, prefix="--hp env.")
     try:
         env = env_class(**spec_kwargs, **kwargs)
     except TypeError as exc:

@@ -24,10 +24,12 @@ from envs.grid import (
     Grid,
     check_markers,
     check_size,
+    is_file,
     neighbour_free,
     read_text_file,
 )
 from envs.maze import GridWorld
+from envs.options import check_world_options
 from envs.planning import shortest_steps
 
 LAYOUT_DIR = Path(__file__).parent / "layouts"
@@ -60,10 +62,10 @@ COMMENT = "#"
 def resolve_layout(name_or_path: str) -> Path:
     """A bundled layout's name (`compound-22x17`) or a path to a layout file."""
     bundled = LAYOUT_DIR / f"{name_or_path}.txt"
-    if "/" not in name_or_path and "\\" not in name_or_path and bundled.is_file():
+    if "/" not in name_or_path and "\\" not in name_or_path and is_file(bundled):
         return bundled
     path = Path(name_or_path)
-    if not path.is_file():
+    if not is_file(path):
         names = ", ".join(sorted(p.stem for p in LAYOUT_DIR.glob("*.txt")))
         raise InputError(f"{name_or_path}: no such layout file (bundled: {names})")
     return path
@@ -71,7 +73,7 @@ def resolve_layout(name_or_path: str) -> Path:
 
 def load_layout(path: str | Path) -> Grid:
     path = Path(path)
-    if not path.is_file():
+    if not is_file(path):
         raise InputError(f"{path}: no such layout file")
     return parse_layout(read_text_file(path), str(path))
 
@@ -164,8 +166,9 @@ def _cell_line(line: str, where: str) -> tuple[list[bool], list[str]]:
         separators.append(line[col] == V_OPEN)
     marks = []
     for k, col in enumerate(range(1, len(line), 3)):
-        shown = set(line[col : col + 2].upper()) - {" "}
-        if len(shown) > 1 or not shown <= {FREE_MARK, GOAL_MARK, SOLID_MARK}:
+        cell = line[col : col + 2]
+        shown = set(cell.upper()) - {" "}
+        if not cell.isascii() or len(shown) > 1 or not shown <= {FREE_MARK, GOAL_MARK, SOLID_MARK}:
             raise InputError(
                 f"{where}: columns {col + 1}-{col + 2} (cell column {k}): unknown cell "
                 f"{line[col : col + 2]!r} (expected blank or '.' free, 'G' goal, '#' solid)"
@@ -318,6 +321,8 @@ class CompoundMazeEnv(GridWorld):
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
     ):
+        options = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        check_world_options("CompoundMaze-v0", options)  # envs/options.py
         grid = load_layout(resolve_layout(layout))
         index = state_index(grid)
         moves = [single_step(grid, index, a) for a in (NORTH, EAST, SOUTH, WEST)]

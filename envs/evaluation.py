@@ -181,7 +181,8 @@ def optimum(world) -> dict:
     model: FiniteModel = world.model
     steps = shortest_steps(model)
     to_go = optimal_costs(model)
-    best = rollout(world, lambda s: toward_goal(model, to_go)[s], model.starts)
+    # The optimal action table once, then its paths (`follow`: the rollout's sums, bit for bit).
+    best = follow(model, toward_goal(model, to_go), model.starts, world.max_episode_steps)
     result = {
         "starts": [list(model.cell(s)) for s in model.starts],
         "optimal_steps": [int(steps[s]) for s in model.starts],
@@ -241,7 +242,11 @@ class FiniteEvaluator:
     def __call__(self, policy: Policy) -> dict:
         run = self.paths(policy)
         reached = run["reached"]
-        ratio = np.where(reached, self.opt_steps / np.maximum(run["steps"], 1), 0.0)
+        # A start on a goal needs 0 steps, and a path of 0 steps from it is optimal: ratio 1.
+        steps = run["steps"]
+        ratio = np.where(
+            reached, np.where(steps == 0, 1.0, self.opt_steps / np.maximum(steps, 1)), 0.0
+        )
         metrics = {
             "success_rate": float(reached.mean()),
             "optimality_ratio": float(ratio.mean()),
@@ -254,8 +259,12 @@ class FiniteEvaluator:
         if metrics["mean_return"] is None:
             del metrics["mean_return"]
         if self.opt_cost is not None:
+            cost = run["cost"]
+            free = (cost == 0) & (self.opt_cost == 0)  # a start on a goal: nothing to pay
             metrics["cost_ratio"] = float(
-                np.where(reached, self.opt_cost / np.maximum(run["cost"], 1e-12), 0.0).mean()
+                np.where(
+                    reached, np.where(free, 1.0, self.opt_cost / np.maximum(cost, 1e-12)), 0.0
+                ).mean()
             )
         return metrics
 

@@ -16,6 +16,7 @@ File formats (see README, "Maze files"):
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,15 +95,33 @@ def check_markers(grid: Grid) -> None:
                 raise InputError(f"{grid.source}: {kind} ({r}, {c}) is on a wall")
 
 
+def is_file(path: Path) -> bool:
+    """`path.is_file()`, False where the name cannot be a file (too long, a NUL in it...)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def cannot_read(path: Path, exc: OSError) -> InputError:
+    return InputError(f"{path}: cannot read ({exc.strerror or exc.__class__.__name__})")
+
+
 def check_file_size(path: Path) -> None:
-    size = path.stat().st_size
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise cannot_read(path, exc) from None
     if size > MAX_FILE_BYTES:
         raise InputError(f"{path}: file is {size} bytes, limit is {MAX_FILE_BYTES}")
 
 
 def read_text_file(path: Path) -> str:
     check_file_size(path)
-    data = path.read_bytes()
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise cannot_read(path, exc) from None
     if b"\0" in data:
         raise InputError(f"{path}: not a text file")
     try:
@@ -137,7 +156,11 @@ def parse_csv(text: str, source: str) -> Grid:
             raise InputError(f"{where}: empty row")
         tokens = [t.strip() for t in line.split(",")] if "," in line else list(line)
         for col, token in enumerate(tokens):
-            if token.upper() not in FREE_TOKENS | WALL_TOKENS | MARKER_TOKENS:
+            # ASCII only: str.upper() maps some other letters onto the tokens ('ſ' -> 'S').
+            if (
+                not token.isascii()
+                or token.upper() not in FREE_TOKENS | WALL_TOKENS | MARKER_TOKENS
+            ):
                 shown = repr(token) if token else "an empty cell"
                 raise InputError(
                     f"{where}: unknown token {shown} in column {col + 1} (expected 0 . 1 # S G)"
@@ -162,13 +185,39 @@ def parse_csv(text: str, source: str) -> Grid:
     return block_grid(free, starts, goals, source)
 
 
+def check_npy_header(stream, size: int, where: str) -> None:
+    """The .npy at the start of `stream` (`size` bytes in all) must have a header numpy reads
+    and hold the data it claims: a 100-byte header may claim terabytes, which `np.load` would
+    allocate before reading. Leaves `stream` after the header."""
+    try:
+        version = np.lib.format.read_magic(stream)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(stream)
+        else:
+            shape, _, dtype = np.lib.format.read_array_header_2_0(stream)
+        header_bytes = stream.tell()
+    except Exception as exc:  # noqa: BLE001 - numpy's header parser raises many types
+        raise InputError(f"{where}: not a readable .npy array ({exc.__class__.__name__})") from None
+    if dtype.hasobject:
+        raise InputError(f"{where}: holds Python objects (pickled data), refused")
+    if math.prod(shape) * dtype.itemsize > size - header_bytes:
+        raise InputError(f"{where}: its header claims {shape} {dtype}, more than the file holds")
+
+
 def read_npy(path: Path) -> Grid:
     """Read a gym-maze cell maze (`maze2d_*.npy`)."""
     check_file_size(path)
     try:
-        cells = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
+        with path.open("rb") as file:
+            check_npy_header(file, os.fstat(file.fileno()).st_size, str(path))
+            file.seek(0)
+            cells = np.load(file, allow_pickle=False)
+    except InputError:
+        raise
+    except (ValueError, EOFError) as exc:
         raise InputError(f"{path}: not a readable .npy array ({exc})") from None
+    except OSError as exc:
+        raise cannot_read(path, exc) from None
     if cells.ndim != 2 or cells.size == 0 or not np.issubdtype(cells.dtype, np.integer):
         raise InputError(
             f"{path}: expected a 2-D integer array of cells, got {cells.dtype} {cells.shape}"
@@ -192,14 +241,28 @@ def read_npy(path: Path) -> Grid:
     return grid
 
 
+# The last maze file read, by (path, size, modification time): a run builds its world three
+# times (preset properties, training, evaluation); a 1000x1000 file takes a second to parse.
+_last_read: dict[tuple, Grid] = {}
+
+
 def load_grid(path: str | os.PathLike) -> Grid:
     """Read a maze file (.csv or any text file in the block format, or gym-maze .npy)."""
     path = Path(path)
-    if not path.is_file():
+    if not is_file(path):
         raise InputError(f"{path}: no such maze file")
+    info = path.stat()
+    key = (str(path.resolve()), info.st_size, info.st_mtime_ns)
+    if key in _last_read:
+        return _last_read[key]
     if path.suffix.lower() == ".npy":
-        return read_npy(path)
-    return parse_csv(read_text_file(path), str(path))
+        grid = read_npy(path)
+    else:
+        grid = parse_csv(read_text_file(path), str(path))
+    grid.free.flags.writeable = grid.open.flags.writeable = False  # shared: never changed
+    _last_read.clear()
+    _last_read[key] = grid
+    return grid
 
 
 def to_csv(free: np.ndarray) -> str:

@@ -10,9 +10,11 @@ from gymnasium import spaces
 
 from envs.errors import InputError
 from envs.finite import FiniteModel, grid_model
-from envs.grid import Cell, Grid, load_grid
+from envs.grid import Cell, Grid, is_file, load_grid
+from envs.options import MAX_EPISODE_STEPS, check_world_options
 from envs.planning import has_loops, shortest_steps
 from envs.render import grid_ansi, grid_rgb
+from envs.validate import Rule, check
 
 MAZE_DIR = Path(__file__).parent / "mazes"
 DEFAULT_MAZE = "random-10x10"
@@ -28,10 +30,10 @@ def bundled_mazes() -> list[str]:
 def resolve_maze(name_or_path: str) -> Path:
     """A bundled maze's name (`random-10x10`) or a path to a .csv/.npy file."""
     bundled = MAZE_DIR / f"{name_or_path}.csv"
-    if "/" not in name_or_path and "\\" not in name_or_path and bundled.is_file():
+    if "/" not in name_or_path and "\\" not in name_or_path and is_file(bundled):
         return bundled
     path = Path(name_or_path)
-    if path.is_file():
+    if is_file(path):
         return path
     if path.suffix.lower() in {".csv", ".npy", ".txt"} or "/" in name_or_path:
         raise InputError(f"{name_or_path}: no such maze file")
@@ -70,11 +72,15 @@ class GridWorld(gym.Env):
         # Exploring starts use every free non-goal cell from which a goal can be reached:
         # walled-off pockets (gym-maze files have some) would only waste episodes.
         self.explore_starts = np.flatnonzero(self.distances > 0)
+        if len(self.explore_starts) == 0:  # every start on a goal (a 1x1 maze): those starts
+            self.explore_starts = np.asarray(model.starts, dtype=np.int64)
         self.random_start = bool(random_start)
         n_free = model.n_states
-        self.max_episode_steps = int(max_episode_steps or STEPS_PER_FREE_CELL * n_free)
-        if self.max_episode_steps < 1:
-            raise InputError(f"max_episode_steps={max_episode_steps}: must be at least 1")
+        if max_episode_steps is None:
+            max_episode_steps = STEPS_PER_FREE_CELL * n_free
+        # 0 is not "the default" and 2.5 is not 2: an integer >= 1, or None for the default.
+        check("max_episode_steps", max_episode_steps, Rule("int", 1, MAX_EPISODE_STEPS))
+        self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
         self.observation_space = spaces.Discrete(model.n_states)
         self.action_space = spaces.Discrete(model.n_actions)
@@ -180,6 +186,8 @@ class MazeEnv(GridWorld):
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
     ):
+        options = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        check_world_options("Maze-v0", options)  # envs/options.py
         grid = load_grid(resolve_maze(maze))
         if step_reward is None:
             step_reward = -0.1 / grid.free.size

@@ -9,7 +9,6 @@ V*(s) = r (1 - gamma^(d-1)) / (1 - gamma) + gamma^(d-1) g). The tests check it o
 from __future__ import annotations
 
 import heapq
-from collections import deque
 
 import numpy as np
 
@@ -18,55 +17,103 @@ from envs.finite import FiniteModel
 UNREACHABLE = -1
 
 
-def _predecessors(model: FiniteModel) -> list[list[int]]:
-    """For each state, the states one action away from it (the reverse graph)."""
-    preds: list[list[int]] = [[] for _ in range(model.n_states)]
-    moving = model.next_state != np.arange(model.n_states)[:, None]
-    moving[model.goals] = False  # nothing leaves a goal
-    next_state = model.next_state.tolist()
-    for s, a in zip(*(x.tolist() for x in np.nonzero(moving)), strict=True):
-        preds[next_state[s][a]].append(s)
-    return preds
+try:
+    import numba
+except ImportError:  # pragma: no cover - a dependency; the same code then runs in Python
+    numba = None
+
+
+def _njit(func):
+    return numba.njit(cache=True)(func) if numba is not None else func
+
+
+@_njit
+def _reverse_graph(next_state, is_goal):
+    """The states one action away from each state, as CSR arrays: the predecessors of `t` are
+    `preds[indptr[t]:indptr[t + 1]]` (nothing leaves a goal; staying put is no move)."""
+    n_states, n_actions = next_state.shape
+    indptr = np.zeros(n_states + 1, dtype=np.int64)
+    for s in range(n_states):
+        if not is_goal[s]:
+            for a in range(n_actions):
+                t = next_state[s, a]
+                if t != s:
+                    indptr[t + 1] += 1
+    for t in range(n_states):
+        indptr[t + 1] += indptr[t]
+    preds = np.empty(indptr[n_states], dtype=np.int64)
+    fill = indptr[:-1].copy()
+    for s in range(n_states):
+        if not is_goal[s]:
+            for a in range(n_actions):
+                t = next_state[s, a]
+                if t != s:
+                    preds[fill[t]] = s
+                    fill[t] += 1
+    return indptr, preds
+
+
+@_njit
+def _bfs(indptr, preds, goals, n_states):
+    """Breadth-first search from the goals over the reverse graph: distances, -1 unreached."""
+    dist = np.full(n_states, -1, dtype=np.int64)
+    queue = np.empty(n_states, dtype=np.int64)
+    head, tail = 0, 0
+    for g in goals:
+        if dist[g] == -1:
+            dist[g] = 0
+            queue[tail] = g
+            tail += 1
+    while head < tail:
+        s = queue[head]
+        head += 1
+        for k in range(indptr[s], indptr[s + 1]):
+            p = preds[k]
+            if dist[p] == -1:
+                dist[p] = dist[s] + 1
+                queue[tail] = p
+                tail += 1
+    return dist
 
 
 def shortest_steps(model: FiniteModel) -> np.ndarray:
     """Fewest actions from each state to a goal (BFS backwards from the goals); -1 if none."""
-    dist = np.full(model.n_states, UNREACHABLE, dtype=np.int64)
-    preds = _predecessors(model)
-    dist_list = dist.tolist()
-    queue = deque(int(g) for g in model.goals)
-    for g in queue:
-        dist_list[g] = 0
-    while queue:
-        s = queue.popleft()
-        for p in preds[s]:
-            if dist_list[p] == UNREACHABLE:
-                dist_list[p] = dist_list[s] + 1
-                queue.append(p)
-    return np.array(dist_list, dtype=np.int64)
+    next_state = np.ascontiguousarray(model.next_state, dtype=np.int64)
+    indptr, preds = _reverse_graph(next_state, np.asarray(model.is_goal, dtype=np.bool_))
+    goals = np.asarray(model.goals, dtype=np.int64)
+    return _bfs(indptr, preds, goals, model.n_states)
+
+
+@_njit
+def _closes_a_cycle(u, v, n_states):
+    """Whether the undirected edges (u[i], v[i]) hold a cycle (union-find, path halving)."""
+    parent = np.arange(n_states)
+    for i in range(len(u)):
+        a, b = u[i], v[i]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a == b:
+            return True  # this edge joins two states already joined
+        parent[a] = b
+    return False
 
 
 def has_loops(model: FiniteModel) -> bool:
     """Whether two states are joined by more than one route: the graph of moves between
-    distinct states (taken both ways) has a cycle, i.e. edges > states - components."""
-    moving = model.next_state != np.arange(model.n_states)[:, None]
+    distinct states (taken both ways) has a cycle."""
+    n = model.n_states
+    moving = model.next_state != np.arange(n)[:, None]
     s, a = np.nonzero(moving)
     t = model.next_state[s, a]
-    pairs = np.unique(np.stack([np.minimum(s, t), np.maximum(s, t)], axis=1), axis=0)
-    parent = list(range(model.n_states))
-
-    def root(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for u, v in pairs.tolist():
-        ru, rv = root(u), root(v)
-        if ru == rv:
-            return True  # this edge closes a cycle
-        parent[ru] = rv
-    return False
+    keys = np.sort(np.minimum(s, t).astype(np.int64) * n + np.maximum(s, t))
+    if len(keys) == 0:
+        return False
+    keys = keys[np.concatenate([[True], keys[1:] != keys[:-1]])]  # each pair once
+    return bool(_closes_a_cycle(keys // n, keys % n, n))
 
 
 def cheapest_costs(model: FiniteModel) -> np.ndarray:

@@ -31,6 +31,7 @@ import pymunk
 from gymnasium import spaces
 
 from envs.errors import InputError
+from envs.options import check_substeps, check_world_options
 
 # --- The swing ---------------------------------------------------------------------------------
 GRAVITY = 9.81  # m/s^2
@@ -1100,6 +1101,11 @@ class SwingEnv(gym.Env):
         random_start: bool = False,
         render_mode: str | None = None,
     ):
+        # Types and ranges of every option first (envs/options.py): InputError, never a
+        # TypeError or a silently truncated value from below.
+        options = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        check_world_options("Swing-v0", options)
+        check_substeps(decision_dt, physics_dt)
         if mode not in MODES:
             raise InputError(f"mode must be one of {MODES}, not {mode!r}")
         if observation not in ("box", "discrete"):

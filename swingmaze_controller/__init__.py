@@ -20,9 +20,25 @@ Observations are what the world's `step` returns: a maze's state index; the swin
 discrete states also accepts the raw (angle, angular velocity, ...) vector and discretizes it
 with the thresholds stored in the file, the same rule as `envs/swing.py` (tests check they agree).
 
+`act` takes one observation and returns a Python int, or a batch and returns an int64 array:
+
+- discrete worlds: a state index (a scalar), or a batch of them (shape [batch] or [batch, 1]);
+- Box worlds (networks): a vector of exactly `obs_size` values, or a batch [batch, obs_size];
+- swing tables: a state index, a raw vector of at least 2 values (angle, angular velocity, then
+  any others, ignored), or a batch of raw vectors [batch, >= 2] (or of state indices [batch, 1]).
+
+Each observation is checked first and refused with `ControllerError`: a state index must be a
+whole number in 0..n-1 (an integral float such as 2.0 is accepted, since the ONNX input is float
+anyway; 2.7 is refused, never rounded or truncated); no value may be NaN or infinite (nor overflow
+float32 for a network); booleans, strings, None and other non-numbers are refused, and so is any
+other shape (a vector of the wrong length, a 3-D array, ...). An ONNX graph's actions are checked
+to be valid action indices.
+
 Loading validates everything and raises `ControllerError` (a `ValueError`) with what is wrong and
 where: a missing, malformed, truncated or wrong-version file, a table of the wrong shape, an ONNX
-file that does not match its recorded checksum. Nothing here unpickles.
+file that does not match its recorded checksum, a file over its size cap (`MAX_POLICY_BYTES`,
+`MAX_ONNX_BYTES`, checked before anything is read into memory), JSON nested deeper than
+`MAX_JSON_DEPTH` (checked before parsing). Nothing here unpickles.
 """
 
 from __future__ import annotations
@@ -30,6 +46,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -42,9 +60,23 @@ SCHEMA_FILE = Path(__file__).with_name("policy.schema.json")
 ONNX_INPUT, ONNX_OUTPUT = "obs", "action"
 ONNX_METADATA_KEY = "swingmaze"  # the policy.json metadata, embedded in the ONNX file too
 
+# The largest policy.json the exporter can write is a table of 2^20 states (the maze readers'
+# cell limit) x 12 actions (the compound maze with wall following) at ~25 bytes per float:
+# ~336 MB measured; a 1000x1000 maze's table (4 actions) measures 104-120 MB. 512 MiB leaves room
+# above both and stops a hostile file from filling memory (parsing takes ~7 bytes per byte).
+MAX_POLICY_BYTES = 512 * 2**20
+# An ONNX file is one protobuf, which cannot exceed 2 GiB; the largest network we export (a one-hot
+# DQN/PPO on 2^20 states: a 2^20 x 64 float32 first layer) is ~256 MiB. 1 GiB covers it 4 times.
+MAX_ONNX_BYTES = 2**30
+# Exports nest 3 or 4 levels (policy > world > states > [row, col]); 32 leaves room for nested
+# world options and stays far below the parser's recursion limit (about 1000).
+MAX_JSON_DEPTH = 32
+# The ONNX input is float32, which holds every whole number only up to 2^24.
+MAX_ONNX_STATES = 2**24
+
 
 class ControllerError(ValueError):
-    """A policy file that cannot be used, with what is wrong and where."""
+    """A policy file or an observation that cannot be used, with what is wrong and where."""
 
 
 def load(path: str | Path) -> TablePolicy | OnnxPolicy:
@@ -56,22 +88,73 @@ def load(path: str | Path) -> TablePolicy | OnnxPolicy:
         raise ControllerError(f"{path}: no such policy file")
     if path.suffix == ".onnx":
         return OnnxPolicy.from_onnx(path)
-    try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ControllerError(f"{path}: not a text file") from None
-    except json.JSONDecodeError as exc:
-        raise ControllerError(f"{path}: not valid JSON, truncated? ({exc})") from None
+    meta = parse_json(read_capped(path, MAX_POLICY_BYTES), path)
     check_header(meta, path)
     if meta["kind"] == "table":
         return TablePolicy(meta, path)
     return OnnxPolicy(meta, path)
 
 
+def read_capped(path: Path, cap: int) -> bytes:
+    """The bytes of `path`, refused when over `cap`: by its size before reading, and by reading
+    at most cap + 1 bytes (a file that grows, or reports no size, cannot slip past)."""
+    try:
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size > cap:
+                raise ControllerError(f"{path}: {size} bytes, over the {cap}-byte limit")
+            data = f.read(cap + 1)
+    except OSError as exc:
+        raise ControllerError(f"{path}: cannot read it ({exc.strerror or exc})") from None
+    if len(data) > cap:
+        raise ControllerError(f"{path}: over the {cap}-byte limit")
+    return data
+
+
+_STRUCTURE = b'[]{}"'
+_OTHER_BYTES = bytes(b for b in range(256) if b not in _STRUCTURE)
+_STRINGS = re.compile(rb'"[^"]*"')
+
+
+def json_depth(data: bytes) -> int:
+    """How deep the JSON text `data` nests arrays and objects (brackets inside strings do not
+    count): exact for valid JSON, found without parsing it, so without recursion."""
+    # Without its escaped backslashes and then its escaped quotes, a JSON text's quotes pair up
+    # around its strings; drop all but brackets and quotes, then the strings.
+    plain = data.replace(b"\\\\", b"").replace(b'\\"', b"")
+    skeleton = _STRINGS.sub(b"", plain.translate(None, delete=_OTHER_BYTES))
+    if not skeleton:
+        return 0
+    codes = np.frombuffer(skeleton, dtype=np.uint8)
+    opens = (codes == ord("[")) | (codes == ord("{"))
+    closes = (codes == ord("]")) | (codes == ord("}"))
+    return max(int((opens.astype(np.int64) - closes).cumsum().max()), 0)
+
+
+def parse_json(data: bytes, where: Path | str) -> Any:
+    """The UTF-8 JSON text `data` parsed, refused when nested deeper than MAX_JSON_DEPTH (checked
+    first), not text or not valid JSON."""
+    depth = json_depth(data)
+    if depth > MAX_JSON_DEPTH:
+        raise ControllerError(f"{where}: JSON nested {depth} deep, over the limit {MAX_JSON_DEPTH}")
+    try:
+        return json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ControllerError(f"{where}: not a text file") from None
+    except RecursionError:  # (the depth check above should make this unreachable)
+        raise ControllerError(f"{where}: JSON nested too deeply") from None
+    except ValueError as exc:  # JSONDecodeError, or an integer of over 4300 digits
+        raise ControllerError(f"{where}: not valid JSON, truncated? ({exc})") from None
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
 def check_header(meta: Any, where: Path) -> None:
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ControllerError(f'{where}: not a {FORMAT} file (no "format": "{FORMAT}")')
-    if meta.get("version") != VERSION:
+    if not _is_int(meta.get("version")) or meta["version"] != VERSION:
         raise ControllerError(
             f"{where}: format version {meta.get('version')!r}; this controller reads {VERSION}"
         )
@@ -82,20 +165,74 @@ def check_header(meta: Any, where: Path) -> None:
         raise ControllerError(f"{where}: unknown kind {meta['kind']!r} (table or onnx)")
     obs = meta["observation"]
     if obs.get("type") == "discrete":
-        if not isinstance(obs.get("n"), int) or obs["n"] < 1:
+        if not _is_int(obs.get("n")) or obs["n"] < 1:
             raise ControllerError(f"{where}: observation.n must be a positive integer")
     elif obs.get("type") == "box":
         shape = obs.get("shape")
-        if not (isinstance(shape, list) and len(shape) == 1 and isinstance(shape[0], int)):
-            raise ControllerError(f"{where}: observation.shape must be [size]")
+        if not (isinstance(shape, list) and len(shape) == 1 and _is_int(shape[0])) or shape[0] < 1:
+            raise ControllerError(f"{where}: observation.shape must be [size], size >= 1")
     else:
         raise ControllerError(f"{where}: observation.type must be discrete or box")
     if not meta["actions"] or not all(isinstance(a, str) for a in meta["actions"]):
         raise ControllerError(f"{where}: actions must be a non-empty list of names")
 
 
+# --- observations --------------------------------------------------------------------------------
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _numbers(observation: Any) -> np.ndarray:
+    """The observation as an array of real numbers; booleans, strings, None, objects refused."""
+    try:
+        obs = np.asarray(observation)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise ControllerError(f"observation {_short(observation)}: not an array ({exc})") from None
+    if obs.dtype.kind not in "iuf":
+        what = {"b": "booleans", "U": "strings", "S": "bytes", "c": "complex numbers"}
+        if obs.dtype == object and _is_int(observation):
+            kind = "an integer beyond 64 bits"
+        else:
+            kind = what.get(obs.dtype.kind, f"{obs.dtype} values")
+        raise ControllerError(f"observation {_short(observation)}: {kind}, not real numbers")
+    return obs
+
+
+def _first(obs: np.ndarray, bad: np.ndarray) -> str:
+    """The first offending value, and where it is in a batch."""
+    index = tuple(int(i) for i in np.argwhere(bad)[0])
+    value = obs[index].item()
+    return f"{value!r}" if obs.ndim == 0 else f"{value!r} (at index {list(index)})"
+
+
+def _check_finite(obs: np.ndarray) -> None:
+    if obs.dtype.kind == "f":
+        bad = ~np.isfinite(obs)
+        if bad.any():
+            raise ControllerError(f"observation value {_first(obs, bad)} is NaN or infinite")
+
+
+def state_indices(obs: np.ndarray, n: int) -> np.ndarray:
+    """Validated state indices (int64) from an array of numbers: whole numbers in 0..n-1."""
+    _check_finite(obs)
+    if obs.dtype.kind == "f":
+        fractional = obs != np.floor(obs)
+        if fractional.any():
+            raise ControllerError(f"state {_first(obs, fractional)} is not a whole number")
+    outside = (obs < 0) | (obs >= n)
+    if outside.any():
+        raise ControllerError(f"state {_first(obs, outside)} outside 0..{n - 1}")
+    return obs.astype(np.int64)
+
+
+def _shape_error(obs: np.ndarray, expected: str) -> ControllerError:
+    return ControllerError(f"observation of shape {list(obs.shape)}: expected {expected}")
+
+
 class Policy:
-    """What the robot side calls: `act(observation) -> action`."""
+    """What the robot side calls: `act(observation) -> action` (an int, or an array for a
+    batch); any observation it cannot act on raises ControllerError."""
 
     def __init__(self, meta: dict, where: Path):
         self.meta = meta
@@ -106,8 +243,16 @@ class Policy:
     def act(self, observation):
         raise NotImplementedError
 
-    def action_name(self, action: int) -> str:
-        return self.actions[int(action)]
+    def action_name(self, action) -> str:
+        """The name of action index `action` (a whole number in 0..len(actions)-1)."""
+        index = _numbers(action)
+        if index.ndim != 0:
+            raise _shape_error(index, "one action index")
+        if index.dtype.kind == "f" and not (np.isfinite(index) and index == np.floor(index)):
+            raise ControllerError(f"action {index.item()!r} is not a whole number")
+        if not 0 <= index < len(self.actions):
+            raise ControllerError(f"action {index.item()!r} outside 0..{len(self.actions) - 1}")
+        return self.actions[int(index)]
 
 
 class TablePolicy(Policy):
@@ -120,35 +265,59 @@ class TablePolicy(Policy):
             raise ControllerError(f"{where}: a table needs a discrete observation")
         try:
             q = np.array(meta.get("q_table"), dtype=np.float64)
-            greedy = np.array(meta.get("greedy_action"), dtype=np.int64)
+            greedy = np.array(meta.get("greedy_action"))
         except (TypeError, ValueError):
             raise ControllerError(f"{where}: q_table / greedy_action are not numbers") from None
         if q.shape != (n, m):
             raise ControllerError(f"{where}: q_table has shape {q.shape}, expected ({n}, {m})")
         if not np.isfinite(q).all():
             raise ControllerError(f"{where}: q_table holds NaN or infinite values")
-        if greedy.shape != (n,) or greedy.min() < 0 or greedy.max() >= m:
-            raise ControllerError(f"{where}: greedy_action must hold {n} actions in 0..{m - 1}")
-        self.q_table, self.greedy_action = q, greedy
+        if (
+            greedy.shape != (n,)
+            or greedy.dtype.kind not in "iu"
+            or greedy.min() < 0
+            or greedy.max() >= m
+        ):
+            raise ControllerError(
+                f"{where}: greedy_action must hold {n} whole-number actions in 0..{m - 1}"
+            )
+        self.q_table, self.greedy_action = q, greedy.astype(np.int64)
         self.discretization = self.observation.get("discretization")
         if self.discretization is not None:
             _check_discretization(self.discretization, n, where)
 
-    def state(self, observation) -> int:
-        """The table's state for an observation: a state index, or a raw vector to discretize."""
-        obs = np.asarray(observation)
+    def states(self, observation) -> tuple[np.ndarray, bool]:
+        """The table's states (int64, one per observation) and whether it was one observation."""
+        obs = _numbers(observation)
+        n = len(self.greedy_action)
         if obs.ndim == 0:
-            s = int(obs)
-        elif self.discretization is not None:
-            s = discretize(self.discretization, float(obs[0]), float(obs[1]))
-        else:
-            raise ControllerError(f"{self.where}: expects a state index, got {observation!r}")
-        if not 0 <= s < len(self.greedy_action):
-            raise ControllerError(f"state {s} outside 0..{len(self.greedy_action) - 1}")
-        return s
+            return state_indices(obs.reshape(1), n), True
+        if obs.ndim == 2 and obs.shape[1] == 1:  # a batch of state indices as a column
+            return state_indices(obs[:, 0], n), False
+        if self.discretization is None:
+            if obs.ndim == 1:
+                return state_indices(obs, n), False
+            raise _shape_error(obs, "a state index or a batch of them ([batch] or [batch, 1])")
+        if obs.ndim not in (1, 2) or obs.shape[-1] < 2:
+            raise _shape_error(
+                obs,
+                "a state index, a raw [angle, angular_velocity, ...] vector, or a batch of "
+                "those vectors [batch, >= 2]",
+            )
+        _check_finite(obs)
+        rows = obs.reshape(-1, obs.shape[-1]).astype(np.float64)
+        states = [discretize(self.discretization, float(a), float(w)) for a, w in rows[:, :2]]
+        return np.array(states, dtype=np.int64), obs.ndim == 1
 
-    def act(self, observation) -> int:
-        return int(self.greedy_action[self.state(observation)])
+    def state(self, observation):
+        """The table's state for an observation (an int), or for a batch (an array): a state
+        index, or a raw vector to discretize."""
+        states, single = self.states(observation)
+        return int(states[0]) if single else states
+
+    def act(self, observation):
+        states, single = self.states(observation)
+        return int(self.greedy_action[states[0]]) if single else self.greedy_action[states]
 
 
 def _check_discretization(d: Any, n: int, where: Path) -> None:
@@ -157,14 +326,16 @@ def _check_discretization(d: Any, n: int, where: Path) -> None:
         expected = 4
     elif kind == "grid":
         try:
-            sizes = [int(d[q]["bins"]) for q in ("angle", "angular_velocity")]
+            sizes = [d[q]["bins"] for q in ("angle", "angular_velocity")]
             halves = [float(d[q]["half_range"]) for q in ("angle", "angular_velocity")]
         except (KeyError, TypeError, ValueError):
             raise ControllerError(
                 f"{where}: grid discretization needs bins and half_range"
             ) from None
-        if min(sizes) < 1 or min(halves) <= 0:
-            raise ControllerError(f"{where}: grid bins must be >= 1 and half_range > 0")
+        if not all(_is_int(s) for s in sizes):
+            raise ControllerError(f"{where}: grid bins must be whole numbers")
+        if min(sizes) < 1 or not all(math.isfinite(h) and h > 0 for h in halves):
+            raise ControllerError(f"{where}: grid bins must be >= 1 and half_range finite, > 0")
         expected = sizes[0] * sizes[1]
     else:
         raise ControllerError(f"{where}: unknown discretization {kind!r} (signs or grid)")
@@ -173,7 +344,12 @@ def _check_discretization(d: Any, n: int, where: Path) -> None:
 
 
 def discretize(d: dict, angle: float, angular_velocity: float) -> int:
-    """The swing's discrete state (envs/swing.py: `discrete_state` and the `grid` option)."""
+    """The swing's discrete state (envs/swing.py: `discrete_state` and the `grid` option);
+    ControllerError for NaN or infinite values, which have no state."""
+    if not (math.isfinite(angle) and math.isfinite(angular_velocity)):
+        raise ControllerError(
+            f"angle {angle!r}, angular velocity {angular_velocity!r}: NaN or infinite"
+        )
     angle = (angle + math.pi) % (2 * math.pi) - math.pi
     if d["kind"] == "signs":  # 0 (+, +), 1 (+, -), 2 (-, -), 3 (-, +); zero counts as positive
         if angle >= 0.0:
@@ -182,7 +358,8 @@ def discretize(d: dict, angle: float, angular_velocity: float) -> int:
     bins = []
     for quantity, value in (("angle", angle), ("angular_velocity", angular_velocity)):
         half, n = float(d[quantity]["half_range"]), int(d[quantity]["bins"])
-        bins.append(min(max(int((value + half) / (2 * half) * n), 0), n - 1))
+        # Clipped before int(), which a huge value would overflow; the same bin as clipping after.
+        bins.append(int(min(max((value + half) / (2 * half) * n, 0.0), n - 1)))
     return bins[0] * int(d["angular_velocity"]["bins"]) + bins[1]
 
 
@@ -197,7 +374,7 @@ class OnnxPolicy(Policy):
         onnx_path = where.with_name(model)
         if not onnx_path.is_file():
             raise ControllerError(f"{onnx_path}: the ONNX file of {where.name} is missing")
-        data = onnx_path.read_bytes()
+        data = read_capped(onnx_path, MAX_ONNX_BYTES)
         if hashlib.sha256(data).hexdigest() != meta.get("sha256"):
             raise ControllerError(f"{onnx_path}: checksum differs from {where.name} (truncated?)")
         self._start(data, onnx_path)
@@ -205,16 +382,13 @@ class OnnxPolicy(Policy):
     @classmethod
     def from_onnx(cls, path: Path) -> OnnxPolicy:
         """Load a bare `policy.onnx` with the metadata embedded in it."""
-        data = path.read_bytes()
+        data = read_capped(path, MAX_ONNX_BYTES)
         self = cls.__new__(cls)
         session = _session(data, path)
         raw = session.get_modelmeta().custom_metadata_map.get(ONNX_METADATA_KEY)
         if raw is None:
             raise ControllerError(f"{path}: no {ONNX_METADATA_KEY} metadata (not exported by us?)")
-        try:
-            meta = json.loads(raw)
-        except json.JSONDecodeError:
-            raise ControllerError(f"{path}: corrupt embedded metadata") from None
+        meta = parse_json(raw.encode("utf-8", errors="replace"), f"{path}: embedded metadata")
         check_header(meta, path)
         Policy.__init__(self, meta, path)
         self._start(data, path, session)
@@ -226,20 +400,58 @@ class OnnxPolicy(Policy):
         outputs = {o.name for o in self.session.get_outputs()}
         if ONNX_INPUT not in inputs or ONNX_OUTPUT not in outputs:
             raise ControllerError(f"{path}: needs input {ONNX_INPUT!r} and output {ONNX_OUTPUT!r}")
-        self.obs_size = (
-            1 if self.observation["type"] == "discrete" else self.observation["shape"][0]
-        )
-        if inputs[ONNX_INPUT].shape[-1] != self.obs_size:
+        self.discrete = self.observation["type"] == "discrete"
+        self.obs_size = 1 if self.discrete else self.observation["shape"][0]
+        if self.discrete and self.observation["n"] > MAX_ONNX_STATES:
             raise ControllerError(
-                f"{path}: the graph takes {inputs[ONNX_INPUT].shape[-1]} values per "
+                f"{path}: {self.observation['n']} states; the float32 input holds state indices "
+                f"exactly only up to {MAX_ONNX_STATES}"
+            )
+        shape = inputs[ONNX_INPUT].shape
+        if len(shape) != 2 or shape[-1] != self.obs_size:
+            raise ControllerError(
+                f"{path}: the graph takes {shape[-1] if shape else shape} values per "
                 f"observation, the metadata says {self.obs_size}"
             )
 
+    def _batch(self, observation) -> tuple[np.ndarray, bool]:
+        """The validated float32 input [batch, obs_size] and whether it was one observation."""
+        obs = _numbers(observation)
+        if self.discrete:
+            if obs.ndim == 0 or obs.ndim == 1 or (obs.ndim == 2 and obs.shape[1] == 1):
+                states = state_indices(obs.reshape(-1), self.observation["n"])
+                return states.astype(np.float32).reshape(-1, 1), obs.ndim == 0
+            raise _shape_error(obs, "a state index or a batch of them ([batch] or [batch, 1])")
+        size = self.obs_size
+        if obs.ndim not in (1, 2) or obs.shape[-1] != size:
+            raise _shape_error(obs, f"a vector of {size} values or a batch of them [batch, {size}]")
+        _check_finite(obs)
+        with np.errstate(over="ignore"):  # (an overflow is reported below)
+            batch = obs.reshape(-1, size).astype(np.float32)
+        overflow = ~np.isfinite(batch).reshape(obs.shape)
+        if overflow.any():
+            raise ControllerError(f"observation value {_first(obs, overflow)} overflows float32")
+        return batch, obs.ndim == 1
+
     def act(self, observation):
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == (0 if self.obs_size == 1 else 1)  # one observation, not a batch
-        batch = obs.reshape(-1, self.obs_size)
-        actions = self.session.run([ONNX_OUTPUT], {ONNX_INPUT: batch})[0]
+        batch, single = self._batch(observation)
+        if len(batch) == 0:
+            return np.empty(0, dtype=np.int64)
+        try:
+            actions = np.asarray(self.session.run([ONNX_OUTPUT], {ONNX_INPUT: batch})[0])
+        except Exception as exc:  # onnxruntime's own exception types, for a broken graph
+            raise ControllerError(f"{self.where}: onnxruntime cannot run it ({exc})") from None
+        if (
+            actions.shape != (len(batch),)
+            or actions.dtype.kind not in "iu"
+            or actions.min() < 0
+            or actions.max() >= len(self.actions)
+        ):
+            raise ControllerError(
+                f"{self.where}: the graph returned {_short(actions)}, not {len(batch)} actions "
+                f"in 0..{len(self.actions) - 1}"
+            )
+        actions = actions.astype(np.int64)
         return int(actions[0]) if single else actions
 
 

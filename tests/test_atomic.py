@@ -9,6 +9,8 @@ import pytest
 
 from envs import atomic
 
+pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
+
 
 def test_ctrl_c_inside_a_write_arrives_after_the_rename(tmp_path, monkeypatch):
     target = tmp_path / "f.bin"

@@ -15,7 +15,8 @@ import torch
 import envs
 import train
 from agents.base import Budget
-from agents.evolution import GENOME_FILE, Evolution, read_genome, rollout_seeds
+from agents.evolution import Evolution, rollout_seeds
+from agents.genome import GENOME_FILE, read_genome
 from agents.monitor import TrainingMonitor
 from envs.errors import InputError
 from tests.conftest import ROOT, run_cli

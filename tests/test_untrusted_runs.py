@@ -26,6 +26,8 @@ from envs.errors import InputError
 from envs.evaluation import world_evaluator
 from tests.conftest import run_cli
 
+pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
+
 RUNS = {
     "dqn": ["--algo", "dqn", "--env", "maze:regular-3x3", "--timesteps", "600"],
     "ppo": ["--algo", "ppo", "--env", "maze:regular-3x3", "--timesteps", "256",

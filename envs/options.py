@@ -1,0 +1,132 @@
+"""The world options (`--hp env.KEY=VALUE`, presets' `env_kwargs`) of each world, with their
+types and ranges, checked before a world is built (`envs.make`, and the worlds' constructors
+for callers in Python).
+
+A wrong type is an `InputError` naming the option (`--hp env.random_start=abc: must be true
+or false`), not a TypeError from deep in a constructor; a bool is not a number, a float not an
+int (`max_episode_steps=2.5`), a string not a bool; numbers are finite; `max_episode_steps` 0
+is refused rather than read as "the default" (that is null, or leaving it out).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from envs.errors import InputError
+from envs.validate import Rule, check, is_int, is_number, shown
+
+MAX_EPISODE_STEPS = 2**31 - 1
+MAX_GRID_STATES = 1 << 20  # the swing's `grid`: as many states as the largest maze has cells
+MAX_SUBSTEPS = 10_000  # physics steps per swing decision (decision_dt / physics_dt)
+
+FLAG = Rule("bool")
+NUMBER = Rule("number")
+STEP_CAP = Rule("int", 1, MAX_EPISODE_STEPS, optional=True)  # null: the world's default
+
+GRID_OPTIONS = {
+    "random_start": FLAG,
+    "goal_reward": NUMBER,
+    "max_episode_steps": STEP_CAP,
+    "render_mode": Rule("str", choices=("ansi", "rgb_array"), optional=True),
+}
+WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
+    "Maze-v0": {
+        "maze": Rule("str"),
+        "step_reward": Rule("number", optional=True),  # null: -0.1 / cells (gym-maze's)
+        **GRID_OPTIONS,
+    },
+    "CompoundMaze-v0": {
+        "layout": Rule("str"),
+        "wall_following": FLAG,
+        **GRID_OPTIONS,
+    },
+    "Swing-v0": {
+        "mode": Rule("str", choices=("rotational", "parametric", "combined")),
+        "observation": Rule("str", choices=("box", "discrete")),
+        "decision_dt": Rule("number", 0.0, 10.0, low_open=True),
+        "episode_seconds": Rule("number", 0.0, 86400.0, low_open=True),
+        "initial_push_deg": Rule("number", -180.0, 180.0, optional=True),
+        "initial_noise_deg": Rule("number", 0.0, 180.0),
+        "damping": Rule("any"),  # true, false, a preset's name or a mapping: `check_damping`
+        "max_angle_deg": Rule("number", 0.0, 180.0, low_open=True, optional=True),
+        "grid": Rule("any"),  # null or [n_angle, n_velocity]: `check_grid`
+        "grid_angle_deg": Rule("number", 0.0, 180.0, low_open=True),
+        "physics_dt": Rule("number", 0.0, 0.1, low_open=True),
+        "reward": Rule("str", choices=("energy", "oscillation")),
+        "hold_until_change": FLAG,
+        "random_start": FLAG,
+        "render_mode": Rule("str", choices=("rgb_array",), optional=True),
+    },
+}
+
+
+def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "") -> None:
+    """Each option of `options` by its rule for the world `env_id` (a registered id); unknown
+    options are refused, naming the known ones. `prefix` goes before each option's name in
+    messages (`--hp env.` on the command line)."""
+    rules = WORLD_OPTIONS.get(env_id)
+    if rules is None:
+        return
+    for key, value in options.items():
+        if not isinstance(key, str) or key not in rules:
+            raise InputError(
+                f"{prefix}{shown(key)}: bad environment option, not one of {env_id}'s "
+                f"(known: {', '.join(rules)})"
+            )
+        check(f"{prefix}{key}", value, rules[key])
+    if env_id == "Swing-v0":
+        if "damping" in options:
+            check_damping(options["damping"], prefix)
+        if "grid" in options:
+            check_grid(options["grid"], prefix)
+
+
+def check_damping(value: Any, prefix: str = "") -> None:
+    """true, false, a preset's name (checked by the swing) or a mapping of some of
+    `DEFAULT_DAMPING`'s coefficients, each a finite number >= 0."""
+    from envs.swing import DEFAULT_DAMPING  # here: envs.swing imports this module
+
+    where = f"{prefix}damping"
+    if isinstance(value, bool | str):
+        return
+    if not isinstance(value, Mapping):
+        raise InputError(
+            f"{where}={shown(value)}: must be true, false, a preset's name or a mapping of "
+            "damping coefficients"
+        )
+    for key, coefficient in value.items():
+        if key not in DEFAULT_DAMPING:
+            raise InputError(
+                f"{where}: unknown coefficient {shown(key)} (known: {', '.join(DEFAULT_DAMPING)})"
+            )
+        check(f"{where}.{key}", coefficient, Rule("number", 0.0))
+
+
+def check_grid(value: Any, prefix: str = "") -> None:
+    """null, or [n_angle, n_velocity]: two integers >= 1, at most MAX_GRID_STATES states."""
+    if value is None:
+        return
+    ok = (
+        isinstance(value, list | tuple)
+        and len(value) == 2
+        and all(is_int(n) and n >= 1 for n in value)
+        and value[0] * value[1] <= MAX_GRID_STATES
+    )
+    if not ok:
+        raise InputError(
+            f"{prefix}grid={shown(value)}: must be [n_angle, n_velocity], two integers >= 1 "
+            f"(at most {MAX_GRID_STATES} states in all), or null"
+        )
+
+
+def check_substeps(decision_dt: Any, physics_dt: Any) -> None:
+    """At most MAX_SUBSTEPS physics steps per decision (a tiny physics_dt would take hours)."""
+    if is_number(decision_dt) and is_number(physics_dt) and physics_dt > 0:
+        ratio = decision_dt / physics_dt
+        if math.isfinite(ratio) and ratio > MAX_SUBSTEPS:
+            raise InputError(
+                f"decision_dt ({decision_dt}) / physics_dt ({physics_dt}): at most "
+                f"{MAX_SUBSTEPS} physics steps per decision"
+            )

@@ -1,0 +1,549 @@
+"""One validation layer (issue 15): every hyperparameter, SB3 argument, world option, run
+setting and run file is checked by type and range before anything is built or written.
+
+Each bad value ends `train.py` (or `evaluate.py`) with exit code 2 and exactly one line
+`error: ...` on stderr, and leaves no run directory; good values of the same kinds still train.
+Bad values fail before any SB3 model is built, so the file runs in seconds.
+"""
+
+from __future__ import annotations
+
+import inspect
+import shutil
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import envs
+import evaluate
+import train
+from agents import ALGOS
+from agents.cli import fail, new_run_dir, parse_hp, resolve_settings, run_main
+from agents.presets import named_presets
+from agents.sb3 import RESERVED, SB3Learner
+from agents.sb3_args import ARGS
+from envs.errors import InputError
+from envs.evaluation import FiniteEvaluator
+from envs.grid import parse_csv
+from envs.validate import Rule, check, rule_of_default
+
+pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
+
+MAZE = "maze:regular-3x3"
+
+
+def fails(capsys, tmp_path: Path, argv: list[str], expected: str = "") -> str:
+    """Run train.py's main on `argv`: exit 2, one `error:` line (containing `expected`), no
+    run directory. Returns the line."""
+    run_dir = tmp_path / "run"
+    with pytest.raises(SystemExit) as info:
+        run_main(train.main, [*argv, "--run-dir", str(run_dir)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    assert expected in lines[0], lines[0]
+    assert not run_dir.exists()
+    return lines[0]
+
+
+def trains(tmp_path: Path, argv: list[str]) -> Path:
+    run_dir = tmp_path / "run"
+    assert run_main(train.main, [*argv, "--run-dir", str(run_dir)]) == 0
+    assert (run_dir / "eval.json").is_file()
+    return run_dir
+
+
+def hp(*pairs: str) -> list[str]:
+    return ["--hp", *pairs]
+
+
+# --- 1. strict types from the declared defaults ------------------------------------------------
+TABULAR_BAD = [
+    # (algo, --hp pairs, text the error names)
+    ("q", ["alpha=true"], "alpha=true"),  # a bool is not 1.0
+    ("q", ["alpha=abc"], "alpha=abc"),
+    ("q", ["alpha='0.5'"], "alpha=0.5"),  # a quoted string is not a number
+    ("q", ["alpha=null"], "alpha=null"),
+    ("q", ["alpha=[0.5]"], "alpha=[0.5]"),
+    ("q", ["alpha={a: 1}"], "alpha="),
+    ("q", ["gamma=false"], "gamma=false"),
+    ("q", ["q_init=yes"], "q_init=true"),
+    ("q", ["epsilon=true"], "epsilon=true"),
+    ("q", ["epsilon=abc"], "epsilon=abc"),
+    ("q", ["explore=3"], "explore=3"),
+    ("q", ["explore=true"], "explore=true"),
+    ("q", ["epsilon_schedule=1"], "epsilon_schedule=1"),
+    ("q", ["epsilon_decay=false"], "epsilon_decay=false"),
+    ("q", ["explore=boltzmann", "temperature=abc"], "temperature=abc"),
+    ("q", ["explore=boltzmann", "temperature_decay=true"], "temperature_decay=true"),
+    ("sarsa", ["alpha=on"], "alpha=true"),
+    ("sarsa", ["epsilon_end='0'"], "epsilon_end=0"),
+    ("bqsa", ["backward_base=1"], "backward_base=1"),
+    ("bqsa", ["alpha_b=true"], "alpha_b=true"),
+    ("bqsa", ["gamma_b=abc"], "gamma_b=abc"),
+    ("immune", ["clone_n=2.5"], "clone_n=2.5"),  # an int is not truncated
+    ("immune", ["clone_n=true"], "clone_n=true"),
+    ("immune", ["clone_n='1'"], "clone_n=1"),
+    ("immune", ["clone_beta=true"], "clone_beta=true"),
+    ("vi", ["gamma=true"], "gamma=true"),
+    ("pi", ["gamma=abc"], "gamma=abc"),
+    # ranges the learners check
+    ("q", ["alpha=0"], "alpha=0"),
+    ("q", ["alpha=3"], "alpha=3"),
+    ("q", ["gamma=1.5"], "gamma=1.5"),
+    ("q", ["epsilon=2"], "epsilon=2"),
+    ("bqsa", ["alpha_b=0"], "alpha_b=0"),
+    ("immune", ["clone_n=0"], "clone_n=0"),
+    ("vi", ["gamma=1"], "gamma=1"),
+    ("q", ["q_init=.nan"], "q_init"),
+    ("q", ["alph=0.5"], "--hp alph"),  # unknown
+]
+
+
+@pytest.mark.parametrize(("algo", "pairs", "expected"), TABULAR_BAD)
+def test_tabular_and_planner_bad_values(capsys, tmp_path, algo, pairs, expected):
+    fails(capsys, tmp_path, ["--algo", algo, "--env", MAZE, "--episodes", "2", *hp(*pairs)],
+          expected)  # fmt: skip
+
+
+ES_BAD = [
+    ["population=4.0"],
+    ["population=true"],
+    ["population=1"],
+    ["elite=0.5"],
+    ["elite=-1"],
+    ["parents=abc"],
+    ["crossover=true"],
+    ["crossover=2"],
+    ["sigma=0"],
+    ["sigma='x'"],
+    ["mutation_rate=0"],
+    ["rollouts=0"],
+    ["rollouts=1000000"],
+    ["workers=0"],
+    ["workers=100000"],
+    ["rollout_steps=2.5"],
+    ["hidden=[0]"],
+    ["hidden=abc"],
+    ["activation=sigmoid"],
+    ["selection=1"],
+    ["fitness=amplitude"],
+    ["init_scale=-1"],
+    ["population=100000", "hidden=[4096]"],  # ~ 10**9 weights: refused, not a MemoryError
+    ["tournament_size=0"],
+    ["sigma_schedule=cubic"],
+    ["sigma_decay=true"],
+]
+
+
+@pytest.mark.parametrize("pairs", ES_BAD, ids=lambda p: " ".join(p))
+def test_es_bad_values(capsys, tmp_path, pairs):
+    key = pairs[0].partition("=")[0]
+    fails(capsys, tmp_path, ["--algo", "es", "--env", MAZE, "--timesteps", "64", *hp(*pairs)], key)
+
+
+GOOD = [
+    # an int for a float default, 1e-1 read as a number, YAML's yes as true
+    ["--algo", "q", "--episodes", "2", *hp("alpha=1", "gamma=1", "epsilon=1e-1")],
+    ["--algo", "q", "--episodes", "2",
+     *hp("epsilon_schedule=linear", "epsilon_decay=20", "env.random_start=yes")],
+    ["--algo", "q", "--episodes", "2", *hp("explore=boltzmann", "temperature=1")],
+    ["--algo", "immune", "--episodes", "2", *hp("clone_n=2")],
+    ["--algo", "bqsa", "--episodes", "2", *hp("backward_base=q", "alpha_b=1")],
+    ["--algo", "vi", *hp("gamma=0.9")],
+    ["--algo", "es", "--timesteps", "64",
+     *hp("population=4", "elite=1", "parents=2", "hidden=8", "rollout_steps=8")],
+    ["--algo", "q", "--episodes", "2",
+     *hp("env.max_episode_steps=7", "env.step_reward=-1", "env.goal_reward=0")],
+    ["--algo", "q", "--episodes", "2", *hp("env.max_episode_steps=null", "max_seconds=30")],
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("argv", GOOD, ids=lambda a: " ".join(a[1:]))
+def test_good_values_still_train(tmp_path, argv):
+    trains(tmp_path, [*argv, "--env", MAZE])
+
+
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_every_learners_defaults_and_bundled_presets_pass_the_check(algo):
+    learner = ALGOS[algo]
+    learner.check_hyperparams(dict(learner.default_hyperparams))
+    specs = [MAZE, "maze:perfect-11x11", "compound"]  # loops and no loops: the rule entries
+    specs += ["swing:parametric"] if algo not in ("vi", "pi") else []
+    for spec in specs:
+        for name in [None, *named_presets(algo)]:
+            settings, _, _ = resolve_settings(algo, spec, {}, name=name)
+            hyperparams = {k: v for k, v in settings.items() if k not in train.RUN_KEYS}
+            learner.check_hyperparams(hyperparams)
+            envs.make(spec, **settings.get("env_kwargs", {}))
+
+
+@pytest.mark.parametrize(
+    ("default", "good", "bad"),
+    [
+        (0.5, [1, 0.25, -3], [True, "0.5", None, [1], float("nan")]),
+        (3, [0, 7, np.int64(2)], [2.5, True, "3", 3.0]),
+        (False, [True, False], [1, 0, "yes", "abc", None]),
+        ("egreedy", ["", "x"], [1, True, None]),
+    ],
+)
+def test_rule_of_default(default, good, bad):
+    rule = rule_of_default(default)
+    for value in good:
+        check("--hp k", value, rule)
+    for value in bad:
+        with pytest.raises(InputError, match=r"^--hp k="):
+            check("--hp k", value, rule)
+    assert rule_of_default(None) is None and rule_of_default([16]) is None
+
+
+def test_exponent_floats_are_numbers():
+    hyperparams, env_kwargs = parse_hp(["learning_rate=1e-3", "x=1E5", "env.goal_reward=-2e0"])
+    assert hyperparams == {"learning_rate": 0.001, "x": 100000.0}
+    assert env_kwargs == {"goal_reward": -2.0}
+
+
+# --- 2. SB3 constructor arguments, up front ---------------------------------------------------
+DQN_BAD = [
+    "batch_size=0", "batch_size=2.5", "batch_size=true", "gamma=2", "gamma=-1", "gamma=true",
+    "buffer_size=-1", "buffer_size=0", "learning_rate=0", "learning_rate=-1",
+    "learning_rate=abc", "learning_rate=true", "learning_rate=.inf", "learning_starts=-1",
+    "learning_starts=1.5", "tau=0", "tau=1.5", "train_freq=0", "train_freq=2.5",
+    "train_freq=[1,month]", "train_freq=[0,step]", "train_freq=[1,episode]", "train_freq=abc",
+    "gradient_steps=0", "gradient_steps=-2", "gradient_steps=1.5",
+    "target_update_interval=0", "exploration_fraction=0", "exploration_fraction=1.5",
+    "exploration_initial_eps=2", "exploration_final_eps=-0.1", "max_grad_norm=0",
+    "max_grad_norm=-1", "n_steps=0", "stats_window_size=0", "optimize_memory_usage=abc",
+    "optimize_memory_usage=true", "replay_buffer_class=ReplayBuffer",
+    "replay_buffer_kwargs=abc", "replay_buffer_kwargs={foo: 1}",
+    "replay_buffer_kwargs={handle_timeout_termination: abc}", "policy_kwargs=abc",
+    "policy_kwargs={net_arch: [0]}", "policy_kwargs={net_arch: [64.5]}",
+    "policy_kwargs={net_arch: {pi: [8]}}", "policy_kwargs={activation_fn: tanh}",
+    "policy_kwargs={foo: 1}", "policy_kwargs={net_arch: [100000]}",
+    "policy_kwargs={optimizer_kwargs: {eps: 0}}", "policy_kwargs={optimizer_kwargs: {lr: 0.1}}",
+    "policy_kwargs={optimizer_kwargs: {betas: [0.9]}}", "policy_kwargs={normalize_images: abc}",
+    "policy_kwargs={features_extractor_kwargs: {features_dim: 8}}",
+    # the adapter's own keys
+    "n_envs=0", "n_envs=2.5", "n_envs=true", "n_envs=100000", "torch_threads=0",
+    "torch_threads=1.5", "count_bonus=-1", "count_bonus=true", "count_bonus=abc", "obs=abc",
+    "obs=1", "vec_env=foo", "image_net=resnet", "policy=FooPolicy", "policy=1", "device=cuda",
+]  # fmt: skip
+
+PPO_BAD = [
+    "n_steps=0", "n_steps=1.5", "n_epochs=0", "gae_lambda=1.5", "gae_lambda=-0.1",
+    "clip_range=0", "clip_range=-0.2", "clip_range_vf=0", "ent_coef=-0.01", "vf_coef=-1",
+    "max_grad_norm=0", "batch_size=1", "batch_size=0", "normalize_advantage=abc",
+    "use_sde=true", "sde_sample_freq=-2", "target_kl=0", "rollout_buffer_kwargs={gamma: 0.5}",
+    "rollout_buffer_class=x", "policy_kwargs={net_arch: {pi: [8], qf: [8]}}",
+    "policy_kwargs={ortho_init: abc}", "stats_window_size=-1", "gamma=.nan", "learning_rate=0",
+]  # fmt: skip
+
+
+@pytest.fixture
+def no_model(monkeypatch):
+    """Bad SB3 arguments must fail in the check, before any learner or SB3 model is built."""
+
+    def built(*args, **kwargs):
+        pytest.fail("an SB3 learner was built for a bad value")
+
+    monkeypatch.setattr(SB3Learner, "__init__", built)
+
+
+@pytest.mark.usefixtures("no_model")
+@pytest.mark.parametrize("pair", DQN_BAD)
+def test_dqn_bad_arguments(capsys, tmp_path, pair):
+    key = pair.partition("=")[0]
+    fails(capsys, tmp_path, ["--algo", "dqn", "--env", MAZE, "--timesteps", "64", *hp(pair)], key)
+
+
+@pytest.mark.usefixtures("no_model")
+@pytest.mark.parametrize("pair", PPO_BAD)
+def test_ppo_bad_arguments(capsys, tmp_path, pair):
+    key = pair.partition("=")[0]
+    fails(capsys, tmp_path, ["--algo", "ppo", "--env", MAZE, "--timesteps", "64", *hp(pair)], key)
+
+
+@pytest.mark.usefixtures("no_model")
+def test_ppo_needs_two_samples_to_normalize(capsys, tmp_path):
+    argv = ["--algo", "ppo", "--env", MAZE, "--timesteps", "64"]
+    fails(capsys, tmp_path, [*argv, *hp("n_steps=1", "n_envs=1", "batch_size=2")], "n_steps")
+
+
+@pytest.mark.usefixtures("no_model")
+def test_image_cnn_kwargs_are_checked(capsys, tmp_path):
+    argv = ["--algo", "dqn", "--env", MAZE, "--timesteps", "64"]
+    pair = "policy_kwargs={features_extractor_kwargs: {features_dim: 0}}"
+    fails(capsys, tmp_path, [*argv, *hp("obs=image", pair)], "features_dim")
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ppo"])
+def test_every_sb3_argument_has_a_rule(algo):
+    learner = ALGOS[algo]
+    signature = set(inspect.signature(learner.sb3_class.__init__).parameters) - RESERVED
+    assert signature == set(ARGS[learner.sb3_class.__name__])
+
+
+SB3_GOOD = [
+    ["--algo", "dqn", "--timesteps", "64",
+     *hp("n_envs=1", "learning_rate=1e-3", "learning_starts=0", "batch_size=8",
+         "train_freq=[2,step]", "gradient_steps=-1", "policy_kwargs={net_arch: [8]}",
+         "exploration_fraction=1")],
+    ["--algo", "dqn", "--timesteps", "64",
+     *hp("n_envs=1", "train_freq=[1,episode]", "learning_starts=0", "batch_size=4",
+         "optimize_memory_usage=true",
+         "replay_buffer_kwargs={handle_timeout_termination: false}")],
+    ["--algo", "ppo", "--timesteps", "64",
+     *hp("n_steps=16", "n_envs=2", "batch_size=8", "clip_range_vf=0.5", "target_kl=0.1",
+         "policy_kwargs={net_arch: {pi: [8], vf: [8]}, optimizer_kwargs: {eps: 1e-5}}")],
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("argv", SB3_GOOD, ids=["dqn", "dqn-episodes", "ppo"])
+def test_good_sb3_arguments_still_train(tmp_path, argv):
+    trains(tmp_path, [*argv, "--env", MAZE])
+
+
+# --- 3. world options ---------------------------------------------------------------------------
+WORLD_BAD = [
+    (MAZE, "max_episode_steps=2.5"),  # not truncated to 2
+    (MAZE, "max_episode_steps=0"),  # not "the default"
+    (MAZE, "max_episode_steps=-1"),
+    (MAZE, "max_episode_steps=true"),
+    (MAZE, "max_episode_steps=abc"),
+    (MAZE, "random_start=abc"),  # not true
+    (MAZE, "random_start=1"),
+    (MAZE, "step_reward=true"),
+    (MAZE, "step_reward=abc"),
+    (MAZE, "step_reward=.inf"),
+    (MAZE, "goal_reward=abc"),
+    (MAZE, "goal_reward=null"),
+    (MAZE, "render_mode=human"),
+    (MAZE, "colour=red"),
+    (MAZE, "maze=regular-5x5"),  # the spec's own option
+    ("compound", "wall_following=abc"),
+    ("compound", "max_episode_steps=1.5"),
+    ("compound", "layout=no-such-layout"),
+    ("swing:parametric", "observation=grid"),
+    ("swing:parametric", "decision_dt=0"),
+    ("swing:parametric", "decision_dt=-0.05"),
+    ("swing:parametric", "decision_dt=abc"),
+    ("swing:parametric", "decision_dt=0.013"),  # not a multiple of physics_dt
+    ("swing:parametric", "episode_seconds=0"),
+    ("swing:parametric", "episode_seconds=-5"),
+    ("swing:parametric", "episode_seconds=true"),
+    ("swing:parametric", "initial_push_deg=500"),
+    ("swing:parametric", "initial_push_deg=.nan"),
+    ("swing:parametric", "initial_noise_deg=-1"),
+    ("swing:parametric", "damping=5"),
+    ("swing:parametric", "damping=medium"),
+    ("swing:parametric", "damping={pivot_friction: -1}"),
+    ("swing:parametric", "damping={pivot_friction: abc}"),
+    ("swing:parametric", "damping={bogus: 1}"),
+    ("swing:parametric", "max_angle_deg=0"),
+    ("swing:parametric", "max_angle_deg=200"),
+    ("swing:parametric", "grid=[2.5, 3]"),
+    ("swing:parametric", "grid=[0, 4]"),
+    ("swing:parametric", "grid=[2]"),
+    ("swing:parametric", "grid=abc"),
+    ("swing:parametric", "grid=[4096, 4096]"),
+    ("swing:parametric", "grid_angle_deg=0"),
+    ("swing:parametric", "physics_dt=0"),
+    ("swing:parametric", "physics_dt=1e-9"),
+    ("swing:parametric", "reward=money"),
+    ("swing:parametric", "hold_until_change=abc"),
+    ("swing:parametric", "random_start=2"),
+    ("swing:parametric", "mode=combined"),
+]
+
+
+@pytest.mark.parametrize(("spec", "pair"), WORLD_BAD)
+def test_bad_world_options(capsys, tmp_path, spec, pair):
+    key = pair.partition("=")[0]
+    line = fails(capsys, tmp_path, ["--algo", "q", "--env", spec, "--episodes", "2",
+                                    *hp(f"env.{pair}")])  # fmt: skip
+    assert key in line or "physics_dt" in line, line
+
+
+def test_world_options_are_checked_in_python_too():
+    with pytest.raises(InputError, match="max_episode_steps=2.5"):
+        envs.make(MAZE, max_episode_steps=2.5)
+    from envs.maze import MazeEnv
+    from envs.swing import SwingEnv
+
+    with pytest.raises(InputError, match="random_start=abc"):
+        MazeEnv("regular-3x3", random_start="abc")
+    with pytest.raises(InputError, match="grid="):
+        SwingEnv(observation="discrete", grid=(2.5, 3))
+    assert MazeEnv("regular-3x3", max_episode_steps=np.int64(5)).max_episode_steps == 5
+
+
+def test_good_swing_options_still_train(tmp_path):
+    trains(tmp_path, ["--algo", "q", "--env", "swing:parametric", "--episodes", "1",
+                      *hp("env.episode_seconds=1", "env.grid=[3, 3]", "env.max_angle_deg=null",
+                          "env.damping={pivot_friction: 0.1}")])  # fmt: skip
+
+
+# --- run settings and flags ------------------------------------------------------------------
+RUN_BAD = [
+    (["--hp", "eval_every=0"], "eval_every=0"),  # not "the default"
+    (["--hp", "eval_every=2.5"], "eval_every=2.5"),
+    (["--hp", "stop_at_optimal=abc"], "stop_at_optimal=abc"),  # not true
+    (["--hp", "stop_at_optimal=1"], "stop_at_optimal=1"),
+    (["--hp", "max_seconds=0"], "max_seconds=0"),
+    (["--hp", "max_seconds=abc"], "max_seconds=abc"),
+    (["--hp", "max_seconds=true"], "max_seconds=true"),
+    (["--hp", "n_episodes=2.5"], "n_episodes=2.5"),
+    (["--hp", "n_timesteps=0"], "n_timesteps=0"),
+    (["--hp", "env_kwargs=[1]"], "env_kwargs"),
+    (["--seed", "-1"], "--seed -1"),
+    (["--episodes", "0"], "--episodes 0"),
+    (["--timesteps", "-5"], "--timesteps -5"),
+    (["--eval-every", "0"], "--eval-every 0"),
+]
+
+
+HUGE = "9" * 400  # an int no float holds
+OUTSIZE = [
+    ("q", f"alpha={HUGE}", "alpha="),
+    ("q", "alpha=" + "9" * 5000, "alpha="),  # over Python's 4300 digits: read as a string
+    ("q", "alpha=&a [*a]", "alpha"),  # a YAML list that holds itself
+    ("q", f"eval_every={HUGE}", "eval_every="),
+    ("q", f"env.max_episode_steps={HUGE}", "max_episode_steps="),
+    ("dqn", f"batch_size={HUGE}", "batch_size="),
+    ("dqn", f"n_envs={HUGE}", "n_envs="),
+    ("dqn", "policy_kwargs={net_arch: &a [*a]}", "policy_kwargs"),
+    ("es", f"tournament_size={HUGE}", "tournament_size="),
+    ("es", "tournament_size=1000000", "tournament_size="),
+]
+
+
+@pytest.mark.parametrize(("algo", "pair", "expected"), OUTSIZE, ids=lambda x: str(x)[:30])
+def test_outsize_values(capsys, tmp_path, algo, pair, expected):
+    budget = ["--episodes", "2"] if algo == "q" else ["--timesteps", "64"]
+    fails(capsys, tmp_path, ["--algo", algo, "--env", MAZE, *budget, *hp(pair)], expected)
+
+
+@pytest.mark.parametrize(("args", "expected"), RUN_BAD)
+def test_bad_run_settings(capsys, tmp_path, args, expected):
+    fails(capsys, tmp_path, ["--algo", "q", "--env", MAZE, *args], expected)
+
+
+def test_one_line_whatever_the_message(capsys):
+    with pytest.raises(SystemExit):
+        fail("first\nsecond\r\nthird")
+    assert capsys.readouterr().err == "error: first second third\n"
+
+
+# --- 4. small faults ------------------------------------------------------------------------
+def test_a_start_on_a_goal_is_optimal_and_stops_at_optimal(tmp_path):
+    maze = tmp_path / "one.csv"
+    maze.write_text("0\n")  # 1x1: the start is the goal
+    metrics = FiniteEvaluator(envs.make(f"maze:{maze}"))(lambda s: np.zeros_like(s))
+    assert metrics["success_rate"] == 1.0 and metrics["optimality_ratio"] == 1.0
+    run_dir = trains(tmp_path, ["--algo", "q", "--env", f"maze:{maze}", "--episodes", "50",
+                                *hp("stop_at_optimal=true", "env.random_start=true")])  # fmt: skip
+    result = yaml.safe_load((run_dir / "eval.json").read_text())
+    assert result["optimality_ratio"] == 1.0 and result["episodes"] == 1
+
+
+def test_run_directories_chosen_at_once_differ(tmp_path):
+    base = tmp_path / "checkpoints" / "maze" / "q-s0"
+    barrier = threading.Barrier(8)
+    made: list[Path] = []
+
+    def pick():
+        barrier.wait()
+        made.append(new_run_dir(base))
+
+    threads = [threading.Thread(target=pick) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(set(made)) == 8 and all(p.is_dir() for p in made)
+    assert new_run_dir(base).name == "q-s0-8"
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["\u017f,0\n0,G\n", "\u017f0\n0G\n", "0,0\n0,\u0262\n", "S,\uff10\n0,G\n"],
+    ids=["long-s-csv", "long-s-chars", "small-capital-g", "fullwidth-zero"],
+)
+def test_only_ascii_tokens_in_maze_files(tmp_path, capsys, text):
+    with pytest.raises(InputError, match="unknown token"):
+        parse_csv(text, "m.csv")
+    maze = tmp_path / "m.csv"
+    maze.write_text(text, encoding="utf-8")
+    fails(capsys, tmp_path, ["--algo", "q", "--env", f"maze:{maze}", "--episodes", "2"], "m.csv")
+
+
+@pytest.fixture(scope="module")
+def q_run(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("q") / "run"
+    assert train.main(["--algo", "q", "--env", MAZE, "--episodes", "2", "--run-dir",
+                       str(run_dir)]) == 0  # fmt: skip
+    return run_dir
+
+
+CONFIG_BAD = {
+    "unknown field": {"colour": "red"},
+    "seed a string": {"seed": "abc"},
+    "seed a bool": {"seed": True},
+    "seed negative": {"seed": -1},
+    "hyperparams a list": {"hyperparams": [1]},
+    "env a number": {"env": 5},
+    "env_kwargs a string": {"env_kwargs": "abc"},
+    "algo a number": {"algo": 5},
+    "algo unknown": {"algo": "telepathy"},
+    "budget a string": {"budget": "abc"},
+    "budget zero": {"budget": {"episodes": 0, "timesteps": None}},
+    "budget unknown": {"budget": {"weeks": 1}},
+    "eval_every zero": {"eval_every": 0},
+    "stop_at_optimal a string": {"stop_at_optimal": "yes"},
+    "max_seconds negative": {"max_seconds": -1},
+    "preset a string": {"preset": "abc"},
+    "hyperparam of the wrong type": {"hyperparams": {"alpha": True}},
+    "seed of 5000 digits": {"seed": "HUGE"},
+    "nested 3000 deep": {"env": "DEEP"},
+}
+
+
+@pytest.mark.parametrize("damage", CONFIG_BAD.values(), ids=CONFIG_BAD.keys())
+def test_bad_config_fields_are_one_error_naming_the_file(capsys, tmp_path, q_run, damage):
+    run_dir = tmp_path / "copy"
+    shutil.copytree(q_run, run_dir)
+    path = run_dir / "config.yml"
+    config = yaml.safe_load(path.read_text())
+    for key, value in damage.items():
+        if key == "hyperparams" and isinstance(value, dict):
+            value = {**config["hyperparams"], **value}
+        config[key] = value
+    text = yaml.safe_dump(config)
+    text = text.replace("HUGE", "9" * 5000).replace("DEEP", "[" * 3000 + "]" * 3000)
+    path.write_text(text)
+    with pytest.raises(SystemExit) as info:
+        run_main(evaluate.main, [str(run_dir), "--json"])
+    assert info.value.code == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), lines
+    key = next(iter(damage))
+    assert str(path) in lines[0], lines[0]
+    assert key in lines[0] or damage[key] in ("HUGE", "DEEP"), lines[0]
+
+
+def test_a_good_config_still_evaluates(capsys, q_run):
+    assert run_main(evaluate.main, [str(q_run), "--json"]) == 0
+    assert "optimality_ratio" in capsys.readouterr().out
+
+
+def test_rule_messages():
+    assert Rule("int", 1).describe() == "an integer >= 1"
+    assert Rule("number", 0, 1, low_open=True).describe() == "a number in (0, 1]"
+    assert Rule("str", choices=("a", "b"), optional=True).describe() == "one of a, b, or null"
+    with pytest.raises(InputError, match=r"^x='a\\nb': must be an integer$"):
+        check("x", "a\nb", Rule("int"))
