@@ -4,12 +4,13 @@ Seed 002 names "Evolutionary Neural Networks" as its most promising swing learne
 nothing more; everything here is our choice, measured with benchmarks/evolution.py and
 explained in agents/EVOLUTION.md. In short: an MLP (`hidden`, `activation`; one-hot inputs on
 finite worlds, scaled Box inputs on the swing) whose flat float64 weights are the genome
-(`agents/genome.py`: the network, its torch twin and `genome.npz`); each generation every genome plays `rollouts` episodes on the same seeds, the
-`elite` best survive unchanged, the others are children of truncation (or tournament) selection
-with optional uniform `crossover` and Gaussian mutation of scale `sigma` (on a schedule). Every
-rollout step counts as an environment step; `workers` > 1 plays the population in processes
-with the same result bit for bit. A checkpoint holds the population and the generator, so a
-resumed run continues bit for bit.
+(`agents/genome.py`: the network, its torch twin and `genome.npz`). Each generation every
+genome plays `rollouts` episodes on the same seeds, the `elite` best survive unchanged, the
+others are children of truncation (or tournament) selection with optional uniform `crossover`
+and Gaussian mutation of scale `sigma` (on a schedule). Every rollout step counts as an
+environment step; `workers` > 1 plays the population in processes with the same result bit for
+bit. A checkpoint holds the population and the generator, so a resumed run continues bit for
+bit.
 """
 
 from __future__ import annotations

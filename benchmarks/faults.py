@@ -4,9 +4,10 @@
     python benchmarks/faults.py --quick    # 3 and 1, on q and es only (a smoke test)
 
 Each trial starts `python train.py ...` exactly as a user would and sends SIGKILL (or SIGINT)
-after a random delay: in even trials drawn uniformly over the run's whole length, start-up
-included; in odd ones counted from the first checkpoint's appearance, so the signal lands while
-it trains (and sometimes while it saves). Then it checks what the run directory holds:
+after a random delay: in half of each learner's trials drawn uniformly over the run's whole
+length, start-up included; in the other half counted from the first checkpoint's appearance, so
+the signal lands while it trains (and sometimes while it saves). Then it checks what the run
+directory holds:
 
 - nothing (killed before the directory was made, or it held nothing yet), or
 - a run that `evaluate.py RUN --json` scores (exit 0) and `train.py --resume RUN` finishes
@@ -188,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     for i in range(n_kill + n_int):
         name = names[i % len(names)]
         sig = signal.SIGKILL if i < n_kill else signal.SIGINT
-        after_checkpoint = i % 2 == 1
+        after_checkpoint = (i // len(names)) % 2 == 1  # each learner gets both kinds
         delay = rng.uniform(0.0, (0.6 if after_checkpoint else 1.1) * refs[name]["seconds"])
         ref = {k: v for k, v in refs[name].items() if k != "dir"}
         jobs.append((i, name, sig, delay, after_checkpoint, ref))
