@@ -181,25 +181,17 @@ def run_episodes(
 
 
 # -- dispatch --------------------------------------------------------------------------------
-def _kinds(learner) -> tuple[int, int] | None:
-    """(algorithm, backward base is Q) of a learner the kernel reproduces, else None."""
-    from agents import tabular
+# the update rules the kernel knows, by the learners' declared `kernel`
+KERNELS = {"q": Q_LEARNING, "sarsa": SARSA, "bqsa": BQSA}
 
-    cls = type(learner)
-    if cls.act is not tabular.TabularLearner.act:
+
+def _kinds(learner) -> tuple[int, int] | None:
+    """(algorithm, backward base is Q) of a learner the kernel reproduces, else None: its class
+    declares a `kernel` (agents/tabular.py) and, for bqsa, which forward rule it runs."""
+    algo = KERNELS.get(getattr(type(learner), "kernel", None))
+    if algo is None:
         return None
-    step, end = cls.step_update, cls.end_episode
-    plain_end = tabular.TabularLearner.end_episode
-    if step is tabular.QLearning.step_update and end is plain_end:
-        return Q_LEARNING, 0
-    if step is tabular.SARSA.step_update and end is plain_end:
-        return SARSA, 0
-    if step is tabular.BQSA.step_update and end is tabular.BQSA.end_episode:
-        if learner.forward is tabular.QLearning.step_update:
-            return BQSA, 1
-        if learner.forward is tabular.SARSA.step_update:
-            return BQSA, 0
-    return None
+    return algo, int(algo == BQSA and getattr(learner, "forward_q", False))
 
 
 def _explore_kind(explorer) -> int | None:

@@ -91,6 +91,7 @@ class MonitorCallback(BaseCallback):
 
 class SB3Learner(Learner):
     sb3_class: ClassVar[type[BaseAlgorithm]]
+    resumed_at = 0  # the step a resumed run continues from (0: `learn` starts afresh)
     default_hyperparams = ADAPTER_DEFAULTS
     checkpoint_file = MODEL_FILE
 
@@ -179,7 +180,7 @@ class SB3Learner(Learner):
     def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
         self.model.set_logger(monitor.logger)
         total = budget.timesteps if budget.timesteps is not None else 10**12
-        done = self.model.num_timesteps  # > 0 when resumed: SB3 continues its counter
+        done, self.resumed_at = self.resumed_at, 0  # resumed: SB3 continues its counter
         self.model.learn(
             total_timesteps=max(total - done, 0),
             callback=MonitorCallback(monitor),
@@ -216,6 +217,7 @@ class SB3Learner(Learner):
     def restore_training_state(self, state: dict, where: Path | str) -> None:
         self.model.num_timesteps = checkpoint.field(state, "num_timesteps", int, where)
         self.model._n_updates = checkpoint.field(state, "n_updates", int, where)
+        self.resumed_at = self.model.num_timesteps  # the next `learn` goes on from here
         if isinstance(self.model, DQN):
             # The replay buffer is not in the checkpoint (SB3 would pickle it): refill it for
             # learning_starts steps before training on it again.

@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
-from agents import checkpoint
+from agents import checkpoint, fast
 from agents.base import Budget, Learner
 from agents.exploration import EXPLORATION_DEFAULTS, EXPLORERS, make_explorer
 from agents.monitor import TrainingMonitor
@@ -96,6 +96,16 @@ class TabularLearner(QTableAgent):
     """
 
     fast_path = True
+    # The compiled loop's name for this update rule (agents/fast.py KERNELS), None: Python loop
+    # only. A subclass that overrides `step_update`, `end_episode` or `act` gets None unless it
+    # declares its own: the kernel cannot know what it changed.
+    kernel: ClassVar[str | None] = None
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        hooks = ("step_update", "end_episode", "act")
+        if "kernel" not in vars(cls) and any(h in vars(cls) for h in hooks):
+            cls.kernel = None
 
     default_hyperparams = {
         "alpha": 0.5,
@@ -168,8 +178,6 @@ class TabularLearner(QTableAgent):
         self.explorer.end_episode()
 
     def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
-        from agents import fast
-
         self.used_fast_path = fast.learn(self, budget, monitor)
         if not self.used_fast_path:
             self.learn_python(budget, monitor)
@@ -200,6 +208,7 @@ class QLearning(TabularLearner):
     Q(s, a) <- Q(s, a) + alpha [r + gamma max_a' Q(s', a') - Q(s, a)], off-policy."""
 
     algo = "q"
+    kernel = "q"
 
     def step_update(self, s: int, a: int, r: float, s_next: int, terminated: bool) -> int:
         target = r if terminated else r + self.gamma * self.Q[s_next].max()
@@ -213,6 +222,7 @@ class SARSA(TabularLearner):
     Q(S, A) <- Q(S, A) + alpha [R + gamma Q(S', A') - Q(S, A)]."""
 
     algo = "sarsa"
+    kernel = "sarsa"
 
     def step_update(self, s: int, a: int, r: float, s_next: int, terminated: bool) -> int:
         a_next = self.act(s_next)
@@ -237,6 +247,7 @@ class BQSA(TabularLearner):
     """
 
     algo = "bqsa"
+    kernel = "bqsa"
     default_hyperparams = {
         **TabularLearner.default_hyperparams,
         "backward_base": "sarsa",
@@ -251,6 +262,7 @@ class BQSA(TabularLearner):
         if base not in self.FORWARD:
             raise InputError(f"--hp backward_base={base}: expected one of sarsa, q")
         self.forward = self.FORWARD[base]
+        self.forward_q = base == "q"  # for the compiled loop
         self.alpha_b = float(self.hp["alpha_b"])
         self.gamma_b = float(self.hp["gamma_b"])
         if not 0.0 < self.alpha_b <= 1.0:

@@ -170,7 +170,7 @@ def test_fast_path_learns_on_where_it_stopped():
         env = envs.make("maze:random-7x7")
         learner = ALGOS["bqsa"](env, {}, 5)
         learner.fast_path = fast_path
-        for episodes in (30, 70):  # a second learn() resets with the seed again, as the loop
+        for episodes in (30, 70):  # a second learn() goes on with the world's generator
             learner.learn(Budget(episodes=episodes), Recording(learner, Budget(episodes), 25))
         runs.append(learner)
     assert np.array_equal(runs[0].Q, runs[1].Q)
