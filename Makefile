@@ -44,7 +44,7 @@ format: $(STAMP)
 
 # Each benchmark writes benchmarks/results/<name>.md + .json; report.py gathers them into
 # benchmarks/RESULTS.md. bench-quick does the same on tiny budgets (RESULTS-quick.md, ignored).
-BENCHMARKS := holdout tabular deep swing_learning evolution speed swing_speed hostile faults
+BENCHMARKS := holdout tabular seed000 deep swing_learning evolution speed swing_speed hostile faults
 
 bench: $(STAMP)
 	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; $(PY) benchmarks/$$b.py || exit 1; done

@@ -253,8 +253,7 @@ def train(
         # Ctrl-C or SIGTERM. Keep the last checkpoint (written atomically at the last
         # evaluation): the learner's in-memory state may be mid-update.
         interrupted = True
-        monitor.bar.close()
-        monitor.logger.close()
+        monitor.abort()
         if monitor.last_eval_step is None:  # before the first checkpoint: nothing learned
             if new_run:
                 shutil.rmtree(run_dir, ignore_errors=True)

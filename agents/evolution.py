@@ -374,16 +374,10 @@ class Evolution(Learner):
         due) and make sure this generation's `stats()` are logged. The monitor logs them at its
         evaluations only: it evaluates when `eval_every` steps have passed, and at `close()`
         after the last generation; any other generation is logged here, in a row of its own."""
-        due = monitor.last_eval_step is None or (
-            self.env_steps - monitor.last_eval_step >= monitor.eval_every
-        )
+        due = self.env_steps - monitor.timesteps >= monitor.steps_to_next_eval()
         last = budget.exhausted(monitor.episodes, self.env_steps)
         if not due and not last:
-            for tag, value in self.stats().items():
-                monitor.logger.record(tag, value)
-            monitor.logger.record("time/episodes", monitor.episodes)
-            monitor.logger.record("time/total_timesteps", self.env_steps)
-            monitor.logger.dump(step=self.env_steps)
+            monitor.log(self.stats(), self.env_steps)
         return monitor.at_step(self.env_steps)
 
     def _write(self, path: Path, monitor_state: dict | None = None) -> None:

@@ -44,7 +44,11 @@ EXPLORATION_DEFAULTS = {
     "clone_beta_end": 0.0,
     "clone_beta_decay": 0.95,
     "clone_n": 1,
+    # which drawn clone becomes the action: `farthest` (the pseudo-code's literal loop) or
+    # `roulette` (a clone with probability proportional to its affinity |Q(s,a_g) - Q(s,a_R)|)
+    "clone_selection": "farthest",
 }
+CLONE_SELECTIONS = ("farthest", "roulette")
 
 # Past exp(-MAX_EXP) ~ 1e-304 a weight is taken as exactly 0; clipping there first keeps
 # (Q - max Q) / T finite however small T is.
@@ -214,6 +218,15 @@ class Hypermutation(Explorer):
     Taken literally the rule prefers the drawn action *least* like the greedy one (for a greedy
     a_R: the worst drawn), i.e. it explores away from the greedy route; Q-learning, off-policy,
     still learns the greedy values from it.
+
+    `clone_selection` picks the reading of how a clone becomes the action. `farthest` (default):
+    the loop above. `roulette`: the N_c clones are drawn the same way, then one is taken with
+    probability proportional to its affinity |Q(s, a_g) - Q(s, a_R)| (a_R when every affinity is
+    0 or N_c = 0). It rests on the paper's "the strength and specificity of the Ag-Ab interaction
+    are measured by the affinity of their match" and "We compare the value of a policy to the
+    mutation state ... and it will be used in the algorithm to decide the probability of next
+    action in combination with hypermutation mechanism" (seed 000, sections III and IV). With
+    N_c = 1 both readings are the same rule, bit for bit (a lone positive clone needs no draw).
     """
 
     def __init__(self, hp: dict, n_actions: int):
@@ -222,6 +235,12 @@ class Hypermutation(Explorer):
         self.n_selected = hp["clone_n"]
         if not isinstance(self.n_selected, int) or self.n_selected < 1:
             raise InputError(f"--hp clone_n={self.n_selected}: must be a positive integer")
+        selection = hp.get("clone_selection", "farthest")
+        if selection not in CLONE_SELECTIONS:
+            raise InputError(
+                f"--hp clone_selection={selection}: expected one of {', '.join(CLONE_SELECTIONS)}"
+            )
+        self.roulette = selection == "roulette"
         self.n_clones = self.clone_count()
 
     def clone_count(self) -> int:
@@ -230,6 +249,8 @@ class Hypermutation(Explorer):
         return sum(round_half_up(beta * self.n_actions / i) for i in range(1, self.n_selected + 1))
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
+        if self.roulette:
+            return self.select_roulette(q_row, rng)
         a_r = argmax_random_tie(q_row, rng)
         row, n = q_row.tolist(), len(q_row)
         a, fit = a_r, 0.0
@@ -238,6 +259,27 @@ class Hypermutation(Explorer):
             if abs(row[a_g] - row[a_r]) > fit:
                 a, fit = a_g, abs(row[a_g] - row[a_r])
         return a
+
+    def select_roulette(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
+        """The same N_c clones, then one of them with probability affinity / total affinity
+        (one more uniform draw, only when two or more clones have a positive affinity)."""
+        a_r = argmax_random_tie(q_row, rng)
+        row, n = q_row.tolist(), len(q_row)
+        clones, affinities = [], []
+        for u in rng.random(self.n_clones).tolist():
+            a_g = int(u * n)
+            affinity = abs(row[a_g] - row[a_r])
+            if affinity > 0.0:
+                clones.append(a_g)
+                affinities.append(affinity)
+        if len(clones) <= 1:
+            return clones[0] if clones else a_r
+        u = rng.random() * sum(affinities)
+        for a_g, affinity in zip(clones, affinities, strict=True):
+            u -= affinity
+            if u < 0.0:
+                return a_g
+        return clones[-1]  # rounding left u >= 0
 
     def end_episode(self) -> None:
         super().end_episode()

@@ -293,11 +293,7 @@ def learn(learner, budget, monitor) -> bool:
         if batchable:
             eps2, steps2 = _remaining(monitor.budget, monitor.episodes, monitor.timesteps)
             max_eps, max_steps = min(max_eps, eps2), min(max_steps, steps2)
-            if monitor.last_eval_step is None:
-                max_steps = 1
-            else:
-                due = monitor.last_eval_step + monitor.eval_every - monitor.timesteps
-                max_steps = min(max_steps, max(due, 1))
+            max_steps = min(max_steps, max(monitor.steps_to_next_eval(), 1))
         else:
             max_eps = 1
         max_steps = int(max(1, min(max_steps, BATCH_STEPS)))

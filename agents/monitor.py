@@ -246,9 +246,27 @@ class TrainingMonitor:
         stats = getattr(self.learner, "stats", None)
         return stats() if callable(stats) else {}
 
+    def steps_to_next_eval(self) -> int:
+        """Environment steps until the next evaluation is due (0: due now, or never done)."""
+        if self.last_eval_step is None:
+            return 0
+        return max(self.last_eval_step + self.eval_every - self.timesteps, 0)
+
+    def log(self, values: dict[str, float], step: int) -> None:
+        """A row of its own in the logs at `step` (with `time/episodes`), between evaluations."""
+        for tag, value in values.items():
+            self.logger.record(tag, value)
+        self.logger.record("time/episodes", self.episodes)
+        self.logger.record("time/total_timesteps", step)
+        self.logger.dump(step=step)
+
     def close(self) -> None:
         """Evaluate the final policy if the last evaluation is stale, then close the logs."""
         if self.last_eval_step != self.timesteps:
             self.evaluate()
+        self.abort()
+
+    def abort(self) -> None:
+        """Close the progress bar and the logs without evaluating (Ctrl-C)."""
         self.bar.close()
         self.logger.close()

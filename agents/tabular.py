@@ -24,7 +24,7 @@ import numpy as np
 
 from agents import checkpoint, fast
 from agents.base import Budget, Learner
-from agents.exploration import EXPLORATION_DEFAULTS, EXPLORERS, make_explorer
+from agents.exploration import CLONE_SELECTIONS, EXPLORATION_DEFAULTS, EXPLORERS, make_explorer
 from agents.monitor import TrainingMonitor
 from agents.qtable import BEST_QTABLE_FILE, QTABLE_FILE, load_qtable, new_qtable, save_qtable
 from agents.schedules import KINDS, make_schedule
@@ -123,6 +123,7 @@ class TabularLearner(QTableAgent):
         super().check_hyperparams(hyperparams)
         hp = {**cls.default_hyperparams, **hyperparams}
         check("--hp explore", hp["explore"], Rule("str", choices=tuple(EXPLORERS)))
+        check("--hp clone_selection", hp["clone_selection"], Rule("str", choices=CLONE_SELECTIONS))
         for name, (low, high) in EXPLORATION_RANGES.items():
             for key in (name, f"{name}_end"):
                 if key in hyperparams:

@@ -24,7 +24,8 @@ from envs import atomic  # noqa: E402
 # (name, title, what it reproduces), in the order RESULTS.md shows them
 BENCHMARKS = [
     ("holdout", "Held-out mazes", "what a user gets on mazes no preset was tuned on"),
-    ("tabular", "Tabular learners", "seed 001's mazes (q, bqsa); seed 000's Fig. 2, Table 1"),
+    ("tabular", "Tabular learners", "seed 001's mazes (q, bqsa), every learner and rule"),
+    ("seed000", "Seed 000 under each reading", "seed 000's Fig. 2 and Table 1, each reading"),
     ("deep", "DQN and PPO", "seed 001's DQN table, and each exploration aid's effect"),
     ("swing_learning", "Learning to swing", "seed 002's amplitude curves, e / alpha / gamma"),
     ("evolution", "Evolved networks", "seed 002's evolutionary nets on the swing"),

@@ -1,12 +1,12 @@
 """Benchmark the tabular learners and exploration rules: episodes until the greedy policy is
 optimal from every start, median and IQR over seeds, on the bundled mazes (and the compound maze
-when it exists); and seed 000's Fig. 2 (optimal / learned path length against episode for greedy
-Q, Boltzmann and immune Q-learning) and Table 1 (episodes against N_c).
+when it exists). Seed 000's Fig. 2 and Table 1 are `benchmarks/seed000.py`, which reuses the
+runs defined here (`Config`, `run_one`, `BenchMonitor`, `fmt_summary`).
 
     .venv/bin/python benchmarks/tabular.py            # full: 10 seeds, every maze (~12 minutes)
     .venv/bin/python benchmarks/tabular.py --quick    # 3 seeds, small mazes (under a minute)
 
-Writes benchmarks/results/tabular.md (or tabular-quick.md) and PNG plots beside it.
+Writes benchmarks/results/tabular.md (or tabular-quick.md).
 
 Each run is the learner's own preset (hyperparams/<algo>.yml, as `train.py` would resolve it)
 with the configuration's overrides; the greedy policy is scored after every episode, so
@@ -206,19 +206,6 @@ RULES = [  # each exploration rule on Q-learning's preset
     Config("q + hypermutation", "q", {"explore": "hypermutation"}),
 ]  # fmt: skip
 
-# Seed 000's Fig. 2: greedy ("basic") Q-learning, Boltzmann and immune Q-learning on the same
-# Q-learning settings, once from Q = 0 (the paper initialises "arbitrarily") and once from the
-# optimistic Q = 100 of the compound presets.
-FIG2_BASE = {"alpha": 1.0, "gamma": 1.0}
-FIG2 = {
-    "greedy Q": ("q", {"explore": "greedy"}),
-    "Boltzmann Q (T = 0.1)": ("q", {"explore": "boltzmann", "temperature": 0.1}),
-    "Boltzmann Q (T = 3)": ("q", {"explore": "boltzmann", "temperature": 3.0}),
-    "immune Q (N_c = 1)": ("immune", {"clone_beta": 0.125, "clone_beta_schedule": "constant"}),
-}
-FIG2_INITS = {"Q init 0 (as the paper)": 0.0, "Q init 100 (optimistic, the presets)": 100.0}
-TABLE1_NC = [0, 1, 2, 4, 8]
-TABLE1_THRESHOLDS = [0.9, 0.99, 1.0]
 REFERENCE = {"plain Q, e = 0.1": 2.6, "with a backward pass": 1.3}  # episodes per move
 
 
@@ -229,16 +216,12 @@ class Plan:
     compound: bool
     maze_budget: int
     compound_budget: int
-    fig2_seeds: int
-    fig2_episodes: int
-    table1_seeds: int
-    table1_episodes: int
 
 
 # 10 seeds keep `make bench` within its 30 minutes (20 seeds: about 20 minutes for this script
 # alone, most of it the compound maze); `--seeds 20` for the tighter medians.
-FULL = Plan(10, [], True, 1000, 20000, 10, 3000, 5, 1500)
-QUICK = Plan(3, ["regular-5x5", "random-7x7", "perfect-11x11"], False, 500, 2000, 2, 200, 2, 100)
+FULL = Plan(10, [], True, 1000, 20000)
+QUICK = Plan(3, ["regular-5x5", "random-7x7", "perfect-11x11"], False, 500, 2000)
 
 
 def compound_available() -> bool:
@@ -247,21 +230,6 @@ def compound_available() -> bool:
     except Exception:  # noqa: BLE001 - any failure means "not built yet"
         return False
     return True
-
-
-def fig2_config(name: str, init_name: str) -> Config:
-    algo, hp = FIG2[name]
-    return Config(
-        f"{name} | {init_name}", algo, {**FIG2_BASE, **hp, "q_init": FIG2_INITS[init_name]}
-    )
-
-
-def table1_config(n_clones: int) -> Config:
-    # N_c = round(beta * 8) with n = 1 on the compound maze's 8 actions; held constant.
-    beta = n_clones / 8
-    return Config(
-        f"N_c = {n_clones}", "immune", {"clone_beta": beta, "clone_beta_schedule": "constant"}
-    )
 
 
 # -- report ----------------------------------------------------------------------------------
@@ -314,80 +282,7 @@ def seconds_table(results: list[RunResult], configs: list[Config]) -> str:
     return "\n".join(rows)
 
 
-def plot_fig2(results: list[RunResult], episodes: int, path: Path) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    metrics = [
-        ("cost_ratio", "optimal / learned path cost"),
-        ("optimality_ratio", "optimal / learned path steps (the paper's measure)"),
-    ]
-    fig, axes = plt.subplots(len(FIG2_INITS), 2, figsize=(12, 4.2 * len(FIG2_INITS)), squeeze=False)
-    marks = fig2_marks(episodes)
-    lines = [
-        "| setting | learner | " + " | ".join(f"ep {e}" for e in marks) + " | to optimal |",
-        "|---|---|" + "---|" * (len(marks) + 1),
-    ]
-    for row, init_name in enumerate(FIG2_INITS):
-        for name in FIG2:
-            runs = [r for r in results if r.config == f"{name} | {init_name}"]
-            if not runs:
-                continue
-            for col, (key, label) in enumerate(metrics):
-                curves = np.array([padded(r.curve[key], episodes) for r in runs])
-                x = np.arange(1, episodes + 1)
-                ax = axes[row][col]
-                ax.plot(x, curves.mean(axis=0), label=name)
-                lo, hi = np.percentile(curves, [25, 75], axis=0)
-                ax.fill_between(x, lo, hi, alpha=0.2)
-                ax.set_xscale("log")
-                ax.set_ylim(0, 1.02)
-                ax.set_xlabel("episode")
-                ax.set_ylabel(label)
-                ax.set_title(f"{init_name}: {label.split(' (')[0]}", fontsize=10)
-                ax.legend(loc="lower right", fontsize=8)
-            cost = np.array([padded(r.curve["cost_ratio"], episodes) for r in runs]).mean(axis=0)
-            marks = " | ".join(f"{cost[e - 1]:.3f}" for e in fig2_marks(episodes))
-            lines.append(
-                f"| {init_name} | {name} | {marks} | {fmt_summary([r.solved_at for r in runs])} |"
-            )
-    fig.suptitle(f"Seed 000 Fig. 2 on the compound maze: mean over {len(runs)} seeds (band: IQR)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return "\n".join(lines)
-
-
-def fig2_marks(episodes: int) -> list[int]:
-    return [e for e in (10, 50, 100, 300, 1000, 3000, 10000) if e <= episodes] or [episodes]
-
-
-def padded(curve: list[float], n: int) -> np.ndarray:
-    """A curve to n episodes; a run stopped early keeps its last value."""
-    out = np.asarray(curve[:n], dtype=np.float64)
-    return np.concatenate([out, np.full(n - len(out), out[-1] if len(out) else 0.0)])
-
-
-def table1(results: list[RunResult]) -> str:
-    head = " | ".join(f"episodes to {t:g}" for t in TABLE1_THRESHOLDS)
-    rows = [f"| N_c | {head} | steps per episode | µs per step | ms per episode |",
-            "|---|" + "---|" * (len(TABLE1_THRESHOLDS) + 3)]  # fmt: skip
-    for n_clones in TABLE1_NC:
-        runs = [r for r in results if r.config == f"N_c = {n_clones}"]
-        if not runs:
-            continue
-        cells = [fmt_summary([r.first_at(t) for r in runs]) for t in TABLE1_THRESHOLDS]
-        steps = sum(r.timesteps for r in runs)
-        episodes = sum(r.episodes for r in runs)
-        secs = sum(r.seconds for r in runs)
-        cost = f"{steps / episodes:.0f} | {1e6 * secs / steps:.1f} | {1e3 * secs / episodes:.2f}"
-        rows.append(f"| {n_clones} | " + " | ".join(cells) + f" | {cost} |")
-    return "\n".join(rows)
-
-
-PARTS = ("main", "fig2", "table1")
+PARTS = ("main",)  # seed 000's fig2 and table1: benchmarks/seed000.py
 
 
 def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> list[str]:
@@ -475,47 +370,10 @@ def seed001_rows(results: list[RunResult], specs: list[str]) -> dict[str, dict]:
     return rows
 
 
-def run_fig2_part(plan: Plan, workers: int, out: Path, suffix: str) -> list[str]:
-    configs = [fig2_config(name, init) for init in FIG2_INITS for name in FIG2]
-    jobs = [
-        (c, "compound", s, plan.fig2_episodes, True)
-        for c in configs
-        for s in range(plan.fig2_seeds)
-    ]
-    results = run_all(run_one, jobs, workers, "Fig. 2")
-    png = out / f"tabular-fig2{suffix}.png"
-    table = plot_fig2(results, plan.fig2_episodes, png)
-    return [
-        "## Seed 000, Fig. 2: optimal / learned path against episode (compound maze)",
-        f"Mean over {plan.fig2_seeds} seeds of the greedy policy's ratio, averaged over all "
-        f"starts, after each of {plan.fig2_episodes} episodes; alpha 1, gamma 1, each episode "
-        "from a start the world samples among all its cells (Rand(s)). Columns: mean cost "
-        "ratio; last column: episodes until cost-optimal from every start.",
-        f"![Fig. 2]({png.name})",
-        table,
-    ]
-
-
-def run_table1_part(plan: Plan, workers: int) -> list[str]:
-    configs = [table1_config(n) for n in TABLE1_NC]
-    jobs = [
-        (c, "compound", s, plan.table1_episodes, False)
-        for c in configs
-        for s in range(plan.table1_seeds)
-    ]
-    results = run_all(run_one, jobs, workers, "Table 1")
-    return [
-        "## Seed 000, Table 1: iterations against N_c (compound maze)",
-        f"Immune Q-learning's compound preset with N_c held constant; {plan.table1_seeds} "
-        f"seeds, budget {plan.table1_episodes} episodes; episodes until the mean cost ratio "
-        "over all starts first reaches each threshold (median [IQR], (k/n) solved).",
-        table1(results),
-    ]
-
-
 def merge_report(path: Path, head: list[str], parts: dict[str, str]) -> str:
     """The report with `parts` replaced and the other parts of an existing report kept, so
-    `--only fig2` refreshes one figure without rerunning the rest."""
+    `--only` refreshes some parts without rerunning the rest (parts no longer in PARTS, such as
+    the seed-000 parts that moved to benchmarks/seed000.py, are dropped)."""
     old: dict[str, str] = {}
     if path.is_file():
         text = path.read_text()
@@ -554,14 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     parts: dict[str, str] = {}
     for name in args.only:
         t0 = time.perf_counter()
-        if name == "main":
-            sections = run_main_part(plan, specs, seeds, args.workers)
-        elif not has_compound:
-            sections = [f"## Seed 000 {name}", "Skipped: `envs.make('compound')` fails."]
-        elif name == "fig2":
-            sections = run_fig2_part(plan, args.workers, args.out, suffix)
-        else:
-            sections = run_table1_part(plan, args.workers)
+        sections = run_main_part(plan, specs, seeds, args.workers)
         took = time.perf_counter() - t0
         sections.append(
             f"_`{command}`: this part took {took:.0f} s on {args.workers} worker(s), {machine}, "
