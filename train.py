@@ -77,8 +77,11 @@ def build_parser() -> Parser:
     return p
 
 
-# What --resume takes from the command line; the rest comes from the run's config.yml.
+# What --resume takes from the command line; the rest comes from the run's config.yml, which
+# must hold every field `resolve` writes.
 RESUME_FLAGS = ("resume", "episodes", "timesteps", "progress")
+RESUME_FIELDS = ("algo", "env", "env_kwargs", "seed", "budget", "eval_every", "stop_at_optimal",
+                 "max_seconds", "hyperparams")  # fmt: skip
 
 
 def resolve(args) -> dict:
@@ -167,11 +170,18 @@ def resumed(args) -> tuple[dict, Path]:
         raise InputError(f"--resume takes the run's own settings: drop {given[0]}")
     run_dir = args.resume
     config = read_config(run_dir)
+    where = run_dir / CONFIG_FILE
+    missing = [key for key in RESUME_FIELDS if key not in config]
+    if missing:
+        raise InputError(f"{where}: no {missing[0]} (not written by train.py?)")
     if args.episodes is not None or args.timesteps is not None:
         for name, value in (("--episodes", args.episodes), ("--timesteps", args.timesteps)):
             if value is not None and value < 1:
                 raise InputError(f"{name} {value}: must be a positive integer")
         config["budget"] = {"episodes": args.episodes, "timesteps": args.timesteps}
+    budget = config["budget"]
+    if not isinstance(budget, dict) or all(budget.get(k) is None for k in Budget.KEYS):
+        raise InputError(f"{where}: budget names neither episodes nor timesteps")
     ALGOS[config["algo"]].check_hyperparams(config["hyperparams"])
     return config, run_dir
 

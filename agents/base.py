@@ -31,6 +31,7 @@ class Budget:
 
     episodes: int | None = None
     timesteps: int | None = None
+    KEYS: ClassVar[tuple[str, ...]] = ("episodes", "timesteps")
 
     def exhausted(self, episodes: int, timesteps: int) -> bool:
         return (self.episodes is not None and episodes >= self.episodes) or (

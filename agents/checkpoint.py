@@ -23,6 +23,7 @@ NPZ_KEY = "checkpoint"  # the entry of qtable.npz / genome.npz
 ZIP_MEMBER = "swingmaze_checkpoint.json"  # the member added to an SB3 model.zip
 FORMAT_VERSION = 1
 MAX_BYTES = 64 * 2**20  # the monitor's windows and a few generator states: kilobytes
+MAX_COUNT = 2**53  # steps and episodes a run may have counted (exact in a float, in TensorBoard)
 
 
 def to_json_bytes(state: dict[str, Any]) -> bytes:
@@ -46,6 +47,10 @@ def from_json_bytes(raw: bytes, where: Path | str) -> dict[str, Any]:
     for part in ("monitor", "learner"):
         if not isinstance(state.get(part), dict):
             raise InputError(f"{where}: checkpoint state has no {part} section")
+    for key in ("timesteps", "episodes"):  # read before the monitor restores the rest
+        value = field(state["monitor"], key, int, where)
+        if not 0 <= value <= MAX_COUNT:
+            raise InputError(f"{where}: checkpoint's {key} {value} out of range")
     return state
 
 

@@ -196,6 +196,11 @@ def torch_module(arch: Architecture, genome: np.ndarray):
 
 
 GENOME_KEYS = ("genome", "sizes", "activation", "obs_kind", "obs_scale", "version")
+# The dtype kinds each array may have: integers (i, u), real numbers (f too), text (U).
+GENOME_KINDS = {
+    "version": "iu", "sizes": "iu", "generation": "iu", "genome": "iuf", "obs_scale": "iuf",
+    "fitness": "iuf", "activation": "U", "obs_kind": "U",
+}  # fmt: skip
 
 
 def read_genome(path: Path, expected: Architecture | None = None):
@@ -208,6 +213,9 @@ def read_genome(path: Path, expected: Architecture | None = None):
     missing = [k for k in GENOME_KEYS if k not in arrays]
     if missing:
         raise InputError(f"{path}: corrupt genome (no {missing[0]})")
+    for key, kinds in GENOME_KINDS.items():  # (a complex genome would cast with a warning)
+        if key in arrays and arrays[key].dtype.kind not in kinds:
+            raise InputError(f"{path}: corrupt genome ({key} of dtype {arrays[key].dtype})")
     try:
         version = int(arrays["version"])
         sizes = tuple(int(s) for s in arrays["sizes"].reshape(-1))

@@ -42,7 +42,7 @@ def trim_progress(run_dir: Path, step: int) -> list[str]:
         try:
             if len(row) == len(header) and int(float(row[column])) <= step:
                 kept.append(row)
-        except ValueError:
+        except (ValueError, OverflowError):
             raise InputError(f"{path}: a row whose {STEP_COLUMN} is not a number") from None
     out = io.StringIO()
     csv.writer(out, lineterminator="\n").writerows(kept)

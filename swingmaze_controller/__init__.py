@@ -266,7 +266,7 @@ class TablePolicy(Policy):
         try:
             q = np.array(meta.get("q_table"), dtype=np.float64)
             greedy = np.array(meta.get("greedy_action"))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ControllerError(f"{where}: q_table / greedy_action are not numbers") from None
         if q.shape != (n, m):
             raise ControllerError(f"{where}: q_table has shape {q.shape}, expected ({n}, {m})")
@@ -328,7 +328,7 @@ def _check_discretization(d: Any, n: int, where: Path) -> None:
         try:
             sizes = [d[q]["bins"] for q in ("angle", "angular_velocity")]
             halves = [float(d[q]["half_range"]) for q in ("angle", "angular_velocity")]
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, OverflowError):
             raise ControllerError(
                 f"{where}: grid discretization needs bins and half_range"
             ) from None
@@ -369,7 +369,7 @@ class OnnxPolicy(Policy):
     def __init__(self, meta: dict, where: Path):
         super().__init__(meta, where)
         model = meta.get("model")
-        if not isinstance(model, str) or Path(model).name != model:
+        if not isinstance(model, str) or not model or Path(model).name != model:
             raise ControllerError(f"{where}: 'model' must name the ONNX file beside it")
         onnx_path = where.with_name(model)
         if not onnx_path.is_file():
