@@ -279,15 +279,21 @@ def mutate_npz(data, path: Path) -> None:
     path.write_bytes(buffer.getvalue())
 
 
-@fuzz(100)
-@given(st.data())
-def test_qtable_npz(base, tmp_path, capfd, data):
-    run = fresh(base["q"], tmp_path)
-    path = run / data.draw(st.sampled_from(["qtable.npz", "qtable.npz", "best_qtable.npz"]))
+def spoil_npz(data, run: Path, name: str) -> Path:
+    """`name` or its `best_` twin in `run`, replaced by arbitrary bytes or mutated."""
+    path = run / data.draw(st.sampled_from([name, name, f"best_{name}"]))
     if data.draw(st.booleans(), label="arbitrary bytes"):
         path.write_bytes(data.draw(st.binary(max_size=200)))
     else:
         mutate_npz(data, path)
+    return path
+
+
+@fuzz(100)
+@given(st.data())
+def test_qtable_npz(base, tmp_path, capfd, data):
+    run = fresh(base["q"], tmp_path)
+    path = spoil_npz(data, run, "qtable.npz")
     table = attempt(load_qtable, run, (7, 4), path.name)
     if table is not REFUSED:
         assert table["q"].shape == (7, 4) and np.isfinite(table["q"]).all()
@@ -299,11 +305,7 @@ def test_qtable_npz(base, tmp_path, capfd, data):
 @given(st.data())
 def test_genome_npz(base, tmp_path, capfd, data):
     run = fresh(base["es"], tmp_path)
-    path = run / data.draw(st.sampled_from(["genome.npz", "genome.npz", "best_genome.npz"]))
-    if data.draw(st.booleans(), label="arbitrary bytes"):
-        path.write_bytes(data.draw(st.binary(max_size=200)))
-    else:
-        mutate_npz(data, path)
+    path = spoil_npz(data, run, "genome.npz")
     genome = attempt(read_genome, path)
     if genome is not REFUSED:
         arch, weights, meta = genome
