@@ -1,8 +1,8 @@
 """The one protocol every learner follows, so `train.py` and `evaluate.py` treat them alike.
 
 A learner is built from (env, hyperparameters, seed), learns within a `Budget` while reporting
-episodes to a `TrainingMonitor` (which evaluates, logs and checkpoints), gives its greedy
-`policy()`, and saves itself to / loads itself from a run directory.
+episodes to a `Monitor` (train.py's `TrainingMonitor` evaluates, logs and checkpoints), gives
+its greedy `policy()`, and saves itself to / loads itself from a run directory.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -19,10 +19,40 @@ import numpy as np
 from envs.errors import InputError
 from envs.validate import check_against_defaults
 
-if TYPE_CHECKING:
-    from agents.monitor import TrainingMonitor
-
 Policy = Any  # observation(s) -> action(s); batched: an array in, an array out
+
+
+class Monitor(Protocol):
+    """What a learner reports to while it learns (`agents.monitor.TrainingMonitor` is the one
+    train.py uses): finished episodes, the step count, and when to stop."""
+
+    episodes: int
+    timesteps: int
+    stop: bool
+
+    def on_episode(self, episode_return: float, length: int) -> bool:
+        """An episode ended after `length` steps; False: stop training."""
+        ...
+
+    def record_episode(self, episode_return: float, length: int) -> None:
+        """Count an episode without moving the step counter (SB3's callback, `es`)."""
+        ...
+
+    def at_step(self, timesteps: int) -> bool:
+        """`timesteps` steps taken in all; evaluates when due. False: stop training."""
+        ...
+
+    def evaluate(self) -> dict:
+        """Score, log and checkpoint the learner now."""
+        ...
+
+    def steps_to_next_eval(self) -> int:
+        """Steps until the next evaluation is due (0: now)."""
+        ...
+
+    def log(self, values: dict[str, float], step: int) -> None:
+        """Log `values` at `step` between evaluations."""
+        ...
 
 
 @dataclass
@@ -107,7 +137,7 @@ class Learner(ABC):
         check_types(hyperparams, cls.default_hyperparams)
 
     @abstractmethod
-    def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
+    def learn(self, budget: Budget, monitor: Monitor) -> None:
         """Learn until the budget is spent or the monitor says stop."""
 
     @abstractmethod

@@ -34,7 +34,7 @@ from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
 from agents.safe_load import load_sb3_optimizer, load_sb3_weights, read_zip_member
-from agents.sb3_args import check_sb3_args
+from agents.sb3_args import IMAGE_NETS, VEC_ENVS, check_sb3_args
 from envs import atomic
 from envs.errors import InputError
 from envs.evaluation import finite_world
@@ -55,8 +55,6 @@ ADAPTER_DEFAULTS: dict[str, Any] = {
     # `finite` for grid worlds and `dummy` for the rest (the swing).
     "vec_env": "auto",
 }
-IMAGE_NETS = ("cnn", "mlp")
-VEC_ENVS = ("auto", "finite", "dummy")
 # Arguments the adapter itself passes to SB3; a preset or --hp cannot set them. Those a user
 # might try get a reason instead of "unknown hyperparameter".
 RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model",

@@ -138,15 +138,19 @@ def sb3_defaults(sb3_class) -> dict[str, Any]:
     }
 
 
+# The adapter's own choices (agents/sb3.py reads them from here).
+IMAGE_NETS = ("cnn", "mlp")
+VEC_ENVS = ("auto", "finite", "dummy")
+
+
 def adapter_rules() -> dict[str, Rule]:
-    from agents import sb3
     from envs.observations import ENCODINGS
 
     return {
         **ADAPTER_RULES,
         "obs": Rule("str", choices=tuple(ENCODINGS)),
-        "vec_env": Rule("str", choices=tuple(sb3.VEC_ENVS)),
-        "image_net": Rule("str", choices=tuple(sb3.IMAGE_NETS)),
+        "vec_env": Rule("str", choices=VEC_ENVS),
+        "image_net": Rule("str", choices=IMAGE_NETS),
     }
 
 

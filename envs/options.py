@@ -83,11 +83,14 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
             check_grid(options["grid"], prefix)
 
 
+# The swing's damping coefficients (the keys of envs/swing.py's DEFAULT_DAMPING; a test checks
+# they agree): named here so the swing's options are checked without importing the swing.
+DAMPING_KEYS = ("pivot_friction", "hinge_friction", "rod_drag_width", "robot_drag_area")
+
+
 def check_damping(value: Any, prefix: str = "") -> None:
     """true, false, a preset's name (checked by the swing) or a mapping of some of
-    `DEFAULT_DAMPING`'s coefficients, each a finite number >= 0."""
-    from envs.swing import DEFAULT_DAMPING  # here: envs.swing imports this module
-
+    the swing's damping coefficients (`DAMPING_KEYS`), each a finite number >= 0."""
     where = f"{prefix}damping"
     if isinstance(value, bool | str):
         return
@@ -97,9 +100,9 @@ def check_damping(value: Any, prefix: str = "") -> None:
             "damping coefficients"
         )
     for key, coefficient in value.items():
-        if key not in DEFAULT_DAMPING:
+        if key not in DAMPING_KEYS:
             raise InputError(
-                f"{where}: unknown coefficient {shown(key)} (known: {', '.join(DEFAULT_DAMPING)})"
+                f"{where}: unknown coefficient {shown(key)} (known: {', '.join(DAMPING_KEYS)})"
             )
         check(f"{where}.{key}", coefficient, Rule("number", 0.0))
 

@@ -1,0 +1,110 @@
+"""The code's shape (issue 16): no import circle among the project's modules, no source file
+over 600 lines. What is still left is listed here by name, so nothing new joins it."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+from tests.conftest import ROOT
+
+PACKAGES = ("envs", "agents", "swingmaze_controller", "benchmarks")
+SCRIPTS = ("train.py", "evaluate.py")
+MAX_LINES = 600
+# Left for the swing package split (issue 16): the world and its compiled loop share struct
+# offsets both ways, and swing.py still does seven jobs in one file.
+KNOWN_CIRCLES = [{"envs.swing", "envs.swing_loop"}]
+KNOWN_LONG = {"envs/swing.py"}
+
+
+def sources() -> dict[str, Path]:
+    """Module name -> file, for every module of the project (tests excluded)."""
+    found = {name[:-3]: ROOT / name for name in SCRIPTS}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+            found[name] = path
+    return found
+
+
+def imports(path: Path, name: str, modules: set[str]) -> set[str]:
+    """The project's modules that `path` imports anywhere (top level, inside functions, under
+    TYPE_CHECKING): `import a.b`, `from a import b` (b a module or a name of a)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
+                base = f"{base}.{node.module}" if node.module else base
+            out.add(base)
+            out |= {f"{base}.{alias.name}" for alias in node.names}
+    return {m for m in out if m in modules and m != name}
+
+
+def circles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[set[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.add(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(component)
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_the_scan_sees_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert circles(graph) == [{"a", "b", "c"}]
+
+
+def test_no_import_circle_but_the_known_one():
+    modules = sources()
+    names = set(modules)
+    # A package's __init__ is imported with any of its modules: only the module edges count.
+    graph = {n: {m for m in imports(p, n, names) if m not in PACKAGES} for n, p in modules.items()}
+    assert sorted(map(sorted, circles(graph))) == sorted(map(sorted, KNOWN_CIRCLES))
+
+
+def test_no_source_file_over_600_lines():
+    long = {
+        str(p.relative_to(ROOT))
+        for p in sources().values()
+        if len(p.read_text().splitlines()) > MAX_LINES
+    }
+    assert long == KNOWN_LONG
+
+
+def test_the_swing_option_table_names_the_swings_damping_keys():
+    from envs.options import DAMPING_KEYS
+    from envs.swing import DEFAULT_DAMPING
+
+    assert tuple(DEFAULT_DAMPING) == DAMPING_KEYS
