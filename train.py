@@ -84,6 +84,13 @@ RESUME_FIELDS = ("algo", "env", "env_kwargs", "seed", "budget", "eval_every", "s
                  "max_seconds", "hyperparams")  # fmt: skip
 
 
+def check_positive(pairs) -> None:
+    """Each (flag, value) given (not None) must be a positive integer."""
+    for name, value in pairs:
+        if value is not None and (not isinstance(value, int) or value < 1):
+            raise InputError(f"{name} {value}: must be a positive integer")
+
+
 def resolve(args) -> dict:
     """Preset + overrides -> the fully resolved configuration (validated, nothing written)."""
     if args.algo is None:
@@ -106,13 +113,9 @@ def resolve(args) -> dict:
     episodes, timesteps = args.episodes, args.timesteps
     if episodes is None and timesteps is None:
         episodes, timesteps = settings.get("n_episodes"), settings.get("n_timesteps")
-    for name, value in (
-        ("--episodes", episodes),
-        ("--timesteps", timesteps),
-        ("--eval-every", args.eval_every),
-    ):
-        if value is not None and (not isinstance(value, int) or value < 1):
-            raise InputError(f"{name} {value}: must be a positive integer")
+    check_positive(
+        (("--episodes", episodes), ("--timesteps", timesteps), ("--eval-every", args.eval_every))
+    )
     if args.episodes is not None:
         sources["n_episodes"] = "--episodes"
     if args.timesteps is not None:
@@ -175,14 +178,11 @@ def resumed(args) -> tuple[dict, Path]:
     if missing:
         raise InputError(f"{where}: no {missing[0]} (not written by train.py?)")
     if args.episodes is not None or args.timesteps is not None:
-        for name, value in (("--episodes", args.episodes), ("--timesteps", args.timesteps)):
-            if value is not None and value < 1:
-                raise InputError(f"{name} {value}: must be a positive integer")
+        check_positive((("--episodes", args.episodes), ("--timesteps", args.timesteps)))
         config["budget"] = {"episodes": args.episodes, "timesteps": args.timesteps}
-    budget = config["budget"]
+    budget = config["budget"]  # (read_config has checked its fields and the hyperparameters)
     if not isinstance(budget, dict) or all(budget.get(k) is None for k in Budget.KEYS):
         raise InputError(f"{where}: budget names neither episodes nor timesteps")
-    ALGOS[config["algo"]].check_hyperparams(config["hyperparams"])
     return config, run_dir
 
 
@@ -272,8 +272,6 @@ def train(
         learner.load(run_dir)
         print(f"\ninterrupted: kept the checkpoint of step {monitor.last_eval_step}")
     metrics = evaluate(learner.policy())
-    if monitor.best_metrics is None:  # stopped before its first evaluation
-        monitor.keep_if_best(metrics)
     result = {
         **metrics,
         "timesteps": monitor.last_eval_step if interrupted else monitor.timesteps,

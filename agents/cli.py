@@ -15,6 +15,7 @@ from typing import Any, NoReturn
 import yaml
 
 import envs
+from agents.base import Budget
 from agents.presets import Loader as YamlLoader
 from agents.presets import evaluate_formulas, resolve_preset
 from envs import atomic
@@ -243,10 +244,10 @@ def check_config(config: dict, path: Path) -> None:
             if not isinstance(name, str):
                 raise InputError(f"{path}: {key}: the key {shown(name)} is not a string")
     budget = config.get("budget") or {}
-    extra = sorted(str(k) for k in set(budget) - {"episodes", "timesteps"})
+    extra = sorted(str(k) for k in set(budget) - set(Budget.KEYS))
     if extra:
         raise InputError(
-            f"{path}: budget: unknown field {shown(extra[0])} (known: episodes, timesteps)"
+            f"{path}: budget: unknown field {shown(extra[0])} (known: {', '.join(Budget.KEYS)})"
         )
     for key, value in budget.items():
         check(f"{path}: budget.{key}", value, BUDGET_RULE)

@@ -208,7 +208,7 @@ class TrainingMonitor:
 
     def state(self) -> dict:
         """The counters a resumed run needs (JSON values): steps, episodes, the episode windows,
-        the best evaluation so far, whether stop_at_optimal has stopped the run."""
+        the best evaluation so far; a checkpoint adds whether stop_at_optimal stopped the run."""
         return {
             "episodes": self.episodes,
             "timesteps": self.timesteps,
@@ -216,7 +216,6 @@ class TrainingMonitor:
             "lengths": list(self.lengths),
             "best_score": None if self.best_score is None else list(self.best_score),
             "best_metrics": self.best_metrics,
-            "stop": self.stop,
         }
 
     def restore(self, state: dict, where: Path | str) -> None:

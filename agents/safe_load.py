@@ -149,15 +149,23 @@ def check_data(path: Path, raw: bytes) -> None:
         raise InputError(f"{path}: member {DATA_MEMBER} is not a JSON object")
 
 
+def torch_load(raw: bytes):
+    """`torch.load` with `weights_only=True` (tensors and plain containers, nothing else) and
+    no warnings (a warning would break the one-line error contract); raises what torch raises."""
+    import torch  # only here: loading a Q-table or a genome needs no torch
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+
+
 def read_state_dict(path: Path, raw: bytes, expected: dict[str, torch.Tensor]) -> dict:
     """`policy.pth` loaded with weights_only=True and checked against `expected` tensors."""
-    import torch  # only here: loading a Q-table or a genome needs no torch
+    import torch
 
     where = f"{path}: member {POLICY_MEMBER}"
     try:
-        with warnings.catch_warnings():  # (a warning would break the one-line error contract)
-            warnings.simplefilter("ignore")
-            state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+        state = torch_load(raw)
     except Exception as exc:  # noqa: BLE001 - any failure on untrusted bytes is bad input
         raise InputError(f"{where} is not a weights file ({exc.__class__.__name__})") from None
     if not isinstance(state, dict) or not all(isinstance(k, str) for k in state):
@@ -179,10 +187,11 @@ def read_state_dict(path: Path, raw: bytes, expected: dict[str, torch.Tensor]) -
     return state
 
 
-def load_sb3_weights(model, path: Path) -> None:
-    """Copy the policy weights of the SB3 zip at `path` into `model` (already built)."""
+def load_sb3_weights(model, path: Path, extra: tuple[str, ...] = ()) -> dict[str, bytes]:
+    """Copy the policy weights of the SB3 zip at `path` into `model` (already built); the
+    `extra` members (required) are read in the same pass and returned, as bytes."""
     path = Path(path)
-    members = read_members(path, read_capped(path), (DATA_MEMBER, POLICY_MEMBER))
+    members = read_members(path, read_capped(path), (DATA_MEMBER, POLICY_MEMBER, *extra))
     check_data(path, members[DATA_MEMBER])
     expected = model.policy.state_dict()
     state = read_state_dict(path, members[POLICY_MEMBER], expected)
@@ -192,20 +201,17 @@ def load_sb3_weights(model, path: Path) -> None:
         raise InputError(
             f"{path}: weights do not fit the network ({exc.__class__.__name__})"
         ) from None
+    return {name: members[name] for name in extra}
 
 
-def load_sb3_optimizer(model, path: Path) -> None:
-    """The optimizer state of the SB3 zip at `path` into `model.policy.optimizer` (a resumed
-    run), with the same weights-only loader and caps as the weights."""
+def load_sb3_optimizer(model, path: Path, raw: bytes) -> None:
+    """The optimizer state `raw` (the zip's OPTIMIZER_MEMBER, read by `load_sb3_weights`) into
+    `model.policy.optimizer` (a resumed run), with the same weights-only loader."""
     import torch
 
-    path = Path(path)
-    raw = read_members(path, read_capped(path), (OPTIMIZER_MEMBER,))[OPTIMIZER_MEMBER]
     where = f"{path}: member {OPTIMIZER_MEMBER}"
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+        state = torch_load(raw)
         if not isinstance(state, dict):
             raise TypeError("not a mapping")
         optimizer = model.policy.optimizer
@@ -223,9 +229,3 @@ def load_sb3_optimizer(model, path: Path) -> None:
         raise InputError(
             f"{where} is not this model's optimizer state ({exc.__class__.__name__})"
         ) from None
-
-
-def read_zip_member(path: Path, name: str) -> bytes:
-    """One member of the zip at `path`, with the caps above."""
-    path = Path(path)
-    return read_members(path, read_capped(path), (name,))[name]

@@ -33,7 +33,7 @@ from agents.base import Budget, Learner
 from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
-from agents.safe_load import load_sb3_optimizer, load_sb3_weights, read_zip_member
+from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import IMAGE_NETS, VEC_ENVS, check_sb3_args
 from envs import atomic
 from envs.errors import InputError
@@ -224,9 +224,9 @@ class SB3Learner(Learner):
     def resume(self, run_dir: Path) -> dict:
         """Weights, optimizer state and counters of `model.zip`; never SB3's unpickling load."""
         path = Path(run_dir) / MODEL_FILE
-        self._read(path)
-        load_sb3_optimizer(self.model, path)
-        state = checkpoint.from_json_bytes(read_zip_member(path, checkpoint.ZIP_MEMBER), path)
+        members = self._read(path, (OPTIMIZER_MEMBER, checkpoint.ZIP_MEMBER))  # one read
+        load_sb3_optimizer(self.model, path, members[OPTIMIZER_MEMBER])
+        state = checkpoint.from_json_bytes(members[checkpoint.ZIP_MEMBER], path)
         self.restore_training_state(state["learner"], path)
         return state
 
@@ -245,10 +245,10 @@ class SB3Learner(Learner):
         """The same for `best_model.zip`."""
         self._read(Path(run_dir) / BEST_MODEL_FILE)
 
-    def _read(self, path: Path) -> None:
+    def _read(self, path: Path, extra: tuple[str, ...] = ()) -> dict[str, bytes]:
         if not path.is_file():
             raise InputError(f"{path}: no model in this run")
-        load_sb3_weights(self.model, path)
+        return load_sb3_weights(self.model, path, extra)
 
 
 class DQNLearner(SB3Learner):
