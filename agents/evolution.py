@@ -275,8 +275,8 @@ class Evolution(Learner):
     def save_best(self, run_dir: Path) -> None:
         self._write(Path(run_dir) / BEST_GENOME_FILE)
 
-    def load(self, run_dir: Path, name: str = GENOME_FILE) -> None:
-        arch, genome, meta = read_genome(Path(run_dir) / name, expected=self.arch)
+    def load(self, run_dir: Path, name: str = GENOME_FILE, arrays: dict | None = None) -> None:
+        arch, genome, meta = read_genome(Path(run_dir) / name, self.arch, arrays)
         self.best = genome
         self.best_fitness = meta["fitness"]
         self.generation = meta["generation"]
@@ -294,8 +294,10 @@ class Evolution(Learner):
     def resume(self, run_dir: Path) -> dict:
         """The checkpoint's best genome, whole population, generator and counters."""
         path = Path(run_dir) / GENOME_FILE
-        self.load(run_dir)
-        arrays = load_npz(path, MAX_GENOME_BYTES, "genome")
+        if not path.is_file():
+            raise InputError(f"{path}: no genome in this run")
+        arrays = load_npz(path, MAX_GENOME_BYTES, "genome")  # read once: genome and state
+        self.load(run_dir, arrays=arrays)
         state = checkpoint.from_array(arrays.get(checkpoint.NPZ_KEY), path)
         population = arrays.get("population")
         if (

@@ -110,8 +110,18 @@ class Greedy(Explorer):
     """Always the best-valued action (seed 000's "basic Q-learning")."""
 
 
-def checked_schedule(hp: dict, name: str, low: float, high: float = math.inf) -> Schedule:
-    """The schedule of `name`, its start and end checked to lie in [low, high]."""
+# The range of each scheduled exploration setting, its start and its end (the rules below
+# check it, and so does `TabularLearner.check_hyperparams` before anything is built).
+EXPLORATION_RANGES = {
+    "epsilon": (0.0, 1.0),
+    "temperature": (0.0, math.inf),
+    "clone_beta": (0.0, math.inf),
+}
+
+
+def checked_schedule(hp: dict, name: str) -> Schedule:
+    """The schedule of `name`, its start and end checked to lie in EXPLORATION_RANGES[name]."""
+    low, high = EXPLORATION_RANGES[name]
     for key in (name, f"{name}_end"):
         value = float(hp[key])
         if not low <= value <= high:
@@ -124,7 +134,7 @@ class EpsilonGreedy(Explorer):
 
     def __init__(self, hp: dict, n_actions: int):
         super().__init__(hp, n_actions)
-        self.epsilon = checked_schedule(hp, "epsilon", 0.0, 1.0)
+        self.epsilon = checked_schedule(hp, "epsilon")
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
         if rng.random() < self.epsilon(self.episode):
@@ -144,7 +154,7 @@ class Boltzmann(Explorer):
 
     def __init__(self, hp: dict, n_actions: int):
         super().__init__(hp, n_actions)
-        self.temperature = checked_schedule(hp, "temperature", 0.0)
+        self.temperature = checked_schedule(hp, "temperature")
 
     def probabilities(self, q_row: np.ndarray) -> np.ndarray:
         weights = np.array(boltzmann_weights(q_row.tolist(), self.temperature(self.episode)))
@@ -174,7 +184,7 @@ class SimulatedAnnealing(Explorer):
 
     def __init__(self, hp: dict, n_actions: int):
         super().__init__(hp, n_actions)
-        self.temperature = checked_schedule(hp, "temperature", 0.0)
+        self.temperature = checked_schedule(hp, "temperature")
 
     def acceptance(self, gap: float) -> float:
         """Metropolis probability of a move that changes Q by `gap` (<= 0 against a_p)."""
@@ -231,7 +241,7 @@ class Hypermutation(Explorer):
 
     def __init__(self, hp: dict, n_actions: int):
         super().__init__(hp, n_actions)
-        self.beta = checked_schedule(hp, "clone_beta", 0.0)
+        self.beta = checked_schedule(hp, "clone_beta")
         self.n_selected = hp["clone_n"]
         if not isinstance(self.n_selected, int) or self.n_selected < 1:
             raise InputError(f"--hp clone_n={self.n_selected}: must be a positive integer")

@@ -203,13 +203,15 @@ GENOME_KINDS = {
 }  # fmt: skip
 
 
-def read_genome(path: Path, expected: Architecture | None = None):
-    """(Architecture, genome, {"fitness", "generation"}) from a `genome.npz`; InputError if it
-    is missing, corrupt, or (given `expected`) of another architecture."""
+def read_genome(path: Path, expected: Architecture | None = None, arrays: dict | None = None):
+    """(Architecture, genome, {"fitness", "generation"}) from a `genome.npz` (or its `arrays`,
+    already loaded); InputError if it is missing, corrupt, or (given `expected`) of another
+    architecture."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no genome in this run")
-    arrays = load_npz(path, MAX_GENOME_BYTES, "genome")
+    if arrays is None:
+        if not path.is_file():
+            raise InputError(f"{path}: no genome in this run")
+        arrays = load_npz(path, MAX_GENOME_BYTES, "genome")
     missing = [k for k in GENOME_KEYS if k not in arrays]
     if missing:
         raise InputError(f"{path}: corrupt genome (no {missing[0]})")

@@ -14,7 +14,6 @@ needs one, `end_episode`): its update rule on one screen, CleanRL style, named a
 
 from __future__ import annotations
 
-import math
 from abc import abstractmethod
 from pathlib import Path
 from typing import Any, ClassVar
@@ -24,19 +23,18 @@ import numpy as np
 
 from agents import checkpoint, fast
 from agents.base import Budget, Learner
-from agents.exploration import CLONE_SELECTIONS, EXPLORATION_DEFAULTS, EXPLORERS, make_explorer
+from agents.exploration import (
+    CLONE_SELECTIONS,
+    EXPLORATION_DEFAULTS,
+    EXPLORATION_RANGES,
+    EXPLORERS,
+    make_explorer,
+)
 from agents.monitor import TrainingMonitor
 from agents.qtable import BEST_QTABLE_FILE, QTABLE_FILE, load_qtable, new_qtable, save_qtable
 from agents.schedules import KINDS, make_schedule
 from envs.errors import InputError
 from envs.validate import Rule, check, shown
-
-# The range of each scheduled exploration setting, its start and its end (agents/exploration.py).
-EXPLORATION_RANGES = {
-    "epsilon": (0.0, 1.0),
-    "temperature": (0.0, math.inf),
-    "clone_beta": (0.0, math.inf),
-}
 
 
 class QTableAgent(Learner):
