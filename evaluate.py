@@ -28,10 +28,10 @@ from rich.text import Text
 import envs
 from agents import ALGOS
 from agents.cli import EVAL_FILE, Parser, read_config, run_script
-from envs import atomic
-from envs.errors import InputError
 from envs.evaluation import finite_world, optimal_costs, toward_goal, world_evaluator, world_optimum
 from envs.render import grid_rgb
+from safeio import atomic
+from safeio.errors import InputError
 from train import build_learner, print_metrics
 
 CURVE_METRICS = ("eval/optimality_ratio", "eval/mean_reward", "eval/amplitude_deg")

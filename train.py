@@ -28,13 +28,12 @@ from agents.cli import (
     read_config,
     resolve_settings,
     run_script,
-    write_json,
-    write_yaml,
 )
 from agents.monitor import TrainingMonitor
 from agents.resume import resumed_logger
-from envs.errors import InputError
 from envs.evaluation import world_evaluator
+from safeio.atomic import write_json, write_yaml
+from safeio.errors import InputError
 
 DEFAULT_EVAL_EVERY = 1000
 

@@ -16,8 +16,8 @@ from typing import Any, ClassVar, Protocol
 import gymnasium as gym
 import numpy as np
 
-from envs.errors import InputError
 from envs.validate import check_against_defaults
+from safeio.errors import InputError
 
 Policy = Any  # observation(s) -> action(s); batched: an array in, an array out
 

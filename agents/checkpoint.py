@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from envs.errors import InputError
+from safeio.errors import InputError
 
 NPZ_KEY = "checkpoint"  # the entry of qtable.npz / genome.npz
 ZIP_MEMBER = "swingmaze_checkpoint.json"  # the member added to an SB3 model.zip

@@ -4,7 +4,6 @@ run directories (config.yml, eval.json)."""
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
@@ -18,9 +17,8 @@ import envs
 from agents.base import Budget
 from agents.presets import Loader as YamlLoader
 from agents.presets import evaluate_formulas, resolve_preset
-from envs import atomic
-from envs.errors import InputError
 from envs.validate import Rule, check, shown
+from safeio.errors import InputError
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG_FILE = "config.yml"
@@ -176,14 +174,6 @@ def new_run_dir(base: Path) -> Path:
     except OSError as exc:
         raise InputError(f"{base.parent}: cannot make a run directory ({exc.strerror})") from None
     raise InputError(f"{base}: {MAX_RUN_DIRS} run directories of this name already; pass --run-dir")
-
-
-def write_yaml(path: Path, data: dict) -> None:
-    atomic.write_text(path, yaml.safe_dump(data, sort_keys=False))
-
-
-def write_json(path: Path, data: dict) -> None:
-    atomic.write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 def read_config(run_dir: Path) -> dict[str, Any]:

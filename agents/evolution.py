@@ -41,8 +41,8 @@ from agents.genome import (
 from agents.monitor import TrainingMonitor
 from agents.safe_load import load_npz
 from agents.schedules import KINDS, make_schedule
-from envs import atomic
-from envs.errors import InputError
+from safeio import atomic
+from safeio.errors import InputError
 
 FITNESS = ("return", "amplitude")
 SELECTIONS = ("truncation", "tournament")

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from agents.schedules import Schedule, schedule_from
-from envs.errors import InputError
+from safeio.errors import InputError
 
 # Hyperparameters of the exploration rules; learners merge them into their defaults.
 EXPLORATION_DEFAULTS = {

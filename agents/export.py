@@ -30,10 +30,10 @@ import torch
 import envs
 from agents.base import Learner
 from agents.tabular import QTableAgent
-from envs import atomic
-from envs.errors import InputError
 from envs.evaluation import finite_world
 from envs.render import grid_ansi
+from safeio import atomic
+from safeio.errors import InputError
 from swingmaze_controller import (
     FORMAT,
     ONNX_INPUT,

@@ -36,10 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency; the Python loop still works
-    numba = None
+from envs.jit import njit, numba
 
 # algorithms and exploration rules, as the kernel knows them
 Q_LEARNING, SARSA, BQSA = 0, 1, 2
@@ -50,11 +47,7 @@ BATCH_EPISODES = 4096  # most episodes per kernel call (the size of its output a
 BATCH_STEPS = 1 << 20
 
 
-def _njit(func):
-    return numba.njit(cache=True)(func) if numba is not None else func
-
-
-@_njit
+@njit
 def _act(q, s, explore, eps, rng):
     """The exploration rule's `select` on Q(s, .): `EpsilonGreedy` / `argmax_random_tie`."""
     n = q.shape[1]
@@ -81,7 +74,7 @@ def _act(q, s, explore, eps, rng):
     return first  # not reached
 
 
-@_njit
+@njit
 def _row_max(q, s):
     best = q[s, 0]
     for a in range(1, q.shape[1]):
@@ -90,7 +83,7 @@ def _row_max(q, s):
     return best
 
 
-@_njit
+@njit
 def run_episodes(
     q,
     next_state,

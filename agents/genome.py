@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.safe_load import load_npz
-from envs.errors import InputError
+from safeio.errors import InputError
 
 GENOME_FILE = "genome.npz"
 BEST_GENOME_FILE = "best_genome.npz"

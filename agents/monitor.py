@@ -21,8 +21,8 @@ from tqdm import tqdm
 
 from agents.base import Budget, Learner
 from agents.checkpoint import field
-from envs.atomic import signals_held
-from envs.errors import InputError
+from safeio.atomic import signals_held
+from safeio.errors import InputError
 
 if TYPE_CHECKING:
     from stable_baselines3.common.logger import Logger

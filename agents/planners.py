@@ -14,8 +14,8 @@ import gymnasium as gym
 from agents.base import Budget
 from agents.monitor import TrainingMonitor
 from agents.tabular import QTableAgent
-from envs.errors import InputError
 from envs.planning import policy_iteration, q_from_v, value_iteration
+from safeio.errors import InputError
 
 
 class Planner(QTableAgent):

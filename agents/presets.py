@@ -40,7 +40,7 @@ from typing import Any
 
 import yaml
 
-from envs.errors import InputError
+from safeio.errors import InputError
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
 KINDS = ("maze", "compound", "swing")

@@ -8,8 +8,8 @@ import numpy as np
 
 from agents import checkpoint
 from agents.safe_load import load_npz
-from envs import atomic
-from envs.errors import InputError
+from safeio import atomic
+from safeio.errors import InputError
 
 QTABLE_FILE = "qtable.npz"
 BEST_QTABLE_FILE = "best_qtable.npz"  # the best evaluated table of the run

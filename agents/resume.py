@@ -12,8 +12,8 @@ import io
 from pathlib import Path
 
 from agents.monitor import signal_safe_logger
-from envs import atomic
-from envs.errors import InputError
+from safeio import atomic
+from safeio.errors import InputError
 
 PROGRESS_FILE = "progress.csv"
 STEP_COLUMN = "time/total_timesteps"

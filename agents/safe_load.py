@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from envs.errors import InputError
 from envs.grid import check_npy_header
+from safeio.errors import InputError
 
 if TYPE_CHECKING:
     import torch

@@ -35,11 +35,11 @@ from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import IMAGE_NETS, VEC_ENVS, check_sb3_args
-from envs import atomic
-from envs.errors import InputError
 from envs.evaluation import finite_world
 from envs.maze import GridWorld
 from envs.observations import ENCODINGS, CountBonus, EncodeObservation, encode
+from safeio import atomic
+from safeio.errors import InputError
 
 MODEL_FILE = "model.zip"
 BEST_MODEL_FILE = "best_model.zip"

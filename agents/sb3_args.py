@@ -35,8 +35,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from envs.errors import InputError
 from envs.validate import Rule, check, is_int, shown
+from safeio.errors import InputError
 
 MAX_LAYER = 16384  # units in one hidden layer (a 16384 x 16384 layer is already 1 GiB)
 MAX_LAYERS = 64

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from envs.errors import InputError
+from safeio.errors import InputError
 
 Schedule = Callable[[int], float]  # episode index (0-based) -> value
 

@@ -33,8 +33,8 @@ from agents.exploration import (
 from agents.monitor import TrainingMonitor
 from agents.qtable import BEST_QTABLE_FILE, QTABLE_FILE, load_qtable, new_qtable, save_qtable
 from agents.schedules import KINDS, make_schedule
-from envs.errors import InputError
 from envs.validate import Rule, check, shown
+from safeio.errors import InputError
 
 
 class QTableAgent(Learner):

@@ -31,7 +31,7 @@ import yaml  # noqa: E402
 
 import train  # noqa: E402
 from benchmarks.common import Target, machine_lines, write_results  # noqa: E402
-from envs import atomic  # noqa: E402
+from safeio import atomic  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 TARGET = 0.95  # of the reference amplitude

@@ -36,8 +36,8 @@ import envs  # noqa: E402
 import train  # noqa: E402
 from agents.monitor import is_optimal  # noqa: E402
 from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results  # noqa: E402
-from envs import atomic  # noqa: E402
 from envs.generators import holdout_mazes  # noqa: E402
+from safeio import atomic  # noqa: E402
 
 TUNE_SEEDS = (500, 501, 502)
 REPORT_SEEDS = (1000, 1001, 1002)

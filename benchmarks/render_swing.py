@@ -35,9 +35,9 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402  (Pillow: a dependency of matplotlib)
 
 from envs.animation import captioned, crop_box, episode_frames, gif_bytes  # noqa: E402
-from envs.atomic import write_bytes  # noqa: E402
 from envs.swing import LOW_FRICTION_DAMPING, SwingEnv  # noqa: E402
 from envs.swing_control import ReferenceController  # noqa: E402
+from safeio.atomic import write_bytes  # noqa: E402
 
 DOCS = ROOT / "docs"
 GIF_LIMIT = 1.5e6  # bytes

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import machine_lines, read_results  # noqa: E402
-from envs import atomic  # noqa: E402
+from safeio import atomic  # noqa: E402
 
 # (name, title, what it reproduces), in the order RESULTS.md shows them
 BENCHMARKS = [

@@ -12,8 +12,8 @@ from pathlib import Path
 import gymnasium as gym
 from gymnasium.envs.registration import EnvSpec, load_env_creator
 
-from envs.errors import InputError
 from envs.options import check_world_options
+from safeio.errors import InputError
 
 ENV_IDS = {"maze": "Maze-v0", "compound": "CompoundMaze-v0", "swing": "Swing-v0"}
 SWING_MODES = ("rotational", "parametric", "combined")

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 
-from envs.errors import InputError
 from envs.finite import grid_model, single_step, state_index
 from envs.grid import (
     DELTAS,
@@ -31,6 +30,7 @@ from envs.grid import (
 from envs.maze import GridWorld
 from envs.options import check_world_options
 from envs.planning import shortest_steps
+from safeio.errors import InputError
 
 LAYOUT_DIR = Path(__file__).parent / "layouts"
 DEFAULT_LAYOUT = "compound-22x17"

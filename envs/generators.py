@@ -26,9 +26,9 @@ import argparse
 
 import numpy as np
 
-from envs.atomic import write_text
-from envs.errors import InputError
 from envs.grid import to_csv
+from safeio.atomic import write_text
+from safeio.errors import InputError
 
 DEFAULT_DENSITY = 0.3
 

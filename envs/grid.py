@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envs.errors import InputError
+from safeio.errors import InputError
 
 # Action order shared by every grid world: N, E, S, W.
 NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3

@@ -8,13 +8,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs.errors import InputError
 from envs.finite import FiniteModel, grid_model
 from envs.grid import Cell, Grid, is_file, load_grid
 from envs.options import MAX_EPISODE_STEPS, check_world_options
 from envs.planning import has_loops, shortest_steps
 from envs.render import grid_ansi, grid_rgb
 from envs.validate import Rule, check
+from safeio.errors import InputError
 
 MAZE_DIR = Path(__file__).parent / "mazes"
 DEFAULT_MAZE = "random-10x10"

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs.errors import InputError
+from safeio.errors import InputError
 
 ENCODINGS = ("onehot", "coords", "image")
 

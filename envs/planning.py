@@ -13,21 +13,14 @@ import heapq
 import numpy as np
 
 from envs.finite import FiniteModel
+from envs.jit import njit
 
 UNREACHABLE = -1
 
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - a dependency; the same code then runs in Python
-    numba = None
 
 
-def _njit(func):
-    return numba.njit(cache=True)(func) if numba is not None else func
-
-
-@_njit
+@njit
 def _reverse_graph(next_state, is_goal):
     """The states one action away from each state, as CSR arrays: the predecessors of `t` are
     `preds[indptr[t]:indptr[t + 1]]` (nothing leaves a goal; staying put is no move)."""
@@ -53,7 +46,7 @@ def _reverse_graph(next_state, is_goal):
     return indptr, preds
 
 
-@_njit
+@njit
 def _bfs(indptr, preds, goals, n_states):
     """Breadth-first search from the goals over the reverse graph: distances, -1 unreached."""
     dist = np.full(n_states, -1, dtype=np.int64)
@@ -84,7 +77,7 @@ def shortest_steps(model: FiniteModel) -> np.ndarray:
     return _bfs(indptr, preds, goals, model.n_states)
 
 
-@_njit
+@njit
 def _closes_a_cycle(u, v, n_states):
     """Whether the undirected edges (u[i], v[i]) hold a cycle (union-find, path halving)."""
     parent = np.arange(n_states)

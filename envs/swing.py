@@ -30,8 +30,8 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
-from envs.errors import InputError
 from envs.options import check_substeps, check_world_options
+from safeio.errors import InputError
 
 # --- The swing ---------------------------------------------------------------------------------
 GRAVITY = 9.81  # m/s^2

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from envs.errors import InputError
+from safeio.errors import InputError
 
 KINDS = ("bool", "int", "number", "str", "mapping", "list", "any")
 MAX_INT = 2**63 - 1  # every integer setting fits numpy's int64 (and no sensible one is near)

@@ -54,10 +54,10 @@ from agents.cli import read_config, run_main
 from agents.genome import read_genome
 from agents.qtable import load_qtable
 from envs.compound import parse_layout, resolve_layout
-from envs.errors import InputError
 from envs.grid import load_grid, parse_csv
 from envs.maze import MAZE_DIR, resolve_maze
 from envs.options import WORLD_OPTIONS
+from safeio.errors import InputError
 
 pytestmark = pytest.mark.hostile
 

@@ -7,7 +7,7 @@ import signal
 
 import pytest
 
-from envs import atomic
+from safeio import atomic
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
 

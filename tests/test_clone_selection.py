@@ -14,7 +14,7 @@ import envs
 from agents import ALGOS
 from agents.exploration import EXPLORATION_DEFAULTS, Hypermutation, make_explorer
 from agents.fast import supported
-from envs.errors import InputError
+from safeio.errors import InputError
 
 
 def rule(n_clones: int, selection: str = "roulette", n_actions: int = 4) -> Hypermutation:

@@ -25,11 +25,11 @@ from envs.compound import (
     CompoundMazeEnv,
     parse_layout,
 )
-from envs.errors import InputError
 from envs.evaluation import evaluate_finite
 from envs.grid import EAST, NORTH, SOUTH, WEST
 from envs.planning import value_iteration
 from envs.render import grid_ansi
+from safeio.errors import InputError
 from tests.conftest import ROOT, run_cli
 
 LAYOUT = ROOT / "envs" / "layouts" / "compound-22x17.txt"

@@ -18,7 +18,7 @@ from agents.base import Budget
 from agents.evolution import Evolution, rollout_seeds
 from agents.genome import GENOME_FILE, read_genome
 from agents.monitor import TrainingMonitor
-from envs.errors import InputError
+from safeio.errors import InputError
 from tests.conftest import ROOT, run_cli
 
 TINY_SWING = ["--hp", "population=6", "--hp", "rollout_steps=40", "--hp", "elite=1",

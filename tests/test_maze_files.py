@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import envs
-from envs.errors import InputError
 from envs.generators import BUNDLED, bundled_csv, perfect_maze, random_maze, regular_maze
 from envs.grid import MAX_CELLS, load_grid, parse_csv
 from envs.maze import bundled_mazes
+from safeio.errors import InputError
 from tests.conftest import MAZES, anchor, bfs_block, bfs_gym_maze, read_01_csv, run_cli
 
 PRML = {"maze-sample-3x3.csv": 4, "maze-sample-5x5.csv": 8, "maze-sample-10x10.csv": 18}

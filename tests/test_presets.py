@@ -15,8 +15,8 @@ import envs
 import train
 from agents.cli import load_preset
 from agents.presets import evaluate_formula, named_presets, parse_rule, resolve_preset
-from envs.errors import InputError
 from envs.generators import marked_csv, perfect_maze, room_maze
+from safeio.errors import InputError
 
 HYPERPARAMS = ROOT / "hyperparams"
 

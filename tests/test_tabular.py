@@ -32,8 +32,8 @@ from agents.monitor import TrainingMonitor
 from agents.qtable import load_qtable
 from agents.schedules import make_schedule
 from agents.tabular import BQSA, TabularLearner
-from envs.errors import InputError
 from envs.evaluation import world_evaluator
+from safeio.errors import InputError
 
 ROOT = Path(__file__).resolve().parent.parent
 N, E, S, W = 0, 1, 2, 3

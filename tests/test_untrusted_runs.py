@@ -22,8 +22,8 @@ import evaluate
 import swingmaze_controller as controller
 import train
 from agents import safe_load
-from envs.errors import InputError
 from envs.evaluation import world_evaluator
+from safeio.errors import InputError
 from tests.conftest import run_cli
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py

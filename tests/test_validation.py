@@ -25,10 +25,10 @@ from agents.cli import fail, new_run_dir, parse_hp, resolve_settings, run_main
 from agents.presets import named_presets
 from agents.sb3 import RESERVED, SB3Learner
 from agents.sb3_args import ARGS
-from envs.errors import InputError
 from envs.evaluation import FiniteEvaluator
 from envs.grid import parse_csv
 from envs.validate import Rule, check, rule_of_default
+from safeio.errors import InputError
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
 

@@ -9,6 +9,7 @@ save.
 from __future__ import annotations
 
 import io
+import json
 import os
 import signal
 import tempfile
@@ -18,6 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -75,3 +77,13 @@ def save_npz(path: str | os.PathLike, **arrays: np.ndarray) -> None:
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     write_bytes(path, buffer.getvalue())
+
+
+def write_yaml(path: str | os.PathLike, data: dict) -> None:
+    """`data` as YAML (keys in their order), atomically."""
+    write_text(path, yaml.safe_dump(data, sort_keys=False))
+
+
+def write_json(path: str | os.PathLike, data: dict) -> None:
+    """`data` as indented JSON with a final newline, atomically."""
+    write_text(path, json.dumps(data, indent=2) + "\n")
