@@ -26,9 +26,13 @@ class Monitor(Protocol):
     """What a learner reports to while it learns (`agents.monitor.TrainingMonitor` is the one
     train.py uses): finished episodes, the step count, and when to stop."""
 
+    budget: Budget
     episodes: int
     timesteps: int
     stop: bool
+    # True: between evaluations a learner may report many episodes in one go (the compiled
+    # loop calls `record_episode` for each, then `at_step` once), as `on_episode` would.
+    batches_episodes: bool
 
     def on_episode(self, episode_return: float, length: int) -> bool:
         """An episode ended after `length` steps; False: stop training."""

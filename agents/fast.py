@@ -28,8 +28,8 @@ operations in the same order (no fastmath, so no fused multiply-adds).
 Episodes run in batches inside one kernel call: a batch ends at the first episode after which
 the `TrainingMonitor` would evaluate (every `eval_every` steps) or the budget would be spent
 (or after `BATCH_EPISODES` episodes or `BATCH_STEPS` steps), so evaluations see the same
-Q-table as in the Python loop. Monitors that override
-`on_episode`, `at_step` or `record_episode` get one episode per call.
+Q-table as in the Python loop. A monitor that does not declare `batches_episodes = True` gets
+one `on_episode` call per episode.
 """
 
 from __future__ import annotations
@@ -220,16 +220,6 @@ def supported(learner) -> bool:
     return isinstance(q, np.ndarray) and q.dtype == np.float64 and q.flags.c_contiguous
 
 
-def _batchable(monitor) -> bool:
-    from agents.monitor import TrainingMonitor
-
-    cls = type(monitor)
-    return isinstance(monitor, TrainingMonitor) and all(
-        getattr(cls, name) is getattr(TrainingMonitor, name)
-        for name in ("on_episode", "record_episode", "at_step")
-    )
-
-
 def _remaining(budget, episodes: int, timesteps: int) -> tuple[int, int]:
     big = np.iinfo(np.int64).max // 4
     eps = big if budget.episodes is None else budget.episodes - episodes
@@ -275,7 +265,7 @@ def learn(learner, budget, monitor) -> bool:
     lengths = np.zeros(BATCH_EPISODES, dtype=np.int64)
     out = np.zeros(5, dtype=np.int64)
     epsilons = _Epsilons(explorer, explore)
-    batchable = _batchable(monitor)
+    batchable = getattr(monitor, "batches_episodes", False)
     s0 = -1
     if not budget.exhausted(monitor.episodes, monitor.timesteps):
         seed = learner.first_reset_seed()

@@ -83,6 +83,8 @@ def score_of(metrics: dict) -> tuple:
 
 
 class TrainingMonitor:
+    batches_episodes = True  # (the Monitor protocol, agents/base.py)
+
     def __init__(
         self,
         run_dir: Path,

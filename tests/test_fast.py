@@ -79,10 +79,9 @@ class Recording(TrainingMonitor):
 
 
 class PerEpisode(Recording):
-    """Overrides `on_episode`: the fast path must then run one episode per kernel call."""
+    """Declares no batching: the fast path must then run one episode per kernel call."""
 
-    def on_episode(self, episode_return: float, length: int) -> bool:
-        return super().on_episode(episode_return, length)
+    batches_episodes = False
 
 
 def train(algo, spec, hp, env_kwargs, fast_path, budget, eval_every=50, seed=3, monitor=None):
