@@ -8,7 +8,7 @@ from pathlib import Path
 
 from tests.conftest import ROOT
 
-PACKAGES = ("envs", "agents", "swingmaze_controller", "benchmarks")
+PACKAGES = ("safeio", "envs", "agents", "swingmaze_controller", "benchmarks")
 SCRIPTS = ("train.py", "evaluate.py")
 MAX_LINES = 600
 # Left for the swing package split (issue 16): the world and its compiled loop share struct
