@@ -47,14 +47,14 @@ format: $(STAMP)
 BENCHMARKS := holdout tabular seed000 deep swing_learning evolution speed swing_speed hostile faults
 
 bench: $(STAMP)
-	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; $(PY) benchmarks/$$b.py || exit 1; done
-	$(PY) benchmarks/report.py
+	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b"; $(PY) -m benchmarks.$$b || exit 1; done
+	$(PY) -m benchmarks.report
 
 bench-quick: $(STAMP)
-	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py --quick"; \
+	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b --quick"; \
 		log=benchmarks/results/$$b-quick.log; \
-		$(PY) benchmarks/$$b.py --quick > $$log 2>&1 || { tail -30 $$log; exit 1; }; done
-	$(PY) benchmarks/report.py --quick
+		$(PY) -m benchmarks.$$b --quick > $$log 2>&1 || { tail -30 $$log; exit 1; }; done
+	$(PY) -m benchmarks.report --quick
 
 mazes: $(STAMP)
 	$(PY) -m envs.generators

@@ -27,12 +27,12 @@ from rich.text import Text
 
 import envs
 from agents import ALGOS
-from agents.cli import EVAL_FILE, Parser, read_config, run_script
+from agents.cli import EVAL_FILE, Parser, print_metrics, read_config, run_script
+from agents.training import build_learner
 from envs.evaluation import finite_world, optimal_costs, toward_goal, world_evaluator, world_optimum
 from envs.render import grid_rgb
 from safeio import atomic
 from safeio.errors import InputError
-from train import build_learner, print_metrics
 
 CURVE_METRICS = ("eval/optimality_ratio", "eval/mean_reward", "eval/amplitude_deg")
 X_KEY = "time/total_timesteps"
@@ -77,7 +77,7 @@ def load_run(run_dir: Path, best: bool = False):
     if not isinstance(config["seed"], int) or isinstance(config["seed"], bool):
         raise InputError(f"{run_dir}/config.yml: seed must be an integer")
     env = envs.make_for_evaluation(config["env"], **env_kwargs)
-    learner = build_learner({**config, "hyperparams": hyperparams}, env)
+    learner = build_learner(config["algo"], hyperparams, config["seed"], env)
     if best:
         learner.load_best(Path(run_dir))
     else:

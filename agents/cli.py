@@ -78,6 +78,17 @@ def run_script(main: Callable[[list[str] | None], int]) -> NoReturn:
     sys.exit(code)
 
 
+def print_metrics(metrics: dict, file=None) -> None:
+    """`metrics` as an aligned two-column list (the CLIs' output)."""
+    file = file or sys.stdout  # looked up now, so redirect_stdout works
+    width = max(len(k) for k in metrics)
+    for key, value in metrics.items():
+        shown = f"{value:.4f}" if isinstance(value, float) else str(value)
+        if isinstance(value, dict):
+            shown = ", ".join(f"{k}={v}" for k, v in value.items()) or "{}"
+        print(f"  {key:<{width}}  {shown}", file=file)
+
+
 def parse_hp(pairs: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
     """`--hp key=value` (values read as YAML: 0.5, true, [64, 64]); `env.key=value` goes to the
     world's constructor. Returns (hyperparams, env_kwargs)."""

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -87,7 +88,7 @@ class TrainingMonitor:
 
     def __init__(
         self,
-        run_dir: Path,
+        run_dir: Path | None,
         learner: Learner,
         evaluate: Callable[[object], dict],
         budget: Budget,
@@ -96,15 +97,19 @@ class TrainingMonitor:
         max_seconds: float | None = None,
         progress: bool = False,
         logger: Logger | None = None,
+        after_eval: Sequence[Callable[[TrainingMonitor, dict], None]] = (),
     ):
-        self.run_dir = Path(run_dir)
+        self.run_dir = None if run_dir is None else Path(run_dir)
         self.learner = learner
         self.evaluate_fn = evaluate
         self.budget = budget
         self.eval_every = eval_every
         self.stop_at_optimal = stop_at_optimal
         self.max_seconds = max_seconds
-        if logger is None:
+        self.after_eval = list(after_eval)
+        if self.run_dir is None:  # in memory: no logs, no checkpoints
+            logger = NullLogger()
+        elif logger is None:
             from stable_baselines3.common.logger import make_output_format  # imports torch
 
             formats = [make_output_format(f, str(self.run_dir)) for f in ("csv", "tensorboard")]
@@ -116,7 +121,7 @@ class TrainingMonitor:
         self.lengths: deque[int] = deque(maxlen=EPISODE_WINDOW)
         self.last_eval_step: int | None = None
         self.last_eval_episodes = 0
-        self.last_metrics: dict = {}
+        self.last_metrics: dict | None = None  # this session's last evaluation
         self.best_score: tuple | None = None
         self.best_metrics: dict | None = None
         self.stop = False
@@ -161,11 +166,36 @@ class TrainingMonitor:
         are held until the logs and checkpoints are written (a KeyboardInterrupt inside the
         TensorBoard writer's queue could leave its lock taken, and `close` then hangs)."""
         metrics = self.evaluate_fn(self.learner.policy())
-        with signals_held():
+        with signals_held() if self.run_dir is not None else nullcontext():
             self._log_and_save(metrics)
+        for callback in self.after_eval:
+            callback(self, metrics)
         return metrics
 
+    def stop_evaluating(self) -> None:
+        """No more evaluations (nor checkpoints) until `close`, which scores the final policy."""
+        self.eval_every = 1 << 62
+
     def _log_and_save(self, metrics: dict) -> None:
+        if self.run_dir is not None:
+            self._log(metrics)
+        self.keep_if_best(metrics)  # first: the checkpoint's state then records the best
+        optimal_stop = self.stop_at_optimal and is_optimal(metrics)
+        if self.run_dir is not None:
+            self.learner.save(self.run_dir, {**self.state(), "stop": optimal_stop})
+        # Set after the checkpoint is on disk: a Ctrl-C before this keeps the previous one.
+        self.last_metrics, self.last_eval_step = metrics, self.timesteps
+        self.last_eval_episodes = self.episodes
+        # Out of time is checked at evaluations, so the run ends on a scored policy; a resumed
+        # run gets max_seconds afresh.
+        out_of_time = self.max_seconds is not None and self.elapsed() >= self.max_seconds
+        self.stop = self.stop or optimal_stop or out_of_time
+        if not self.bar.disable:
+            shown = ("optimality_ratio", "success_rate")
+            self.bar.set_postfix({k: f"{metrics[k]:.3f}" for k in shown if k in metrics})
+
+    def _log(self, metrics: dict) -> None:
+        """The evaluation's row of the logs (progress.csv, TensorBoard)."""
         if self.returns:
             self.logger.record("rollout/ep_rew_mean", sum(self.returns) / len(self.returns))
             self.logger.record("rollout/ep_len_mean", sum(self.lengths) / len(self.lengths))
@@ -179,24 +209,6 @@ class TrainingMonitor:
         self.logger.record("time/total_timesteps", self.timesteps)
         self.logger.record("time/fps", int(self.timesteps / elapsed))
         self.logger.dump(step=self.timesteps)
-        self.keep_if_best(metrics)  # first: the checkpoint's state then records the best
-        optimal_stop = self.stop_at_optimal and is_optimal(metrics)
-        self.learner.save(self.run_dir, {**self.state(), "stop": optimal_stop})
-        # Set after the checkpoint is on disk: a Ctrl-C before this keeps the previous one.
-        self.last_metrics, self.last_eval_step = metrics, self.timesteps
-        self.last_eval_episodes = self.episodes
-        # Out of time is checked at evaluations, so the run ends on a scored policy; a resumed
-        # run gets max_seconds afresh.
-        out_of_time = self.max_seconds is not None and self.elapsed() >= self.max_seconds
-        self.stop = self.stop or optimal_stop or out_of_time
-        if self.bar is not None and not self.bar.disable:
-            self.bar.set_postfix(
-                {
-                    k: f"{metrics[k]:.3f}"
-                    for k in ("optimality_ratio", "success_rate")
-                    if k in metrics
-                }
-            )
 
     def keep_if_best(self, metrics: dict) -> None:
         """Save the learner as the run's best if `metrics` beat every earlier evaluation (the
@@ -204,7 +216,8 @@ class TrainingMonitor:
         score = score_of(metrics)
         if self.best_score is not None and score <= self.best_score:
             return
-        self.learner.save_best(self.run_dir)  # first the file, then the record of it
+        if self.run_dir is not None:
+            self.learner.save_best(self.run_dir)  # first the file, then the record of it
         self.best_score = score
         self.best_metrics = {**metrics, "timesteps": self.timesteps, "episodes": self.episodes}
 

@@ -51,6 +51,22 @@ def results_path(name: str, quick: bool, suffix: str) -> Path:
     return RESULTS / f"{name}{'-quick' if quick else ''}{suffix}"
 
 
+def run_command(argv: list[str], run_dir: Path | None = None, hooks: Sequence = ()):
+    """`python train.py ARGV` as a library call: the configuration train.py resolves for that
+    command line, trained by `agents.training.run_training` into `run_dir` (made afresh) or in
+    memory (None). Returns its `RunResult`."""
+    import shutil
+
+    import train
+    from agents.training import run_training
+
+    config = train.resolve(train.build_parser().parse_args(argv))
+    if run_dir is not None:
+        shutil.rmtree(run_dir, ignore_errors=True)
+        run_dir.mkdir(parents=True)
+    return run_training(config, run_dir, hooks=hooks)
+
+
 def write_results(
     name: str,
     quick: bool,

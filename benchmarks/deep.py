@@ -1,9 +1,9 @@
 """DQN and PPO on the reference study's mazes: steps and seconds until the greedy policy is
 optimal, beside the study's table (seed 001), and the effect of each exploration aid.
 
-    python benchmarks/deep.py            # 3 seeds per study maze, 60 s (120 s) per run at most,
+    python -m benchmarks.deep            # 3 seeds per study maze, 60 s (120 s) per run at most,
                                          # two runs at a time
-    python benchmarks/deep.py --quick    # a few 2-second runs (a smoke test)
+    python -m benchmarks.deep --quick    # a few 2-second runs (a smoke test)
 
 Every number in the Markdown it writes (benchmarks/results/deep.md) comes from a run made by
 this script; each run's directory is kept under benchmarks/results/runs/deep/ (git-ignored).
@@ -12,23 +12,23 @@ this script; each run's directory is kept under benchmarks/results/runs/deep/ (g
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
-import json
 import math
 import os
-import shutil
 import statistics
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import train  # noqa: E402
-from agents.cli import load_preset  # noqa: E402
-from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results  # noqa: E402
+from agents.cli import load_preset
+from benchmarks.common import (
+    RESULTS,
+    ROOT,
+    Target,
+    machine_lines,
+    run_all,
+    run_command,
+    write_results,
+)
 
 ANCHORS = ROOT.parent / "shared" / "anchors" / "prml-csv"
 
@@ -64,19 +64,13 @@ def run_job(job: tuple) -> dict:
     """One training run with the preset (stop_at_optimal) under a wall-clock limit: its
     eval.json plus the whole run's wall time. A module-level function, for the worker pool."""
     algo, spec, seed, seconds, hp, out = job
-    out = Path(out)
-    if out.exists():
-        shutil.rmtree(out)
-    args = ["--algo", algo, "--env", spec, "--seed", str(seed), "--run-dir", str(out),
-            "--hp", f"max_seconds={seconds}"]  # fmt: skip
+    args = ["--algo", algo, "--env", spec, "--seed", str(seed), "--hp", f"max_seconds={seconds}"]
     for item in hp:
         args += ["--hp", item]
     started = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):
-        train.main(args)
-    result = json.loads((out / "eval.json").read_text())
+    result = run_command(args, Path(out)).eval_json()
     result["seconds"] = time.perf_counter() - started
-    result["command"] = "python train.py " + " ".join(args)
+    result["command"] = "python train.py " + " ".join([*args, "--run-dir", str(out)])
     return result
 
 
@@ -186,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
                 ablation.append((name, "preset", algo, main_runs[0][: seeds["aids"]]))
     ablation.sort(key=lambda row: (ABLATION_MAZES.index(row[0]), row[1] != "preset"))
 
-    command = "python benchmarks/deep.py" + (" --quick" if args.quick else "")
+    command = "python -m benchmarks.deep" + (" --quick" if args.quick else "")
     markdown = report(rows, ablation, seeds, limit, args.workers, command)
     out = write_results(
         "deep", args.quick, markdown + "\n\n## Machine\n\n" + "\n".join(machine_lines()),

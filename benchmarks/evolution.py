@@ -1,8 +1,8 @@
 """Evolutionary neural networks (`--algo es`) on the swing and a maze: the evolved policy's
 amplitude against the reference controller's, with generations, environment steps and seconds.
 
-    python benchmarks/evolution.py          # swing parametric and combined, regular-5x5 (~3 min)
-    python benchmarks/evolution.py --quick  # tiny budgets (a smoke test, < 20 s)
+    python -m benchmarks.evolution          # swing parametric and combined, regular-5x5 (~3 min)
+    python -m benchmarks.evolution --quick  # tiny budgets (a smoke test, < 20 s)
 
 Each run is `train.py --algo es` with the preset (hyperparams/es.yml), seed 0, two worker
 processes. Writes benchmarks/results/evolution.md and evolution.png (the `-quick` variants for
@@ -13,27 +13,19 @@ kept under benchmarks/results/runs/evolution/ (git-ignored).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import io
-import json
 import os
 import platform
-import shutil
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+import yaml
 
-import yaml  # noqa: E402
+from benchmarks.common import RESULTS, ROOT, Target, machine_lines, run_command, write_results
+from safeio import atomic
 
-import train  # noqa: E402
-from benchmarks.common import Target, machine_lines, write_results  # noqa: E402
-from safeio import atomic  # noqa: E402
-
-RESULTS = ROOT / "benchmarks" / "results"
 TARGET = 0.95  # of the reference amplitude
 SWING = ["swing:parametric", "swing:combined"]
 MAZE = "maze:regular-5x5"
@@ -43,18 +35,14 @@ QUICK_STEPS = {"swing": 2400, "maze": 200_000}  # three swing generations of 8 x
 
 def run(spec: str, seed: int, hp: list[str], budget: int | None, out: Path) -> dict:
     """One `train.py` run; its eval.json, progress rows and wall time."""
-    if out.exists():
-        shutil.rmtree(out)
-    args = ["--algo", "es", "--env", spec, "--seed", str(seed), "--run-dir", str(out)]
+    args = ["--algo", "es", "--env", spec, "--seed", str(seed)]
     if budget is not None:
         args += ["--timesteps", str(budget)]
     for item in hp:
         args += ["--hp", item]
     started = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):
-        train.main(args)
+    result = run_command(args, out).eval_json()
     seconds = time.perf_counter() - started
-    result = json.loads((out / "eval.json").read_text())
     config = yaml.safe_load((out / "config.yml").read_text())
     with (out / "progress.csv").open(newline="") as f:
         rows = [r for r in csv.DictReader(f) if r.get("evolution/generation")]
@@ -231,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     load = (load_before, os.getloadavg()[0])
     png = RESULTS / f"evolution{suffix}.png"
     plot(png, swing_runs, maze_run)
-    command = "python benchmarks/evolution.py" + (" --quick" if args.quick else "")
+    command = "python -m benchmarks.evolution" + (" --quick" if args.quick else "")
     text = report(png, swing_runs, maze_run, load, wall, args.quick, command)
     out = write_results("evolution", args.quick, text, targets(swing_runs, maze_run), command, wall)
     print(f"wrote {out.relative_to(ROOT)} and {png.relative_to(ROOT)} ({wall:.0f} s)")

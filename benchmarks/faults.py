@@ -1,7 +1,7 @@
 """kill -9 and Ctrl-C at random moments of real runs: what is left behind, and `--resume`.
 
-    python benchmarks/faults.py            # 100 SIGKILLs and 40 SIGINTs over four learners
-    python benchmarks/faults.py --quick    # 3 and 1, on q and es only (a smoke test)
+    python -m benchmarks.faults            # 100 SIGKILLs and 40 SIGINTs over four learners
+    python -m benchmarks.faults --quick    # 3 and 1, on q and es only (a smoke test)
 
 Each trial starts `python train.py ...` exactly as a user would and sends SIGKILL (or SIGINT)
 after a random delay: in half of each learner's trials drawn uniformly over the run's whole
@@ -32,9 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # run as a script, as the rest
-
-from benchmarks.common import RESULTS, ROOT, Target, machine_lines, run_all, write_results  # noqa: E402
+from benchmarks.common import RESULTS, ROOT, Target, machine_lines, run_all, write_results
 
 RUNS = RESULTS / "runs" / "faults"
 LEARNERS = {
@@ -135,7 +133,7 @@ def report(records: list[dict], refs: dict, seconds: float, quick: bool) -> None
     bad = [r for r in records if r["problems"]]
     compared = [r for r in records if "identical" in r]
     lines = ["# Faults: kill -9 and Ctrl-C at random moments, then --resume", "",
-             f"Command: `python benchmarks/faults.py{' --quick' if quick else ''}` "
+             f"Command: `python -m benchmarks.faults{' --quick' if quick else ''}` "
              f"({seconds:.0f} s).", "", *machine_lines(), "",
              "| learner | signal | trials | left nothing | config only | checkpoint | "
              "resumed identical | problems |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -170,7 +168,7 @@ def report(records: list[dict], refs: dict, seconds: float, quick: bool) -> None
         Target("resumed tabular and es runs equal the uninterrupted ones bit for bit",
                "all", f"{same}/{len(compared)}", same == len(compared)),
     ]  # fmt: skip
-    write_results("faults", quick, "\n".join(lines), targets, "python benchmarks/faults.py",
+    write_results("faults", quick, "\n".join(lines), targets, "python -m benchmarks.faults",
                   seconds, trials=records)  # fmt: skip
 
 

@@ -1,10 +1,10 @@
 """Every learner with its default preset and no flags on mazes no preset was tuned on: what a
 user gets at the end of a run on their own maze.
 
-    python benchmarks/holdout.py                  # the report split, 3 seeds, every learner
-    python benchmarks/holdout.py --split tune     # the tuning split (other mazes, other seeds)
-    python benchmarks/holdout.py --algos q bqsa   # some learners only
-    python benchmarks/holdout.py --quick          # two small mazes, one seed (a smoke test)
+    python -m benchmarks.holdout                  # the report split, 3 seeds, every learner
+    python -m benchmarks.holdout --split tune     # the tuning split (other mazes, other seeds)
+    python -m benchmarks.holdout --algos q bqsa   # some learners only
+    python -m benchmarks.holdout --quick          # two small mazes, one seed (a smoke test)
 
 The mazes are `envs.generators.holdout_mazes(split)`: wall borders with S/G markers, loops, open
 rooms where every cell is a start, several starts and goals, non-square mazes and the reference
@@ -19,25 +19,24 @@ types; the final policy is the one `evaluate.py RUN` scores, the best one `evalu
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
-import json
 import os
-import shutil
 import statistics
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import envs  # noqa: E402
-import train  # noqa: E402
-from agents.monitor import is_optimal  # noqa: E402
-from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results  # noqa: E402
-from envs.generators import holdout_mazes  # noqa: E402
-from safeio import atomic  # noqa: E402
+import envs
+from agents.monitor import is_optimal
+from benchmarks.common import (
+    RESULTS,
+    Target,
+    machine_lines,
+    run_all,
+    run_command,
+    write_results,
+)
+from envs.generators import holdout_mazes
+from safeio import atomic
 
 TUNE_SEEDS = (500, 501, 502)
 REPORT_SEEDS = (1000, 1001, 1002)
@@ -53,18 +52,15 @@ def run_job(job: tuple) -> dict:
     """One `train.py` run with the default preset: its eval.json, wall time and command."""
     algo, maze, path, seed, extra, out = job
     out = Path(out)
-    if out.exists():
-        shutil.rmtree(out)
-    args = ["--algo", algo, "--env", f"maze:{path}", "--seed", str(seed), *extra,
-            "--run-dir", str(out)]  # fmt: skip
+    args = ["--algo", algo, "--env", f"maze:{path}", "--seed", str(seed), *extra]
     started = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):
-        code = train.main(args)
-    result = json.loads((out / "eval.json").read_text())
+    run = run_command(args, out)
+    result = run.eval_json()
     config = (out / "config.yml").read_text()
+    code = 130 if run.interrupted else 0
     result.update(algo=algo, maze=maze, seed=seed, exit=code, config=config,
                   seconds=time.perf_counter() - started,
-                  command="python train.py " + " ".join(a for a in args[:-2]))  # fmt: skip
+                  command="python train.py " + " ".join(args))  # fmt: skip
     return result
 
 
@@ -133,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs.sort(key=lambda j: (j[0] not in DEEP, j[0] != "es"))
     results = run_all(run_job, jobs, args.workers, f"holdout ({args.split})")
     by_algo = {a: [r for r in results if r["algo"] == a] for a in algos}
-    command = "python benchmarks/holdout.py" + (f" --split {args.split}") + (
+    command = "python -m benchmarks.holdout" + (f" --split {args.split}") + (
         " --quick" if args.quick else ""
     )
     if set(algos) != set(ALGOS):

@@ -1,8 +1,8 @@
 """The hostile-input suite: how many hostile cases there are, and whether every one ends in
 success or one clean error.
 
-    python benchmarks/hostile.py           # the suite, the CLI cases as real processes, limits
-    python benchmarks/hostile.py --quick   # no pytest, a quarter of the CLI cases, small limits
+    python -m benchmarks.hostile           # the suite, the CLI cases as real processes, limits
+    python -m benchmarks.hostile --quick   # no pytest, a quarter of the CLI cases, small limits
 
 Three parts:
 
@@ -32,9 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # run as a script, as the rest
-
-from benchmarks.common import ROOT, Target, machine_lines, write_results  # noqa: E402
+from benchmarks.common import ROOT, Target, machine_lines, write_results
 
 BIG_MAZE_SECONDS = 10.0
 
@@ -169,7 +167,6 @@ def big_maze_startup(tmp: Path, side: int) -> float:
     script = tmp / "first_step.py"
     script.write_text(
         "import sys, time\n"
-        f"sys.path.insert(0, {str(ROOT)!r})\n"
         "import train\nfrom agents import tabular\nfrom agents.cli import run_main\n"
         "def learn(self, budget, monitor):\n"
         "    print('first-step', time.time(), flush=True)\n    raise SystemExit(0)\n"
@@ -191,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     lines = ["# Hostile input: every case ends in success or one clean error", "",
-             f"Command: `python benchmarks/hostile.py{' --quick' if args.quick else ''}`.", "",
+             f"Command: `python -m benchmarks.hostile{' --quick' if args.quick else ''}`.", "",
              *machine_lines(), ""]  # fmt: skip
     targets = []
     n_suite = failed = 0
@@ -238,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
                f"{seconds_big:.1f} s", seconds_big < BIG_MAZE_SECONDS),
     ]  # fmt: skip
     write_results("hostile", args.quick, "\n".join(lines), targets,
-                  "python benchmarks/hostile.py", time.perf_counter() - started,
+                  "python -m benchmarks.hostile", time.perf_counter() - started,
                   cases=total)  # fmt: skip
     print(f"{total} hostile cases, {failed + len(problems)} problems -> "
           "benchmarks/results/hostile.md")  # fmt: skip

@@ -1,8 +1,8 @@
 """Pictures of the swing for the README: an animation of the parametric reference controller, a
 still frame, and the amplitude of every reference controller against time.
 
-    .venv/bin/python benchmarks/render_swing.py               # all three pictures (seconds)
-    .venv/bin/python benchmarks/render_swing.py --gif-seconds 4
+    .venv/bin/python -m benchmarks.render_swing               # all three pictures (seconds)
+    .venv/bin/python -m benchmarks.render_swing --gif-seconds 4
 
 Writes, from runs made here (seed 0, the env's default start):
 
@@ -21,11 +21,6 @@ from __future__ import annotations
 import argparse
 import io
 import math
-import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 import matplotlib  # noqa: E402
 
@@ -34,6 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402  (Pillow: a dependency of matplotlib)
 
+from benchmarks.common import ROOT  # noqa: E402
 from envs.animation import captioned, crop_box, episode_frames, gif_bytes  # noqa: E402
 from envs.swing import LOW_FRICTION_DAMPING, SwingEnv  # noqa: E402
 from envs.swing_control import ReferenceController  # noqa: E402

@@ -1,8 +1,8 @@
 """Gather the benchmarks' reports into benchmarks/RESULTS.md: the machine, every target with
 what was measured, seed 001's table for all four learners, then each benchmark's own report.
 
-    .venv/bin/python benchmarks/report.py            # after the full runs (make bench)
-    .venv/bin/python benchmarks/report.py --quick    # after make bench-quick: RESULTS-quick.md
+    .venv/bin/python -m benchmarks.report            # after the full runs (make bench)
+    .venv/bin/python -m benchmarks.report --quick    # after make bench-quick: RESULTS-quick.md
 
 Nothing here measures: every number comes from a benchmark's `results/<name>.json` / `.md`,
 written by its last run (`benchmarks/common.py`).
@@ -13,13 +13,9 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-from benchmarks.common import machine_lines, read_results  # noqa: E402
-from safeio import atomic  # noqa: E402
+from benchmarks.common import ROOT, machine_lines, read_results
+from safeio import atomic
 
 # (name, title, what it reproduces), in the order RESULTS.md shows them
 BENCHMARKS = [

@@ -2,14 +2,14 @@
 Table 1 under each reading the paper's text allows, side by side, and a verdict per claim
 computed from the numbers (issue 20).
 
-    .venv/bin/python benchmarks/seed000.py --workers 2   # full: 10 seeds (20 min, 2 shared cores)
-    .venv/bin/python benchmarks/seed000.py --quick       # 2 seeds, tiny budgets (a smoke test)
+    .venv/bin/python -m benchmarks.seed000 --workers 2   # full: 10 seeds (20 min, 2 shared cores)
+    .venv/bin/python -m benchmarks.seed000 --quick       # 2 seeds, tiny budgets (a smoke test)
 
 Writes benchmarks/results/seed000.md / .json (or seed000-quick.*) and seed000-fig2.png beside
 them. The runs are benchmarks/tabular.py's (each learner's preset for `compound` with the
 overrides its row names, the greedy policy scored by the world's evaluator after every
 episode); here the scorer also measures the paper's own ratio against the cheapest path, and
-the monitor records the environment steps at each episode's end.
+a hook records the environment steps at each episode's end.
 
 Readings (what the paper leaves open, and each choice we try):
 - Boltzmann's temperature: the exploration rule's decaying schedule (T = 3, x0.98 per episode)
@@ -35,25 +35,21 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import envs  # noqa: E402
-from agents import ALGOS  # noqa: E402
-from agents.base import Budget  # noqa: E402
-from agents.monitor import is_optimal  # noqa: E402
-from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results  # noqa: E402
-from benchmarks.tabular import (  # noqa: E402
-    BenchMonitor,
+import envs
+from agents.monitor import TrainingMonitor, is_optimal
+from agents.training import run_training
+from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results
+from benchmarks.tabular import (
     Config,
+    Curve,
     FastEvaluator,
     RunResult,
     compound_available,
     fmt_summary,
-    resolved,
+    run_config,
     summary,
 )
-from envs.evaluation import optimal_costs  # noqa: E402
+from envs.evaluation import optimal_costs
 
 SPEC = "compound"
 
@@ -101,20 +97,29 @@ class Seed000Evaluator(FastEvaluator):
         return metrics
 
 
-class Seed000Monitor(BenchMonitor):
-    """BenchMonitor, also keeping the paper's ratio and the env steps after each scored
-    episode, and the seconds spent scoring (so the learner's own time per step is known)."""
+class Seed000Curve(Curve):
+    """The benchmark's curve, also keeping the paper's ratio and the env steps after each
+    scored episode."""
 
-    def __init__(self, *args):
-        super().__init__(*args)
-        self.eval_seconds = 0.0
-
-    def evaluate(self) -> dict:
-        t0 = time.perf_counter()
-        metrics = super().evaluate()
-        self.eval_seconds += time.perf_counter() - t0
+    def after_eval(self, monitor: TrainingMonitor, metrics: dict) -> None:
+        if self.solved_at is not None and not self.full_curve:
+            return  # the final evaluation, at the end of the budget
+        super().after_eval(monitor, metrics)
         self.curve.setdefault("cheapest_steps_ratio", []).append(metrics["cheapest_steps_ratio"])
-        self.curve.setdefault("timesteps", []).append(float(self.timesteps))
+        self.curve.setdefault("timesteps", []).append(float(monitor.timesteps))
+
+
+class Timed:
+    """An evaluator that adds up the seconds spent in it (so the learner's own time per step
+    is known)."""
+
+    def __init__(self, evaluate):
+        self.evaluate, self.seconds = evaluate, 0.0
+
+    def __call__(self, policy) -> dict:
+        t0 = time.perf_counter()
+        metrics = self.evaluate(policy)
+        self.seconds += time.perf_counter() - t0
         return metrics
 
 
@@ -131,18 +136,13 @@ class Seed000Run(RunResult):
 
 def run_seed000(job: tuple[Config, int, int, bool]) -> Seed000Run:
     config, seed, episodes, full_curve = job
-    hp, env_kwargs, _ = resolved(config, SPEC)
-    env = envs.make(SPEC, **env_kwargs)
-    learner = ALGOS[config.algo](env, hp, seed)
-    scorer = Seed000Evaluator(envs.make_for_evaluation(SPEC, **env_kwargs))
-    monitor = Seed000Monitor(learner, scorer, Budget(episodes=episodes), full_curve)
-    started = time.perf_counter()
-    learner.learn(monitor.budget, monitor)
-    seconds = time.perf_counter() - started
-    final = scorer(learner.policy())
-    return Seed000Run(config.name, SPEC, seed, monitor.solved_at, is_optimal(final),
-                      monitor.timesteps, seconds, monitor.curve, monitor.eval_seconds,
-                      monitor.episodes)  # fmt: skip
+    run = run_config(config, SPEC, seed, episodes)
+    scorer = Timed(Seed000Evaluator(envs.make_for_evaluation(SPEC, **run.env_kwargs)))
+    curve = Seed000Curve(full_curve)
+    result = run_training(run, hooks=[curve], evaluator=scorer)
+    return Seed000Run(config.name, SPEC, seed, curve.solved_at, is_optimal(result.metrics),
+                      result.timesteps, result.wall_seconds, curve.curve, scorer.seconds,
+                      result.episodes)  # fmt: skip
 
 
 # -- what is run ---------------------------------------------------------------------------------
@@ -533,10 +533,10 @@ def main(argv: list[str] | None = None) -> int:
         plan = Plan(args.seeds, plan.fig2_episodes, plan.table1_episodes, plan.inits)
     args.out.mkdir(parents=True, exist_ok=True)
     suffix = "-quick" if args.quick else ""
-    command = " ".join(["benchmarks/seed000.py", *(sys.argv[1:] if argv is None else argv)])
+    command = " ".join(["python -m benchmarks.seed000", *(sys.argv[1:] if argv is None else argv)])
     started = time.perf_counter()
     sections = [f"# Seed 000 under each reading{' (quick)' if args.quick else ''}",
-                "Written by `benchmarks/seed000.py`" + (" --quick" if args.quick else "")
+                "Written by `python -m benchmarks.seed000" + (" --quick" if args.quick else "") + "`"
                 + "; what the numbers mean: `agents/TABULAR.md`."]  # fmt: skip
     fig2 = table1 = None
     if not compound_available():

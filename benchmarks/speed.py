@@ -3,8 +3,8 @@
 `agents/fast.py`) against a plain Python Q-learning loop that learns the same Q-table, SB3 DQN
 and PPO through our adapters against SB3 on FrozenLake, and the swing's real-time factor.
 
-    .venv/bin/python benchmarks/speed.py            # full (about 2 minutes)
-    .venv/bin/python benchmarks/speed.py --quick    # small budgets (under 30 s)
+    .venv/bin/python -m benchmarks.speed            # full (about 2 minutes)
+    .venv/bin/python -m benchmarks.speed --quick    # small budgets (under 30 s)
 
 Writes benchmarks/results/speed.md (speed-quick.md with --quick).
 """
@@ -24,20 +24,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+import gymnasium as gym
+import numpy as np
 
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
+import envs
+from agents.base import Budget
+from agents.training import RunConfig, TrainingHooks, run_training
+from benchmarks.common import ROOT, Target, write_results
 
-import envs  # noqa: E402
-from agents import ALGOS  # noqa: E402
-from agents.base import Budget  # noqa: E402
-from agents.monitor import TrainingMonitor  # noqa: E402
-from benchmarks.common import Target, write_results  # noqa: E402
-from envs.evaluation import world_evaluator  # noqa: E402
-
-RESULTS = ROOT / "benchmarks" / "results"
 MAZE = "random-10x10"
 # FrozenLake's 8x8 board with every hole frozen, and the same board as our maze: one world,
 # so a walk takes the same steps in both (FrozenLake's actions are W, S, E, N; ours N, E, S, W).
@@ -67,26 +61,16 @@ def quiet_logger():
     return Logger(None, [])
 
 
-class NullMonitor(TrainingMonitor):
-    """The training monitor without files or scoring: evaluation off but for its bookkeeping
-    (as benchmarks/tabular.py's BenchMonitor); `score=True` runs the world's evaluator at every
-    evaluation as train.py does, without checkpoints."""
+class PythonLoop(TrainingHooks):
+    """Makes a tabular learner run its Python loop instead of the compiled one."""
 
-    def __init__(self, learner, budget: Budget, eval_every: int = 10**12, score=None):
-        super().__init__(
-            Path("."),
-            learner,
-            score or (lambda policy: {}),
-            budget,
-            eval_every,
-            logger=quiet_logger(),
-        )
-        self.score = score
+    def on_start(self, learner, config, run_dir, resumed_at) -> None:
+        learner.fast_path = False
 
-    def evaluate(self) -> dict:
-        self.last_eval_step = self.timesteps
-        self.last_metrics = self.score(self.learner.policy()) if self.score else {}
-        return self.last_metrics
+
+def no_score(policy) -> dict:
+    """An evaluator that scores nothing: the run's own time alone is measured."""
+    return {}
 
 
 # -- machine ---------------------------------------------------------------------------------
@@ -221,20 +205,16 @@ def time_plain(make_env, episodes: int):
 
 
 def train_ours(algo: str, episodes: int, fast_path: bool, hp=None, eval_every=None, seed=0):
-    env = envs.make(f"maze:{MAZE}")
-    learner = ALGOS[algo](env, hp or {}, seed)
-    learner.fast_path = fast_path
+    """(Q, env steps, seconds) of one in-memory run with `algo`'s defaults plus `hp` (no
+    preset), evaluation off, or every `eval_every` steps by the world's evaluator."""
     budget = Budget(episodes=episodes)
-    if eval_every is None:
-        monitor = NullMonitor(learner, budget)
-    else:
-        score = world_evaluator(envs.make_for_evaluation(f"maze:{MAZE}"))
-        monitor = NullMonitor(learner, budget, eval_every, score)
-    started = time.perf_counter()
-    learner.learn(budget, monitor)
-    seconds = time.perf_counter() - started
-    assert learner.used_fast_path == fast_path
-    return learner.Q, monitor.timesteps, seconds
+    config = RunConfig.defaults(
+        algo, f"maze:{MAZE}", seed=seed, hp=hp, budget=budget, eval_every=eval_every or 10**12
+    )
+    hooks = [] if fast_path else [PythonLoop()]
+    result = run_training(config, hooks=hooks, evaluator=None if eval_every else no_score)
+    assert result.learner.used_fast_path == fast_path
+    return result.learner.Q, result.timesteps, result.wall_seconds
 
 
 def best_of(n: int, run):
@@ -331,22 +311,15 @@ def compile_times(cold: bool) -> list[str]:
     it) less a second one, each in a fresh interpreter."""
     code = (
         "import sys, time\n"
-        f"sys.path.insert(0, {str(ROOT)!r})\n"
         "t0 = time.perf_counter(); import numba; t_import = time.perf_counter() - t0\n"
-        "import envs\n"
-        "from agents import ALGOS\n"
         "from agents.base import Budget\n"
-        "from stable_baselines3.common.logger import Logger\n"
-        "from agents.monitor import TrainingMonitor\n"
+        "from agents.training import RunConfig, run_training\n"
         "def run(algo):\n"
-        "    env = envs.make('maze:regular-5x5')\n"
-        "    learner = ALGOS[algo](env, {}, 0)\n"
-        "    budget = Budget(episodes=1)\n"
-        "    m = TrainingMonitor('.', learner, lambda p: {}, budget, 10**12,\n"
-        "                        logger=Logger(None, []))\n"
-        "    m.evaluate = lambda: {}\n"
-        "    t = time.perf_counter(); learner.learn(budget, m); assert learner.used_fast_path\n"
-        "    return time.perf_counter() - t\n"
+        "    config = RunConfig.defaults(algo, 'maze:regular-5x5', budget=Budget(episodes=1),\n"
+        "                                eval_every=10**12)\n"
+        "    result = run_training(config, evaluator=lambda policy: {})\n"
+        "    assert result.learner.used_fast_path\n"
+        "    return result.wall_seconds\n"
         "first = run('q'); second = run('sarsa')\n"
         "print(t_import, first - second)\n"
     )
@@ -382,22 +355,28 @@ def sb3_run(which: str, algo: str, steps: int, open8: Path) -> tuple[float, floa
 
     torch.set_num_threads(1)
     if which.startswith("ours"):
-        env = envs.make(f"maze:{open8}")
         vec_env = "dummy" if which == "ours-dummy" else "auto"
-        learner = ALGOS[algo](env, {"torch_threads": 1, "vec_env": vec_env}, 0)
-        budget = Budget(timesteps=steps)
-        monitor = NullMonitor(learner, budget)
-        run = lambda: learner.learn(budget, monitor)  # noqa: E731
-    else:
-        env = gym.make("FrozenLake-v1", desc=OPEN8, is_slippery=False)
-        if which == "sb3-onehot-box":
-            env = OneHot(env)
-        model = {"dqn": DQN, "ppo": PPO}[algo]("MlpPolicy", env, seed=0, verbose=0, device="cpu")
-        model.set_logger(quiet_logger())
-        run = lambda: model.learn(total_timesteps=steps)  # noqa: E731
+        hp = {"torch_threads": 1, "vec_env": vec_env}
+        config = RunConfig.defaults(algo, f"maze:{open8}", hp=hp, budget=Budget(timesteps=steps),
+                                    eval_every=10**12)  # fmt: skip
+        watch = Stopwatch()  # from the start of learning: the model's construction not timed
+        run_training(config, hooks=[watch], evaluator=no_score)
+        return time.perf_counter() - watch.wall, time.process_time() - watch.cpu
+    env = gym.make("FrozenLake-v1", desc=OPEN8, is_slippery=False)
+    if which == "sb3-onehot-box":
+        env = OneHot(env)
+    model = {"dqn": DQN, "ppo": PPO}[algo]("MlpPolicy", env, seed=0, verbose=0, device="cpu")
+    model.set_logger(quiet_logger())
     wall, cpu = time.perf_counter(), time.process_time()
-    run()
+    model.learn(total_timesteps=steps)
     return time.perf_counter() - wall, time.process_time() - cpu
+
+
+class Stopwatch(TrainingHooks):
+    """The wall-clock and CPU times at which learning starts."""
+
+    def on_start(self, learner, config, run_dir, resumed_at) -> None:
+        self.wall, self.cpu = time.perf_counter(), time.process_time()
 
 
 class OneHot(gym.ObservationWrapper):
@@ -461,11 +440,7 @@ def sb3_section(plan: Plan, open8: Path) -> tuple[list[str], float]:
 
 # -- 5. the swing ----------------------------------------------------------------------------------
 def swing_section(plan: Plan) -> tuple[list[str], float]:
-    spec = importlib.util.spec_from_file_location(
-        "swing_speed", ROOT / "benchmarks" / "swing_speed.py"
-    )
-    swing_speed = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(swing_speed)
+    from benchmarks import swing_speed
     from envs.swing import MODES, SwingEnv
 
     lines = ["| mode | median x real time | by CPU time |", "|---|---|---|"]
@@ -521,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
         f"| swing real-time factor (slowest mode, median) | {swing_rtf:.0f}x | "
         f">= 2000x (issue 6) | {'yes' if swing_rtf >= 2000 else 'no'} |",
     ]
-    command = "benchmarks/speed.py" + (" --quick" if args.quick else "")
+    command = "python -m benchmarks.speed" + (" --quick" if args.quick else "")
     text = "\n\n".join(
         [
             f"# Speed{' (quick)' if args.quick else ''}",

@@ -2,12 +2,13 @@
 controllers, the best table the study's four states allow, and the study's e / alpha / gamma
 sweeps (its Figs. 2.5-2.10).
 
-    .venv/bin/python benchmarks/swing_learning.py            # full (a few minutes on 2 cores)
-    .venv/bin/python benchmarks/swing_learning.py --quick    # tiny budgets (a smoke test)
+    .venv/bin/python -m benchmarks.swing_learning            # full (a few minutes on 2 cores)
+    .venv/bin/python -m benchmarks.swing_learning --quick    # tiny budgets (a smoke test)
 
 Writes benchmarks/results/swing_learning.md (or swing_learning-quick.md) and PNG plots beside
 it. Every run is `train.py`'s own configuration for the command line printed beside it (preset +
-overrides, resolved by `train.resolve`); the greedy policy is scored by the world's evaluator
+overrides), trained in memory by `agents.training.run_training` (`benchmarks.common.run_command`);
+the greedy policy is scored by the world's evaluator
 (`envs.evaluation.world_evaluator`: one 60 s episode from rest, or from the 30-degree push of
 standing pumping, amplitude = mean half swing of its last 10 s) every few episodes.
 
@@ -28,20 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from agents import ALGOS
+from agents.monitor import TrainingMonitor
+from agents.training import TrainingHooks
+from benchmarks.common import RESULTS, Target, machine_lines, run_all, run_command, write_results
+from envs.swing_control import evaluate_swing_policy, reference_amplitude
+from safeio import atomic
 
-import envs  # noqa: E402
-import train  # noqa: E402
-from agents import ALGOS  # noqa: E402
-from agents.base import Budget  # noqa: E402
-from agents.monitor import NullLogger, TrainingMonitor  # noqa: E402
-from benchmarks.common import Target, machine_lines, run_all, write_results  # noqa: E402
-from envs.evaluation import world_evaluator  # noqa: E402
-from envs.swing_control import evaluate_swing_policy, reference_amplitude  # noqa: E402
-from safeio import atomic  # noqa: E402
-
-RESULTS = ROOT / "benchmarks" / "results"
 # (spec, world options every run of it gets)
 WORLDS = {
     "swing:rotational": ["env.damping=low"],
@@ -68,43 +62,30 @@ SWEEPS = {
 SWEEP_WORLD = "swing:rotational"
 
 
-class CurveMonitor(TrainingMonitor):
-    """The training monitor without files: keeps (episodes, amplitude) at each evaluation."""
+class AmplitudeCurve(TrainingHooks):
+    """Keeps (episodes, amplitude) at each evaluation."""
 
-    def __init__(self, learner, evaluate, budget: Budget, eval_every: int):
-        super().__init__(Path("."), learner, evaluate, budget, eval_every, logger=NullLogger())
+    def __init__(self):
         self.curve: list[tuple[int, float]] = []
 
-    def evaluate(self) -> dict:
-        metrics = self.evaluate_fn(self.learner.policy())
-        self.last_metrics, self.last_eval_step = metrics, self.timesteps
-        self.curve.append((self.episodes, metrics["amplitude_deg"]))
-        return metrics
+    def after_eval(self, monitor: TrainingMonitor, metrics: dict) -> None:
+        self.curve.append((monitor.episodes, metrics["amplitude_deg"]))
 
 
 def run(argv: list[str]) -> dict:
     """One run of `train.py ARGV` in memory: its amplitude curve and final score."""
-    config = train.resolve(train.build_parser().parse_args(argv))
-    env = envs.make(config["env"], **config["env_kwargs"])
-    learner = ALGOS[config["algo"]](env, config["hyperparams"], config["seed"])
-    scorer = world_evaluator(envs.make_for_evaluation(config["env"], **config["env_kwargs"]))
-    budget = Budget(**config["budget"])
-    monitor = CurveMonitor(learner, scorer, budget, config["eval_every"])
-    started = time.perf_counter()
-    learner.learn(budget, monitor)
-    seconds = time.perf_counter() - started
-    if monitor.last_eval_step != monitor.timesteps:
-        monitor.evaluate()
-    final = monitor.last_metrics
+    curve = AmplitudeCurve()
+    result = run_command(argv, hooks=[curve])
+    final = result.metrics
     return {
         "command": "python train.py " + " ".join(argv),
-        "curve": monitor.curve,
+        "curve": curve.curve,
         "amplitude_deg": final["amplitude_deg"],
         "reference_amplitude_deg": final["reference_amplitude_deg"],
         "amplitude_ratio": final["amplitude_ratio"],
-        "timesteps": monitor.timesteps,
-        "episodes": monitor.episodes,
-        "seconds": seconds,
+        "timesteps": result.timesteps,
+        "episodes": result.episodes,
+        "seconds": result.wall_seconds,
     }
 
 
@@ -280,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
     lines = [
         "# Seed 002: learning to pump the swing",
         "",
-        f"Written by `python benchmarks/swing_learning.py{' --quick' if quick else ''}` in "
+        f"Written by `python -m benchmarks.swing_learning{' --quick' if quick else ''}` in "
         f"{time.perf_counter() - started:.0f} s on {os.cpu_count()} cores "
         f"({platform.processor() or platform.machine()}, Python {platform.python_version()}), "
         f"{args.workers} runs at a time; load average at the end "
@@ -309,6 +290,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{statistics.median(r['amplitude_ratio'] for r in runs):.2f} | "
                 f"{runs[0]['episodes']} | {statistics.median(r['seconds'] for r in runs):.1f} |"
             )
+
     def reaching_90(label: str) -> list[bool]:
         return [
             r["amplitude_ratio"] >= 0.9
@@ -370,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     plot_learners(learned, references, best or {s: (0.0, ()) for s in WORLDS},
                   RESULTS / f"swing-learners{suffix}.png")  # fmt: skip
     plot_sweeps(swept, references[SWEEP_WORLD], RESULTS / f"swing-sweeps{suffix}.png")
-    command = "benchmarks/swing_learning.py" + (" --quick" if quick else "")
+    command = "python -m benchmarks.swing_learning" + (" --quick" if quick else "")
     out = write_results("swing_learning", quick, "\n".join(lines), targets, command,
                         time.perf_counter() - started)  # fmt: skip
     print(f"wrote {out}")

@@ -1,8 +1,8 @@
 """Benchmark the swing's simulation speed: simulated seconds per wall-clock second (issue 6's
 target is at least 2000x real time).
 
-    .venv/bin/python benchmarks/swing_speed.py            # full: 9 repeats of 60 s episodes
-    .venv/bin/python benchmarks/swing_speed.py --quick    # 5 repeats of 20 s episodes (seconds)
+    .venv/bin/python -m benchmarks.swing_speed            # full: 9 repeats of 60 s episodes
+    .venv/bin/python -m benchmarks.swing_speed --quick    # 5 repeats of 20 s episodes (seconds)
 
 Prints a Markdown table and writes it to benchmarks/results/swing_speed.md (swing_speed-quick.md
 with --quick).
@@ -33,23 +33,17 @@ import argparse
 import os
 import platform
 import statistics
-import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 import gymnasium as gym  # noqa: E402
 import pymunk  # noqa: E402
 
 import envs  # noqa: E402, F401  (registers Swing-v0)
-from benchmarks.common import Target, write_results  # noqa: E402
+from benchmarks.common import ROOT, Target, write_results  # noqa: E402
 from envs.swing import MODES, PHYSICS_DT, SwingEnv, SwingWorld  # noqa: E402
 from envs.swing_control import ReferenceController  # noqa: E402
 
-RESULTS = ROOT / "benchmarks" / "results"
 TARGET = 2000.0  # x real time, issue 6
 HOLD_DECISIONS = 12  # the fixed policy holds each action for 12 decisions (0.6 s)
 # The physics steps measured: the default, and the coarser one issue 6's target may need.
@@ -254,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
         targets.append(Target(f"SwingEnv real-time factor, slowest mode, physics step {step}"
                               f"{default}", f">= {TARGET:g}x", f"{slowest:.0f}x",
                               slowest >= TARGET))  # fmt: skip
-    command = "benchmarks/swing_speed.py" + (" --quick" if args.quick else "")
+    command = "python -m benchmarks.swing_speed" + (" --quick" if args.quick else "")
     out = write_results("swing_speed", args.quick, text, targets, command, elapsed)
     print(f"wrote {out.relative_to(ROOT)}")
     return 0

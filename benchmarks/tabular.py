@@ -1,10 +1,10 @@
 """Benchmark the tabular learners and exploration rules: episodes until the greedy policy is
 optimal from every start, median and IQR over seeds, on the bundled mazes (and the compound maze
 when it exists). Seed 000's Fig. 2 and Table 1 are `benchmarks/seed000.py`, which reuses the
-runs defined here (`Config`, `run_one`, `BenchMonitor`, `fmt_summary`).
+runs defined here (`Config`, `run_config`, `Curve`, `fmt_summary`).
 
-    .venv/bin/python benchmarks/tabular.py            # full: 10 seeds, every maze (~12 minutes)
-    .venv/bin/python benchmarks/tabular.py --quick    # 3 seeds, small mazes (under a minute)
+    .venv/bin/python -m benchmarks.tabular            # full: 10 seeds, every maze (~12 minutes)
+    .venv/bin/python -m benchmarks.tabular --quick    # 3 seeds, small mazes (under a minute)
 
 Writes benchmarks/results/tabular.md (or tabular-quick.md).
 
@@ -28,18 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+import envs
+from agents.base import Budget
+from agents.monitor import TrainingMonitor, is_optimal
+from agents.training import RunConfig, TrainingHooks, resolve_config, run_training
+from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results
+from envs.evaluation import FiniteEvaluator, finite_world, optimum
 
-import envs  # noqa: E402
-from agents import ALGOS  # noqa: E402
-from agents.base import Budget  # noqa: E402
-from agents.cli import RUN_KEYS, load_preset  # noqa: E402
-from agents.monitor import NullLogger, TrainingMonitor, is_optimal  # noqa: E402
-from benchmarks.common import Target, machine_lines, run_all, write_results  # noqa: E402
-from envs.evaluation import FiniteEvaluator, finite_world, optimum  # noqa: E402
-
-RESULTS = ROOT / "benchmarks" / "results"
 # The bundled mazes of seed 001's study (its regular and random families).
 SEED001_MAZES = ["regular-3x3", "regular-5x5", "regular-7x7", "regular-9x9",
                  "random-7x7", "random-10x10", "random-15x15"]  # fmt: skip
@@ -55,29 +50,26 @@ class FastEvaluator(FiniteEvaluator):
         super().__init__(env, returns=False)
 
 
-class BenchMonitor(TrainingMonitor):
-    """The training monitor without logs or checkpoints: scores every episode until the first
-    optimal greedy policy, keeping the curve of the chosen metric; then (unless `full_curve`)
-    training goes on to the end of the budget unscored, so the run's final policy is what a
-    user gets at the end of `train.py`."""
+class Curve(TrainingHooks):
+    """Keeps the curve of the world's ratio, scored after every episode, until the first
+    optimal greedy policy; then (unless `full_curve`) training goes on to the end of the budget
+    unscored, so the run's final policy is what a user gets at the end of `train.py`."""
 
-    def __init__(self, learner, evaluate: FastEvaluator, budget: Budget, full_curve: bool):
-        super().__init__(Path("."), learner, evaluate, budget, eval_every=1, logger=NullLogger())
+    def __init__(self, full_curve: bool):
         self.full_curve = full_curve
         self.curve: dict[str, list[float]] = {}
-        self.solved_at: int | None = None
+        self.solved_at: int | None = None  # episodes until the first optimal policy
 
-    def evaluate(self) -> dict:
-        metrics = self.evaluate_fn(self.learner.policy())
-        self.last_metrics, self.last_eval_step = metrics, self.timesteps
+    def after_eval(self, monitor: TrainingMonitor, metrics: dict) -> None:
+        if self.solved_at is not None and not self.full_curve:
+            return  # the final evaluation, at the end of the budget
         for key in ("optimality_ratio", "cost_ratio"):
             if key in metrics:
                 self.curve.setdefault(key, []).append(metrics[key])
         if self.solved_at is None and is_optimal(metrics):
-            self.solved_at = self.episodes
+            self.solved_at = monitor.episodes
             if not self.full_curve:
-                self.eval_every = 1 << 62  # no more scoring until the end of the budget
-        return metrics
+                monitor.stop_evaluating()
 
 
 # -- runs ----------------------------------------------------------------------------------------
@@ -95,14 +87,15 @@ class Config:
         return hash(self.name)
 
 
-def resolved(config: Config, spec: str) -> tuple[dict, dict, int]:
-    """(hyperparams, env_kwargs, episode budget) as train.py would resolve them."""
-    preset = load_preset(config.algo, spec, name=config.preset)
-    hp = {k: v for k, v in preset.items() if k not in RUN_KEYS}
-    hp.update(config.hp)
-    env_kwargs = {**preset.get("env_kwargs", {}), **config.env_kwargs}
-    ALGOS[config.algo].check_hyperparams(hp)
-    return hp, env_kwargs, int(preset.get("n_episodes", 500))
+def run_config(config: Config, spec: str, seed: int, episodes: int | None = None) -> RunConfig:
+    """The run `train.py --algo ALGO --env SPEC --seed SEED --hp ...` would make (the preset's
+    episode budget, else `episodes`, else 500), scored after every episode, no early stop."""
+    resolved = resolve_config(
+        config.algo, spec, seed=seed, hp=config.hp, env_kwargs=config.env_kwargs,
+        preset=config.preset,
+    )  # fmt: skip
+    budget = Budget(episodes=episodes or resolved.budget.episodes or 500)
+    return resolved.replace(budget=budget, eval_every=1, stop_at_optimal=False, max_seconds=None)
 
 
 @dataclass
@@ -129,24 +122,19 @@ class RunResult:
 
 def run_one(job: tuple[Config, str, int, int | None, bool]) -> RunResult:
     config, spec, seed, budget_episodes, full_curve = job
-    hp, env_kwargs, preset_budget = resolved(config, spec)
-    env = envs.make(spec, **env_kwargs)
-    learner = ALGOS[config.algo](env, hp, seed)
-    budget = Budget(episodes=budget_episodes or preset_budget)
-    scorer = FastEvaluator(envs.make_for_evaluation(spec, **env_kwargs))  # as train.py scores
-    monitor = BenchMonitor(learner, scorer, budget, full_curve)
-    started = time.perf_counter()
-    learner.learn(budget, monitor)
-    final = scorer(learner.policy())
+    run = run_config(config, spec, seed, budget_episodes)
+    scorer = FastEvaluator(envs.make_for_evaluation(spec, **run.env_kwargs))  # as train.py scores
+    curve = Curve(full_curve)
+    result = run_training(run, hooks=[curve], evaluator=scorer)
     return RunResult(
         config.name,
         spec,
         seed,
-        monitor.solved_at,
-        is_optimal(final),
-        monitor.timesteps,
-        time.perf_counter() - started,
-        monitor.curve,
+        curve.solved_at,
+        is_optimal(result.metrics),
+        result.timesteps,
+        result.wall_seconds,
+        curve.curve,
     )
 
 
@@ -406,7 +394,7 @@ def main(argv: list[str] | None = None) -> int:
     specs = [f"maze:{m}" for m in mazes] + (["compound"] if plan.compound and has_compound else [])
     args.out.mkdir(parents=True, exist_ok=True)
     suffix = "-quick" if args.quick else ""
-    command = " ".join(["benchmarks/tabular.py", *(sys.argv[1:] if argv is None else argv)])
+    command = " ".join(["python -m benchmarks.tabular", *(sys.argv[1:] if argv is None else argv)])
     machine = platform.processor() or platform.machine()
     started = time.perf_counter()
     parts: dict[str, str] = {}
@@ -422,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     report = args.out / f"tabular{suffix}.md"
     head = [
         f"# Tabular learners{' (quick)' if args.quick else ''}",
-        "Written by `benchmarks/tabular.py`"
+        "Written by `python -m benchmarks.tabular`"
         + (" --quick" if args.quick else "")
         + "; what the numbers mean and where they agree with the seeds: `agents/TABULAR.md`.",
     ]

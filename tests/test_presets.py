@@ -99,7 +99,7 @@ def test_the_user_budget_feeds_the_formulas(tmp_path):
         ["--algo", "q", "--env", "maze:regular-5x5", "--episodes", "40",
          "--hp", "epsilon_schedule=linear", "epsilon_decay==0.5 * n_episodes"]
     )  # fmt: skip
-    config = train.resolve(args)
+    config = train.resolve(args).as_dict()
     assert config["budget"]["episodes"] == 40
     assert config["hyperparams"]["epsilon_decay"] == 20
     assert config["preset"]["sources"]["epsilon_decay"] == "--hp"
@@ -159,7 +159,7 @@ def test_hp_env_kwargs_mapping_merges_with_env_keys(tmp_path):
          "--hp", "env_kwargs={random_start: true, max_episode_steps: 7}",
          "env.max_episode_steps=9"]
     )  # fmt: skip
-    config = train.resolve(args)
+    config = train.resolve(args).as_dict()
     assert config["env_kwargs"] == {"random_start": True, "max_episode_steps": 9}
     assert config["preset"]["sources"]["n_episodes"] == "--episodes"
     assert config["preset"]["sources"].get("n_timesteps") != "--timesteps"  # not given

@@ -4,10 +4,8 @@ bit-for-bit reproducibility (DESIGN.md: same seed, same result)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
 import warnings
 from pathlib import Path
 
@@ -308,7 +306,8 @@ def test_preset_reaches_the_optimum(tmp_path, capsys, learner, maze):
     (seed 0). It stops at the first optimal evaluation to keep the suite fast."""
     algo = learner.split("-")[0]
     spec = f"maze:{maze}"
-    budget = train.resolve(train.build_parser().parse_args(["--algo", algo, "--env", spec]))
+    args = train.build_parser().parse_args(["--algo", algo, "--env", spec])
+    budget = train.resolve(args).as_dict()
     run = train_run(
         tmp_path, algo, spec, 0, *LEARNERS[learner],
         "--hp", "stop_at_optimal=true", "--eval-every", "2000",
@@ -371,11 +370,9 @@ def test_learner_stats_carry_the_rule_values(tmp_path):
 
 # -- the benchmark's fast scorer agrees with the world's evaluator ----------------------------
 def load_benchmark():
-    spec = importlib.util.spec_from_file_location("bench_tabular", ROOT / "benchmarks/tabular.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
+    from benchmarks import tabular
+
+    return tabular
 
 
 @pytest.mark.parametrize("world", ["maze:random-10x10", "maze:perfect-11x11", "compound"])

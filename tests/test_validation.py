@@ -21,7 +21,7 @@ import envs
 import evaluate
 import train
 from agents import ALGOS
-from agents.cli import fail, new_run_dir, parse_hp, resolve_settings, run_main
+from agents.cli import RUN_KEYS, fail, new_run_dir, parse_hp, resolve_settings, run_main
 from agents.presets import named_presets
 from agents.sb3 import RESERVED, SB3Learner
 from agents.sb3_args import ARGS
@@ -178,7 +178,7 @@ def test_every_learners_defaults_and_bundled_presets_pass_the_check(algo):
     for spec in specs:
         for name in [None, *named_presets(algo)]:
             settings, _, _ = resolve_settings(algo, spec, {}, name=name)
-            hyperparams = {k: v for k, v in settings.items() if k not in train.RUN_KEYS}
+            hyperparams = {k: v for k, v in settings.items() if k not in RUN_KEYS}
             learner.check_hyperparams(hyperparams)
             envs.make(spec, **settings.get("env_kwargs", {}))
 

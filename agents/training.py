@@ -1,0 +1,300 @@
+"""One training job as a library call: `run_training(config, run_dir) -> RunResult`.
+
+`train.py` is argument parsing around it; benchmarks and sweeps call it directly:
+
+    config = resolve_config("q", "maze:random-10x10", seed=3, hp={"alpha": 0.5})
+    result = run_training(config, Path("checkpoints/mine"))  # or run_dir=None: nothing written
+    result.metrics["optimality_ratio"], result.learner.Q
+
+A run directory holds `config.yml` (`RunConfig.as_dict()`), the learner's checkpoint (written at
+every evaluation), its best model, `progress.csv`, TensorBoard events and `eval.json`
+(`RunResult.eval_json()`). Without a run directory the same run happens in memory: the same
+evaluations, stops and best-model bookkeeping, no files. `TrainingHooks` are the callbacks a
+caller overrides to watch a run (SB3 style): when it starts, after each evaluation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import envs
+from agents import ALGOS
+from agents.base import Budget, Learner
+from agents.cli import CONFIG_FILE, EVAL_FILE, RUN_KEYS, resolve_settings
+from agents.monitor import TrainingMonitor
+from agents.resume import resumed_logger
+from envs.evaluation import world_evaluator
+from safeio.atomic import write_json, write_yaml
+from safeio.errors import InputError
+
+DEFAULT_EVAL_EVERY = 1000
+Evaluator = Callable[[Any], dict]
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that decides a run, as `config.yml` holds it (field for field, in order)."""
+
+    algo: str
+    env: str
+    env_kwargs: dict
+    seed: int
+    budget: Budget
+    eval_every: int
+    stop_at_optimal: bool
+    max_seconds: float | None
+    hyperparams: dict  # every setting of the learner, its defaults included
+    # Which preset entry (or --hp) chose each setting, and the world's properties the entries
+    # matched on (agents/presets.py).
+    preset: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        """The `config.yml` document."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["budget"] = {key: getattr(self.budget, key) for key in Budget.KEYS}
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RunConfig:
+        """From a `config.yml` document that `agents.cli.read_config` has checked."""
+        return cls(**{**d, "budget": Budget(**d["budget"])})
+
+    @classmethod
+    def defaults(
+        cls,
+        algo: str,
+        env: str,
+        *,
+        seed: int = 0,
+        hp: dict | None = None,
+        budget: Budget | None = None,
+        eval_every: int = DEFAULT_EVAL_EVERY,
+    ) -> RunConfig:
+        """`algo` with its own defaults plus `hp` on `env` (no preset: what `ALGOS[algo](env,
+        hp, seed)` builds), checked."""
+        if algo not in ALGOS:
+            raise InputError(f"--algo {algo}: unknown (known: {', '.join(sorted(ALGOS))})")
+        ALGOS[algo].check_hyperparams(hp or {})
+        return cls(algo, env, {}, seed, budget or Budget(), eval_every, False, None,
+                   {**ALGOS[algo].default_hyperparams, **(hp or {})})  # fmt: skip
+
+    def replace(self, **changes) -> RunConfig:
+        return dataclasses.replace(self, **changes)
+
+
+def check_positive(pairs) -> None:
+    """Each (flag, value) given (not None) must be a positive integer."""
+    for name, value in pairs:
+        if value is not None and (not isinstance(value, int) or value < 1):
+            raise InputError(f"{name} {value}: must be a positive integer")
+
+
+def resolve_config(
+    algo: str,
+    env: str | None = None,
+    *,
+    seed: int | None = None,
+    hp: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    preset: str | None = None,
+    episodes: int | None = None,
+    timesteps: int | None = None,
+    eval_every: int | None = None,
+) -> RunConfig:
+    """The world's preset of `hyperparams/<algo>.yml` (plus the named `preset`), then `hp` and
+    `env_kwargs` over it, formulas computed, every value checked: what `train.py --algo ALGO
+    --env ENV ...` runs. The budget is `episodes`/`timesteps` if given, else the preset's."""
+    if algo is None:
+        raise InputError("--algo is required (or --resume RUN_DIR)")
+    if algo not in ALGOS:
+        raise InputError(f"--algo {algo}: unknown (known: {', '.join(sorted(ALGOS))})")
+    seed = 0 if seed is None else seed
+    env = envs.DEFAULT_ENV if env is None else env
+    if not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise InputError(f"--seed {seed}: must be an integer from 0 to 2**32 - 1")
+    settings, sources, properties = resolve_settings(
+        algo, env, {**(hp or {}), "env_kwargs": env_kwargs or {}}, episodes, preset
+    )
+    hyperparams = {k: v for k, v in settings.items() if k not in RUN_KEYS}
+    if episodes is None and timesteps is None:
+        episodes, timesteps = settings.get("n_episodes"), settings.get("n_timesteps")
+    else:
+        sources.update({"n_episodes": "--episodes"} if episodes is not None else {})
+        sources.update({"n_timesteps": "--timesteps"} if timesteps is not None else {})
+    check_positive(
+        (("--episodes", episodes), ("--timesteps", timesteps), ("--eval-every", eval_every))
+    )
+    if eval_every is not None:
+        sources["eval_every"] = "--eval-every"
+    eval_every = eval_every or settings.get("eval_every") or DEFAULT_EVAL_EVERY
+    if not isinstance(eval_every, int) or eval_every < 1:
+        raise InputError(f"eval_every {eval_every}: must be a positive integer")
+    max_seconds = settings.get("max_seconds")
+    if max_seconds is not None and (not isinstance(max_seconds, int | float) or max_seconds <= 0):
+        raise InputError(f"--hp max_seconds={max_seconds}: must be a positive number of seconds")
+    ALGOS[algo].check_hyperparams(hyperparams)
+    return RunConfig(
+        algo=algo,
+        env=env,
+        env_kwargs=settings.get("env_kwargs", {}),
+        seed=seed,
+        budget=Budget(episodes=episodes, timesteps=timesteps),
+        eval_every=int(eval_every),
+        stop_at_optimal=bool(settings.get("stop_at_optimal", False)),
+        max_seconds=max_seconds,
+        hyperparams={**ALGOS[algo].default_hyperparams, **hyperparams},
+        preset={"name": preset, "sources": sources, "world": properties},
+    )
+
+
+def build_learner(algo: str, hyperparams: dict, seed: int, env) -> Learner:
+    """`algo`'s learner on `env`; a hyperparameter of the wrong type is an InputError."""
+    try:
+        return ALGOS[algo](env, hyperparams, seed)
+    except InputError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"--algo {algo}: bad hyperparameter value ({exc})") from None
+
+
+class TrainingHooks:
+    """Callbacks of one run; override what you need (the defaults do nothing)."""
+
+    def on_start(
+        self, learner: Learner, config: RunConfig, run_dir: Path | None, resumed_at: int | None
+    ) -> None:
+        """Everything is checked and built; `learner` starts learning now. `resumed_at`: the
+        step of the checkpoint a resumed run continues from (0: it made none), None: a new run."""
+
+    def after_eval(self, monitor: TrainingMonitor, metrics: dict) -> None:
+        """An evaluation (the final one included) scored the policy: `metrics`, at
+        `monitor.timesteps` steps and `monitor.episodes` episodes."""
+
+
+@dataclass
+class RunResult:
+    """How a run ended. `metrics` is the final policy's evaluation (after Ctrl-C: the last
+    checkpoint's, which the learner is then loaded back to); None when the run was stopped
+    before its first checkpoint (a new run's directory is then removed)."""
+
+    config: RunConfig
+    run_dir: Path | None
+    learner: Learner
+    metrics: dict | None
+    timesteps: int
+    episodes: int
+    wall_seconds: float  # learning, evaluations and checkpoints (not the start-up)
+    interrupted: bool
+    best: dict | None  # the best evaluation (`evaluate.py RUN --best` scores its model)
+
+    def eval_json(self) -> dict:
+        """The `eval.json` document."""
+        return {
+            **(self.metrics or {}),
+            "timesteps": self.timesteps,
+            "episodes": self.episodes,
+            "wall_seconds": round(self.wall_seconds, 3),
+            "interrupted": self.interrupted,
+            "best": self.best,
+        }
+
+
+def run_training(
+    config: RunConfig,
+    run_dir: Path | Callable[[], Path] | None = None,
+    *,
+    resume: bool = False,
+    hooks: Sequence[TrainingHooks] = (),
+    evaluator: Evaluator | None = None,
+    progress: bool = False,
+) -> RunResult:
+    """Train `config`'s learner on its world within its budget, evaluating every `eval_every`
+    steps with the world's evaluator (or `evaluator`). A new run writes into `run_dir` (an
+    empty directory, or a function that makes one: it is called once the world and the learner
+    are built, so a run that cannot start leaves none) or nowhere (None); `resume=True`
+    continues the run in `run_dir` from its last checkpoint. Ctrl-C / SIGTERM
+    (KeyboardInterrupt) ends it cleanly: `interrupted` is set."""
+    if resume and not isinstance(run_dir, Path):
+        raise InputError("resume: needs the run directory")
+    env = envs.make(config.env, **config.env_kwargs)
+    learner = build_learner(config.algo, config.hyperparams, config.seed, env)
+    if evaluator is None:
+        evaluator = world_evaluator(envs.make_for_evaluation(config.env, **config.env_kwargs))
+    state, logger, resumed_at = None, None, None
+    if resume:  # the checkpoint, or a fresh start if the run made none
+        if (run_dir / learner.checkpoint_file).exists():
+            state = learner.resume(run_dir)
+        resumed_at = state["monitor"]["timesteps"] if state else 0
+        logger = resumed_logger(run_dir, resumed_at)
+    try:
+        if callable(run_dir):
+            run_dir = run_dir()
+        if run_dir is not None:
+            write_yaml(run_dir / CONFIG_FILE, config.as_dict())  # (resumed: a new budget)
+        monitor = TrainingMonitor(
+            run_dir,
+            learner,
+            evaluator,
+            config.budget,
+            config.eval_every,
+            stop_at_optimal=config.stop_at_optimal,
+            max_seconds=config.max_seconds,
+            progress=progress,
+            logger=logger,
+            after_eval=[hook.after_eval for hook in hooks],
+        )
+    except KeyboardInterrupt:
+        if isinstance(run_dir, Path) and not resume:  # nothing learned: leave no run directory
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise
+    if state is not None:
+        monitor.restore(state["monitor"], run_dir)
+    for hook in hooks:
+        hook.on_start(learner, config, run_dir, resumed_at)
+    return _learn(config, learner, monitor, run_dir, new_run=not resume)
+
+
+def _learn(
+    config: RunConfig, learner: Learner, monitor: TrainingMonitor, run_dir, new_run: bool
+) -> RunResult:
+    started = time.perf_counter()
+    interrupted = False
+    try:
+        if not (monitor.stop or monitor.budget.exhausted(monitor.episodes, monitor.timesteps)):
+            learner.learn(monitor.budget, monitor)
+        monitor.close()
+    except KeyboardInterrupt:
+        # Keep the last checkpoint (written atomically at the last evaluation): the learner's
+        # in-memory state may be mid-update.
+        interrupted = True
+        monitor.abort()
+        if monitor.last_eval_step is None or run_dir is None:  # nothing kept
+            if new_run and run_dir is not None:
+                shutil.rmtree(run_dir, ignore_errors=True)
+            return RunResult(config, run_dir, learner, None, monitor.timesteps,
+                             monitor.episodes, time.perf_counter() - started, True,
+                             monitor.best_metrics)  # fmt: skip
+        learner.load(run_dir)
+    metrics = monitor.last_metrics  # the final policy's, or the kept checkpoint's
+    if metrics is None:  # a resumed run with nothing left to do, or stopped before evaluating
+        metrics = monitor.evaluate_fn(learner.policy())
+    result = RunResult(
+        config,
+        run_dir,
+        learner,
+        metrics,
+        monitor.last_eval_step if interrupted else monitor.timesteps,
+        monitor.last_eval_episodes if interrupted else monitor.episodes,
+        time.perf_counter() - started,
+        interrupted,
+        monitor.best_metrics,
+    )
+    if run_dir is not None:
+        write_json(run_dir / EVAL_FILE, result.eval_json())
+    return result
