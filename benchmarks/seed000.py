@@ -536,8 +536,8 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python -m benchmarks.seed000", *(sys.argv[1:] if argv is None else argv)])
     started = time.perf_counter()
     sections = [f"# Seed 000 under each reading{' (quick)' if args.quick else ''}",
-                "Written by `python -m benchmarks.seed000" + (" --quick" if args.quick else "") + "`"
-                + "; what the numbers mean: `agents/TABULAR.md`."]  # fmt: skip
+                f"Written by `python -m benchmarks.seed000{' --quick' if args.quick else ''}`"
+                "; what the numbers mean: `agents/TABULAR.md`."]  # fmt: skip
     fig2 = table1 = None
     if not compound_available():
         sections.append("Skipped: `envs.make('compound')` fails.")
