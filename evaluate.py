@@ -27,7 +27,8 @@ from rich.text import Text
 
 import envs
 from agents import ALGOS
-from agents.cli import EVAL_FILE, Parser, print_metrics, read_config, run_script
+from agents.cli import Parser, print_metrics, run_script
+from agents.run_config import EVAL_FILE, read_config
 from agents.training import build_learner
 from envs.evaluation import finite_world, optimal_costs, toward_goal, world_evaluator, world_optimum
 from envs.render import grid_rgb

@@ -16,24 +16,17 @@ from pathlib import Path
 
 import envs
 from agents import ALGOS, Budget
-from agents.cli import (
+from agents.cli import Parser, parse_hp, print_metrics, run_script
+from agents.run_config import (
     CONFIG_FILE,
-    Parser,
-    new_run_dir,
-    parse_hp,
-    print_metrics,
-    read_config,
-    run_script,
-)
-from agents.training import (
     DEFAULT_EVAL_EVERY,
     RunConfig,
-    RunResult,
-    TrainingHooks,
     check_positive,
+    new_run_dir,
+    read_config,
     resolve_config,
-    run_training,
 )
+from agents.training import RunResult, TrainingHooks, run_training
 from safeio.errors import InputError
 
 

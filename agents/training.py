@@ -15,142 +15,24 @@ caller overrides to watch a run (SB3 style): when it starts, after each evaluati
 
 from __future__ import annotations
 
-import dataclasses
 import shutil
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import envs
 from agents import ALGOS
-from agents.base import Budget, Learner
-from agents.cli import CONFIG_FILE, EVAL_FILE, RUN_KEYS, resolve_settings
+from agents.base import Learner
 from agents.monitor import TrainingMonitor
 from agents.resume import resumed_logger
+from agents.run_config import CONFIG_FILE, EVAL_FILE, RunConfig
 from envs.evaluation import world_evaluator
 from safeio.atomic import write_json, write_yaml
 from safeio.errors import InputError
 
-DEFAULT_EVAL_EVERY = 1000
 Evaluator = Callable[[Any], dict]
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    """Everything that decides a run, as `config.yml` holds it (field for field, in order)."""
-
-    algo: str
-    env: str
-    env_kwargs: dict
-    seed: int
-    budget: Budget
-    eval_every: int
-    stop_at_optimal: bool
-    max_seconds: float | None
-    hyperparams: dict  # every setting of the learner, its defaults included
-    # Which preset entry (or --hp) chose each setting, and the world's properties the entries
-    # matched on (agents/presets.py).
-    preset: dict = field(default_factory=dict)
-
-    def as_dict(self) -> dict:
-        """The `config.yml` document."""
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        d["budget"] = {key: getattr(self.budget, key) for key in Budget.KEYS}
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict) -> RunConfig:
-        """From a `config.yml` document that `agents.cli.read_config` has checked."""
-        return cls(**{**d, "budget": Budget(**d["budget"])})
-
-    @classmethod
-    def defaults(
-        cls,
-        algo: str,
-        env: str,
-        *,
-        seed: int = 0,
-        hp: dict | None = None,
-        budget: Budget | None = None,
-        eval_every: int = DEFAULT_EVAL_EVERY,
-    ) -> RunConfig:
-        """`algo` with its own defaults plus `hp` on `env` (no preset: what `ALGOS[algo](env,
-        hp, seed)` builds), checked."""
-        if algo not in ALGOS:
-            raise InputError(f"--algo {algo}: unknown (known: {', '.join(sorted(ALGOS))})")
-        ALGOS[algo].check_hyperparams(hp or {})
-        return cls(algo, env, {}, seed, budget or Budget(), eval_every, False, None,
-                   {**ALGOS[algo].default_hyperparams, **(hp or {})})  # fmt: skip
-
-    def replace(self, **changes) -> RunConfig:
-        return dataclasses.replace(self, **changes)
-
-
-def check_positive(pairs) -> None:
-    """Each (flag, value) given (not None) must be a positive integer."""
-    for name, value in pairs:
-        if value is not None and (not isinstance(value, int) or value < 1):
-            raise InputError(f"{name} {value}: must be a positive integer")
-
-
-def resolve_config(
-    algo: str,
-    env: str | None = None,
-    *,
-    seed: int | None = None,
-    hp: dict[str, Any] | None = None,
-    env_kwargs: dict[str, Any] | None = None,
-    preset: str | None = None,
-    episodes: int | None = None,
-    timesteps: int | None = None,
-    eval_every: int | None = None,
-) -> RunConfig:
-    """The world's preset of `hyperparams/<algo>.yml` (plus the named `preset`), then `hp` and
-    `env_kwargs` over it, formulas computed, every value checked: what `train.py --algo ALGO
-    --env ENV ...` runs. The budget is `episodes`/`timesteps` if given, else the preset's."""
-    if algo is None:
-        raise InputError("--algo is required (or --resume RUN_DIR)")
-    if algo not in ALGOS:
-        raise InputError(f"--algo {algo}: unknown (known: {', '.join(sorted(ALGOS))})")
-    seed = 0 if seed is None else seed
-    env = envs.DEFAULT_ENV if env is None else env
-    if not isinstance(seed, int) or not 0 <= seed < 2**32:
-        raise InputError(f"--seed {seed}: must be an integer from 0 to 2**32 - 1")
-    settings, sources, properties = resolve_settings(
-        algo, env, {**(hp or {}), "env_kwargs": env_kwargs or {}}, episodes, preset
-    )
-    hyperparams = {k: v for k, v in settings.items() if k not in RUN_KEYS}
-    if episodes is None and timesteps is None:
-        episodes, timesteps = settings.get("n_episodes"), settings.get("n_timesteps")
-    else:
-        sources.update({"n_episodes": "--episodes"} if episodes is not None else {})
-        sources.update({"n_timesteps": "--timesteps"} if timesteps is not None else {})
-    check_positive(
-        (("--episodes", episodes), ("--timesteps", timesteps), ("--eval-every", eval_every))
-    )
-    if eval_every is not None:
-        sources["eval_every"] = "--eval-every"
-    eval_every = eval_every or settings.get("eval_every") or DEFAULT_EVAL_EVERY
-    if not isinstance(eval_every, int) or eval_every < 1:
-        raise InputError(f"eval_every {eval_every}: must be a positive integer")
-    max_seconds = settings.get("max_seconds")
-    if max_seconds is not None and (not isinstance(max_seconds, int | float) or max_seconds <= 0):
-        raise InputError(f"--hp max_seconds={max_seconds}: must be a positive number of seconds")
-    ALGOS[algo].check_hyperparams(hyperparams)
-    return RunConfig(
-        algo=algo,
-        env=env,
-        env_kwargs=settings.get("env_kwargs", {}),
-        seed=seed,
-        budget=Budget(episodes=episodes, timesteps=timesteps),
-        eval_every=int(eval_every),
-        stop_at_optimal=bool(settings.get("stop_at_optimal", False)),
-        max_seconds=max_seconds,
-        hyperparams={**ALGOS[algo].default_hyperparams, **hyperparams},
-        preset={"name": preset, "sources": sources, "world": properties},
-    )
 
 
 def build_learner(algo: str, hyperparams: dict, seed: int, env) -> Learner:

@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from agents.cli import load_preset
+from agents.run_config import load_preset
 from benchmarks.common import (
     RESULTS,
     ROOT,

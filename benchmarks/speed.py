@@ -29,7 +29,8 @@ import numpy as np
 
 import envs
 from agents.base import Budget
-from agents.training import RunConfig, TrainingHooks, run_training
+from agents.run_config import RunConfig
+from agents.training import TrainingHooks, run_training
 from benchmarks.common import ROOT, Target, write_results
 
 MAZE = "random-10x10"

@@ -31,7 +31,8 @@ import numpy as np
 import envs
 from agents.base import Budget
 from agents.monitor import TrainingMonitor, is_optimal
-from agents.training import RunConfig, TrainingHooks, resolve_config, run_training
+from agents.run_config import RunConfig, resolve_config
+from agents.training import TrainingHooks, run_training
 from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results
 from envs.evaluation import FiniteEvaluator, finite_world, optimum
 

@@ -50,9 +50,10 @@ import evaluate
 import swingmaze_controller as controller
 import train
 from agents import ALGOS
-from agents.cli import read_config, run_main
+from agents.cli import run_main
 from agents.genome import read_genome
 from agents.qtable import load_qtable
+from agents.run_config import read_config
 from envs.compound import parse_layout, resolve_layout
 from envs.grid import load_grid, parse_csv
 from envs.maze import MAZE_DIR, resolve_maze

@@ -13,8 +13,8 @@ from conftest import ROOT, bfs_block
 
 import envs
 import train
-from agents.cli import load_preset
 from agents.presets import evaluate_formula, named_presets, parse_rule, resolve_preset
+from agents.run_config import load_preset
 from envs.generators import marked_csv, perfect_maze, room_maze
 from safeio.errors import InputError
 

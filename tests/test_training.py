@@ -10,8 +10,8 @@ import pytest
 
 import train
 from agents.base import Budget
-from agents.cli import read_config
-from agents.training import RunConfig, TrainingHooks, resolve_config, run_training
+from agents.run_config import RunConfig, read_config, resolve_config
+from agents.training import TrainingHooks, run_training
 from safeio.errors import InputError
 
 MAZE = "maze:regular-5x5"

@@ -21,8 +21,9 @@ import envs
 import evaluate
 import train
 from agents import ALGOS
-from agents.cli import RUN_KEYS, fail, new_run_dir, parse_hp, resolve_settings, run_main
+from agents.cli import fail, parse_hp, run_main
 from agents.presets import named_presets
+from agents.run_config import RUN_KEYS, new_run_dir, resolve_settings
 from agents.sb3 import RESERVED, SB3Learner
 from agents.sb3_args import ARGS
 from envs.evaluation import FiniteEvaluator
