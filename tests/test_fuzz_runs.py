@@ -18,7 +18,7 @@ def _configured(run: Path, text: str) -> Path:
 
 
 def test_deep_yaml_config_is_refused(base, tmp_path):
-    """yaml.safe_load's composer recurses: RecursionError became an InputError (agents/run_config.py)."""
+    """yaml.safe_load's composer recurses: RecursionError becomes an InputError (run_config)."""
     run = _configured(fresh(base["q"], tmp_path), "algo: q\nenv: " + "[" * 3000 + "]" * 3000)
     with limits(60), pytest.raises(InputError, match="corrupt config"):
         read_config(run)
