@@ -110,7 +110,7 @@ def render_policy(path: Path, env, actions: np.ndarray) -> None:
 
 def render_swing(path: Path, spec: str, env_kwargs: dict, policy) -> None:
     """A GIF of the last seconds of one episode of `policy` on the swing."""
-    from envs.animation import episode_gif
+    from envs.swing.animation import episode_gif
 
     if path.suffix.lower() != ".gif":
         raise InputError(f"--render {path}: the swing is animated as a .gif")
@@ -159,7 +159,7 @@ def cmd_optimum(args) -> int:
     env = envs.make(args.env)
     result = world_optimum(env)
     if args.render and finite_world(env) is None:
-        from envs.swing_control import ReferenceController
+        from envs.swing import ReferenceController
 
         render_swing(args.render, args.env, {}, ReferenceController(env.unwrapped.mode))
     elif args.render:

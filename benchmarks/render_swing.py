@@ -34,9 +34,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402  (Pillow: a dependency of matplotlib)
 
-from envs.animation import captioned, crop_box, episode_frames, gif_bytes  # noqa: E402
-from envs.swing import LOW_FRICTION_DAMPING, SwingEnv  # noqa: E402
-from envs.swing_control import ReferenceController  # noqa: E402
+from envs.swing import LOW_FRICTION_DAMPING, ReferenceController, SwingEnv  # noqa: E402
+from envs.swing.animation import captioned, crop_box, episode_frames, gif_bytes  # noqa: E402
 from safeio.atomic import write_bytes  # noqa: E402
 
 DOCS = ROOT / "docs"

@@ -38,7 +38,7 @@ from agents.base import Budget  # noqa: E402
 from agents.monitor import NullLogger, TrainingMonitor  # noqa: E402
 from benchmarks.common import Target, machine_lines, run_all, write_results  # noqa: E402
 from envs.evaluation import world_evaluator  # noqa: E402
-from envs.swing_control import evaluate_swing_policy, reference_amplitude  # noqa: E402
+from envs.swing import evaluate_swing_policy, reference_amplitude  # noqa: E402
 from safeio import atomic  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"

@@ -46,8 +46,7 @@ import pymunk  # noqa: E402
 
 import envs  # noqa: E402, F401  (registers Swing-v0)
 from benchmarks.common import Target, write_results  # noqa: E402
-from envs.swing import MODES, PHYSICS_DT, SwingEnv, SwingWorld  # noqa: E402
-from envs.swing_control import ReferenceController  # noqa: E402
+from envs.swing import MODES, PHYSICS_DT, ReferenceController, SwingEnv, SwingWorld  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 TARGET = 2000.0  # x real time, issue 6

@@ -283,7 +283,7 @@ def world_evaluator(env) -> Callable[[Policy], dict]:
     world = finite_world(env)
     if world is not None:
         return FiniteEvaluator(world)  # the optimum once: training evaluates many times
-    from envs.swing_control import evaluate_swing_policy
+    from envs.swing import evaluate_swing_policy
 
     kwargs = dict(env.unwrapped.spec.kwargs)
 
@@ -300,6 +300,6 @@ def world_optimum(env) -> dict:
     world = finite_world(env)
     if world is not None:
         return optimum(world)
-    from envs.swing_control import reference_amplitude
+    from envs.swing import reference_amplitude
 
     return reference_amplitude(**env.unwrapped.spec.kwargs)

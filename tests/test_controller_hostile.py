@@ -24,7 +24,8 @@ import train
 from agents.export import dump_json
 from envs.compound import ACTION_NAMES
 from envs.grid import MAX_CELLS
-from envs.swing import _bin, discrete_state, small_oscillation_omega
+from envs.swing import discrete_state, small_oscillation_omega
+from envs.swing.env import _bin
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
 
@@ -222,7 +223,7 @@ def test_batches_of_state_indices(policies, exports, tmp_path):
 
 
 def env_state(grid_policy: bool, raw: np.ndarray, env) -> np.ndarray:
-    """The swing env's own discretization (envs/swing.py), independent of the controller."""
+    """The swing env's own discretization (envs/swing/env.py), independent of the controller."""
     world = env.unwrapped
     if not grid_policy:
         return np.array([discrete_state(a, w) for a, w in raw[:, :2]])
@@ -258,7 +259,7 @@ def test_batches_of_raw_swing_vectors(policies, exports, name):
 
 
 def test_huge_finite_swing_values_land_in_the_edge_bins(policies):
-    """Clipped like envs/swing.py's _bin, not an OverflowError; angle 0 is bin 2 of 5."""
+    """Clipped like envs/swing/env.py's _bin, not an OverflowError; angle 0 is bin 2 of 5."""
     grid = policies["swing-grid"]
     assert grid.state([0.0, 1e308]) == 2 * 6 + 5
     assert grid.state([0.0, -sys.float_info.max]) == 2 * 6 + 0

@@ -19,7 +19,8 @@ import pytest
 import evaluate
 import swingmaze_controller as controller
 import train
-from envs.swing import _bin, discrete_state, small_oscillation_omega
+from envs.swing import discrete_state, small_oscillation_omega
+from envs.swing.env import _bin
 from tests.conftest import ROOT, run_cli
 
 N_SAMPLES = 1000

@@ -11,10 +11,8 @@ from tests.conftest import ROOT
 PACKAGES = ("envs", "agents", "swingmaze_controller", "benchmarks")
 SCRIPTS = ("train.py", "evaluate.py")
 MAX_LINES = 600
-# Left for the swing package split (issue 16): the world and its compiled loop share struct
-# offsets both ways, and swing.py still does seven jobs in one file.
-KNOWN_CIRCLES = [{"envs.swing", "envs.swing_loop"}]
-KNOWN_LONG = {"envs/swing.py"}
+KNOWN_CIRCLES: list[set[str]] = []
+KNOWN_LONG: set[str] = set()
 
 
 def sources() -> dict[str, Path]:
@@ -84,6 +82,13 @@ def circles(graph: dict[str, set[str]]) -> list[set[str]]:
 def test_the_scan_sees_a_circle():
     graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert circles(graph) == [{"a", "b", "c"}]
+
+
+def test_the_scan_sees_the_modules_of_subpackages():
+    modules = sources()
+    assert {"envs.swing", "envs.swing.world", "envs.swing.loop"} <= set(modules)
+    loop = imports(modules["envs.swing.loop"], "envs.swing.loop", set(modules))
+    assert loop == {"envs.swing.chipmunk"}
 
 
 def test_no_import_circle_but_the_known_one():

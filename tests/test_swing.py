@@ -15,13 +15,17 @@ from gymnasium.utils.env_checker import check_env as gymnasium_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from envs import swing
-from envs.swing import SwingEnv, SwingWorld, passive, servo
-from envs.swing_control import (
+from envs.swing import (
     ReferenceController,
+    SwingEnv,
+    SwingWorld,
     evaluate_swing_policy,
+    passive,
     reference_amplitude,
     rollout,
+    servo,
 )
+from envs.swing import chipmunk as swing_chipmunk
 
 G = 9.81
 
@@ -135,9 +139,9 @@ def _exact_episode(mode: str, damping, physics_dt: float = swing.PHYSICS_DT):
 # Default damping, none, and drag on the robot but none on the rod (a zero torque every step).
 @pytest.mark.parametrize("damping", [True, False, {"rod_drag_width": 0.0}])
 def test_struct_access_gives_the_c_calls_and_public_apis_numbers(monkeypatch, damping):
-    # SwingWorld runs its physics loop compiled (swing_loop), reading and writing the bodies' C
-    # structs (for speed); the same loop in Python over the structs, a C call for each read and
-    # write, and pymunk's public API must all give the very same episode, bit for bit.
+    # SwingWorld runs its physics loop compiled (envs.swing.loop), reading and writing the bodies'
+    # C structs (for speed); the Python loop (with and without the struct views), and on
+    # pymunk's public API, must all give the very same episode, bit for bit.
     assert SwingWorld()._loop is not None
     for mode in ("combined", "parametric"):
         compiled = _exact_episode(mode, damping)
@@ -157,11 +161,10 @@ def test_struct_access_gives_the_c_calls_and_public_apis_numbers(monkeypatch, da
 def test_a_numba_that_will_not_load_leaves_the_python_loop(monkeypatch):
     import sys
 
-    import envs
-
     compiled = _exact_episode("combined", True)
-    monkeypatch.delattr(envs, "swing_loop")
-    monkeypatch.setitem(sys.modules, "envs.swing_loop", None)  # importing it raises ImportError
+    assert "envs.swing.loop" in sys.modules
+    monkeypatch.delattr(swing, "loop")
+    monkeypatch.setitem(sys.modules, "envs.swing.loop", None)  # importing it raises ImportError
     world = SwingWorld()
     assert world._loop is None and world._chipmunk.fields is not None
     assert _exact_episode("combined", True) == compiled
@@ -194,7 +197,7 @@ def test_the_compiled_loop_runs_long_advances_as_the_python_loop(monkeypatch):
 def test_struct_access_is_refused_where_the_fields_are_not_where_expected(monkeypatch):
     expected = _exact_episode("combined", True, physics_dt=0.01)
     # As if Chipmunk kept the angular velocity elsewhere: the check fails, the C calls take over.
-    monkeypatch.setattr(swing, "_CP_W", swing._CP_ANGLE)
+    monkeypatch.setattr(swing_chipmunk, "_CP_W", swing_chipmunk._CP_ANGLE)
     world = SwingWorld(angle=0.3)
     assert world._chipmunk.fields is None and world._chipmunk.direct and world._loop is None
     assert _exact_episode("combined", True, physics_dt=0.01) == expected

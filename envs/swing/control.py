@@ -31,17 +31,9 @@ from typing import Any
 import numpy as np
 
 from envs import REWARD_OPTIONS, TRAINING_ONLY_OPTIONS
-from envs.swing import (
-    KNEE_RANGE,
-    LEAN_RANGE,
-    LIFT_SPEED,
-    LIFT_STROKE,
-    MODES,
-    POSTURE_NAMES,
-    SwingEnv,
-    equilibrium_angle,
-    small_oscillation_omega,
-)
+from envs.swing.env import SwingEnv
+from envs.swing.geometry import equilibrium_angle, small_oscillation_omega
+from envs.swing.params import KNEE_RANGE, LEAN_RANGE, LIFT_SPEED, LIFT_STROKE, MODES, POSTURE_NAMES
 
 ROTATIONAL_LEAD_S = 0.25  # s, the study's best kick time before the peak
 # Half the stand-up time: the move then straddles the bottom (and the crouch the turning point).

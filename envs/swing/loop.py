@@ -1,23 +1,15 @@
 """The swing's physics loop compiled with numba: ``SwingWorld.advance`` without Python per step.
 
-``SwingWorld._run_struct`` spends about 0.9 us of Python per physics step around Chipmunk's own
-1.6 us (the air drag, the turning-point check, the loop itself). ``run_steps`` below is that
-loop, statement for statement, compiled to a C function: it writes the drag into the bodies' C
-structs, calls ``cpSpaceStep`` and reads the rod's angular velocity back, so the same seed gives
-the same numbers bit for bit (``tests/test_swing.py`` compares the paths). After the last step it
-also writes every body's state and the total energy, as ``SwingWorld.read_state`` and ``energy``
-give them, which saves ``SwingEnv.step`` two reads (``SwingWorld.advance_read``).
+``run_steps`` is ``SwingWorld._run_python`` statement for statement, compiled to a C function
+that writes the drag into the bodies' C structs, calls ``cpSpaceStep`` and reads the rod's
+angular velocity back: the same seed gives the same numbers bit for bit (``tests/test_swing.py``
+compares the paths). After the last step it also writes every body's state and the total energy,
+as ``SwingWorld.read_state`` and ``energy`` give them (``SwingWorld.advance_read``).
 
-How it reaches Chipmunk: numba cannot call a cffi function, but it can call a function pointer.
-Every C address (``cpSpaceStep``, the space, each body's struct) comes in as a plain integer,
-with the field offsets inside a body's struct,
-and the intrinsics ``_space_step`` and ``_doubles`` turn them into an LLVM call and a pointer to
-doubles. Nothing process-specific is compiled in, so the compiled code is cached on disk
-(``cache=True``). Python calls it through cffi (``Loop``), which costs a fraction of a numba
-dispatch.
-
-envs/swing.py imports this module only when a world is built and numba is installed (numba
-takes a few tenths of a second to import); without it ``SwingWorld`` runs the Python loop.
+Every C address and the struct offsets (``envs.swing.chipmunk``) come in at run time, so the
+compiled code is cached on disk (``cache=True``); ``Loop`` calls it through cffi. How it reaches
+Chipmunk, and what it saves: ``envs/SWING.md``, Simulation speed. ``envs.swing.world`` imports
+this module only when a world is built, and runs the Python loop where numba will not load.
 """
 
 from __future__ import annotations
@@ -32,8 +24,8 @@ from numba.extending import intrinsic
 
 # Where Chipmunk 7 keeps a body's fields (checked for every body before this loop is used).
 # They are passed in at run time, not compiled in: numba's disk cache only notices changes to
-# this file, so a compiled-in copy of envs/swing.py's numbers could go stale there.
-from envs import swing
+# this file, so a compiled-in copy of chipmunk.py's numbers could go stale there.
+import envs.swing.chipmunk as chipmunk
 
 # ``run_steps``'s two arrays. ``addresses`` (uint64): cpSpaceStep, the space, the rod, the torso,
 # the field offsets (``_FIELDS``), then every body in SwingWorld's order. ``io`` (double), with
@@ -41,7 +33,7 @@ from envs import swing
 # then the outputs: per body the (vx, vy, w) before the last step, per body the state after it
 # as ``SwingWorld.read_state`` gives it (angle, x, y, vx, vy, w), the energy, and the
 # turning-point candidates as (time, angle) pairs.
-_FIELDS = ("ANGLE", "X", "Y", "VX", "VY", "FX", "FY", "W", "TORQUE")  # swing._CP_<name>
+_FIELDS = ("ANGLE", "X", "Y", "VX", "VY", "FX", "FY", "W", "TORQUE")  # chipmunk._CP_<name>
 _STEP, _SPACE, _ROD, _TORSO = range(4)
 _ANGLE, _X, _Y, _VX, _VY, _FX, _FY, _W, _TORQUE = range(4, 4 + len(_FIELDS))
 _BODIES = 4 + len(_FIELDS)
@@ -97,7 +89,7 @@ _SIGNATURE = types.int64(
 
 @numba.cfunc(_SIGNATURE, cache=True)
 def run_steps(addresses, io, n_bodies, first, last):
-    """Physics steps ``first`` to ``last`` (counted from 1), as ``SwingWorld._run_struct``
+    """Physics steps ``first`` to ``last`` (counted from 1), as ``SwingWorld._run_python``
     runs them. Returns how many turning-point candidates it wrote into ``io``."""
     step, space, dt = addresses[_STEP], addresses[_SPACE], io[_DT]
     angle_at, x_at, y_at = addresses[_ANGLE], addresses[_X], addresses[_Y]
@@ -158,7 +150,7 @@ def run_steps(addresses, io, n_bodies, first, last):
 class Loop:
     """``run_steps`` bound to one world's space and bodies (cffi pointers) and their energy
     terms ``(half mass, half moment, weight)``. ``loop(first, last, last_w)`` runs the steps and
-    returns what ``SwingWorld._run_struct`` leaves behind: the rod's last angular velocity,
+    returns what ``SwingWorld._run_python`` leaves behind: the rod's last angular velocity,
     every body's (vx, vy) and w before the last step as one flat list, and the candidates;
     ``state_and_energy()`` then gives what ``SwingWorld.read_state`` and ``energy`` would."""
 
@@ -179,7 +171,7 @@ class Loop:
             "int64_t (*)(uint64_t *, double *, int64_t, int64_t, int64_t)", run_steps.address
         )
         pointers = (ffi.addressof(pymunk.cp, "cpSpaceStep"), space, rod, torso)
-        fields = [getattr(swing, f"_CP_{name}") for name in _FIELDS]
+        fields = [getattr(chipmunk, f"_CP_{name}") for name in _FIELDS]
         bodies_at = [int(ffi.cast("uintptr_t", p)) for p in bodies]
         self._addresses = ffi.new(
             "uint64_t[]", [int(ffi.cast("uintptr_t", p)) for p in pointers] + fields + bodies_at

@@ -1,0 +1,428 @@
+"""``Swing-v0``: the Gymnasium env of a NAO-sized robot pumping a hinged swing (seed 002).
+
+The physics is ``envs.swing.world``'s ``SwingWorld``, one per episode; this module adds the
+actions, the observations, the reward and the episode's end (see ``SwingEnv``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from envs.options import check_substeps, check_world_options
+from envs.swing.chipmunk import _ANGLE, _W
+from envs.swing.geometry import resting_energy, small_oscillation_omega
+from envs.swing.params import (
+    ACTION_NAMES,
+    KNEE_RANGE,
+    LEAN_RANGE,
+    LIFT_STROKE,
+    MODES,
+    PHYSICS_DT,
+    POSTURE_NAMES,
+    POSTURE_RANGES,
+    damping_coefficients,
+)
+from envs.swing.render import render_rgb
+from envs.swing.world import STATE_OFFSETS, SwingWorld
+from safeio.errors import InputError
+
+# The study's four states (seed 002, section 2.4.1), in its order, which is also the order in
+# which a swing passes through them.
+DISCRETE_STATES = (
+    "positive angle, positive velocity",
+    "positive angle, negative velocity",
+    "negative angle, negative velocity",
+    "negative angle, positive velocity",
+)
+# Default starting angles. Standing pumping does not start from rest, and with the default
+# bearings' dry friction it needs a swing above about 20 deg to outpump it (SWING.md): a push to
+# 30 deg, as one gives a child. Seated pumping is asked to start from rest, as the study did.
+DEFAULT_PUSH_DEG = {"rotational": 0.0, "parametric": 30.0, "combined": 30.0}
+# The reward's energy (``reward=``): "energy" is the seed's total mechanical energy; "oscillation"
+# leaves out the gravitational energy of the posture itself (see SwingEnv's Rewards section).
+REWARDS = ("energy", "oscillation")
+HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
+RANDOM_START_DEG = 20.0  # deg, the widest exploring start (``random_start``)
+MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
+
+
+def discrete_state(angle: float, angular_velocity: float) -> int:
+    """The study's state: 0 (+angle, +velocity), 1 (+, -), 2 (-, -), 3 (-, +).
+
+    The study does not say where zero belongs; here zero counts as positive for both.
+    """
+    if angle >= 0.0:
+        return 0 if angular_velocity >= 0.0 else 1
+    return 2 if angular_velocity < 0.0 else 3
+
+
+class SwingEnv(gym.Env):
+    """
+    ## Description
+
+    A NAO-sized robot (5.13 kg) sits on a hinged swing (5.28 kg, a 1.80 m rod from the pivot to a
+    hinge at the seat) and pumps it, as in the 2019 Birmingham NAO study (seed 002). Physics by
+    pymunk in SI units, at a fixed step of 1/200 s, several steps per decision; dry friction in
+    the two bearings and quadratic air drag damp it, as forces. See ``envs/swing/params.py`` for
+    every mass, length, speed and coefficient, and ``envs/SWING.md`` for the measured behaviour.
+
+    Three ways to pump (``mode``):
+
+    * ``rotational`` (seated): holding the rod, the robot leans back (it and the seat turn 33 deg
+      about the hinge, at 110 deg/s) and kicks its lower legs out (90 deg at 230 deg/s), or sits
+      upright with its legs down;
+    * ``parametric`` (standing): the robot stands up, raising its hip 0.10 m (centre of mass
+      0.079 m) in 0.52 s, or crouches;
+    * ``combined``: both.
+
+    The actuators move at finite speed, so a posture is reached some time after it is asked for.
+
+    ## Action Space
+
+    ``Discrete(2)`` for ``rotational`` (0 seated: upright, legs down; 1 extended: leaning back,
+    legs out) and ``parametric`` (0 lowered: crouched; 1 raised: standing); ``Discrete(4)`` for
+    ``combined``: ``action = rotational + 2 * parametric`` (0 seated+lowered, 1 extended+lowered,
+    2 seated+raised, 3 extended+raised). The action holds until the next decision.
+
+    ## Observation Space
+
+    ``observation="box"``: ``Box(float32)`` of ``[angle, angular_velocity, *posture]``:
+
+    * 0: the swing angle, the rod from the downward vertical, positive in front of the robot,
+      rad, in [-pi, pi];
+    * 1: its rate, rad/s, in [-20, 20];
+    * 2 on: the actuator positions, from 0 (seated, lowered) to 1 (extended, raised): lean and
+      knee for ``rotational``, lift for ``parametric``, lean, knee and lift for ``combined``.
+
+    ``observation="discrete"``: the study's four states, ``Discrete(4)``: 0 positive angle and
+    positive velocity, 1 positive and negative, 2 negative and negative, 3 negative and positive
+    (seed 002, section 2.4.1: "sign of angle x sign of angular velocity"; it does not say
+    where zero goes, here zero counts as positive). ``grid=(n_angle, n_velocity)`` gives a finer
+    grid instead, ``Discrete(n_angle * n_velocity)``, state ``i_angle * n_velocity +
+    i_velocity``, with equal bins over +-``grid_angle_deg`` and +-``grid_angle_deg`` times the
+    small-oscillation frequency (values beyond fall in the outer bins).
+
+    ## Rewards
+
+    The change of the total mechanical energy (kinetic + gravitational, of swing and robot) over
+    the decision step, in joules (seed 002, section 2.4.1). The return of an episode is thus the
+    energy gained over it.
+
+    ``reward="oscillation"`` rewards the change of the oscillation's energy instead: the total
+    less the gravitational energy the swing would have hanging at rest in the current posture,
+    ``M g d(posture)``. The seed's total counts the robot's own posture: kicking the legs out and
+    leaning back raises its centre of mass by 0.27 J (standing up by 4.0 J), about what seated
+    pumping puts into a swing in a minute (a 4-degree swing holds 0.33 J). So a learner is paid
+    for holding a raised posture and, with discounting, prefers it to pumping: the kick's reward
+    comes now, the sit-down's cost later. For a swing held in one posture the oscillation's
+    energy is ``M g d (1 - cos(amplitude))``, so its return measures the amplitude gained.
+
+    ## Starting State
+
+    At rest, every actuator seated and lowered, the swing turned by ``initial_push_deg`` plus a
+    uniform random ``+-initial_noise_deg`` (from the reset seed). Held still, the swing hangs
+    straight, so 0 is rest. ``random_start=True`` (exploring starts, for training) turns it by a
+    uniform random angle within ``+-RANDOM_START_DEG`` instead, so a learner meets swings of
+    every size from the first episode; the evaluator always starts from the default.
+
+    ## Episode End
+
+    Truncated after ``episode_seconds`` of simulated time. Terminated if the swing passes
+    ``max_angle_deg`` (default 90: beyond the horizontal a rope swing goes slack and the lab
+    rig's rod would hit its frame, so going over the top ends the episode; ``info["over_the_top"]``
+    says so). ``max_angle_deg=None`` lets the swing loop over the top.
+
+    ## Arguments
+
+    ``gymnasium.make("Swing-v0", mode="rotational", observation="box", decision_dt=0.05,
+    episode_seconds=60.0, initial_push_deg=None, initial_noise_deg=0.05, damping=True,
+    max_angle_deg=90.0, grid=None, grid_angle_deg=30.0, physics_dt=1/200, reward="energy",
+    hold_until_change=False, random_start=False, render_mode=None)``
+
+    * ``mode``: ``"rotational"``, ``"parametric"`` or ``"combined"``.
+    * ``observation``: ``"box"`` or ``"discrete"``.
+    * ``decision_dt``: seconds between decisions, a multiple of ``physics_dt``.
+    * ``episode_seconds``: simulated length of an episode.
+    * ``initial_push_deg``: starting angle; ``None`` is 0 for ``rotational`` (it should start
+      itself) and 30 for ``parametric`` and ``combined`` (standing pumping does not).
+    * ``initial_noise_deg``: half-width of the random start offset (a swing is never quite still).
+    * ``damping``: ``True`` (bearing friction and air drag as in ``DEFAULT_DAMPING``), ``False``
+      (none: energy is conserved), ``"low"`` (``LOW_FRICTION_DAMPING``: a rig on ball
+      bearings), or a dict overriding some of ``DEFAULT_DAMPING``'s keys.
+    * ``max_angle_deg``: angle that ends the episode, or ``None``.
+    * ``grid``, ``grid_angle_deg``: a finer discrete observation (above).
+    * ``reward``: ``"energy"`` (the seed's) or ``"oscillation"`` (above).
+    * ``hold_until_change``: with a discrete observation, an action holds until the state
+      changes (at most ``HOLD_LIMIT_S``), so one step is one visit of a state (an SMDP step)
+      and its reward the energy change over it. Per-``decision_dt`` steps let e-greedy
+      flip the posture a dozen times within one quarter swing of the study's four states,
+      which hides what each state's action does.
+    * ``random_start``: exploring starts (above, Starting State).
+    * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
+
+    ## Info
+
+    ``angle_deg``, ``amplitude_deg`` (the latest half swing: half the angle between the last two
+    turning points), ``energy`` (J), ``time`` (s) and ``over_the_top``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        mode: str = "rotational",
+        observation: str = "box",
+        decision_dt: float = 0.05,
+        episode_seconds: float = 60.0,
+        initial_push_deg: float | None = None,
+        initial_noise_deg: float = 0.05,
+        damping: bool | str | dict[str, float] = True,
+        max_angle_deg: float | None = 90.0,
+        grid: tuple[int, int] | None = None,
+        grid_angle_deg: float = 30.0,
+        physics_dt: float = PHYSICS_DT,
+        reward: str = "energy",
+        hold_until_change: bool = False,
+        random_start: bool = False,
+        render_mode: str | None = None,
+    ):
+        # Types and ranges of every option first (envs/options.py): InputError, never a
+        # TypeError or a silently truncated value from below.
+        options = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        check_world_options("Swing-v0", options)
+        check_substeps(decision_dt, physics_dt)
+        if mode not in MODES:
+            raise InputError(f"mode must be one of {MODES}, not {mode!r}")
+        if observation not in ("box", "discrete"):
+            raise InputError(f"observation must be 'box' or 'discrete', not {observation!r}")
+        if hold_until_change and observation != "discrete":
+            raise InputError("hold_until_change needs observation='discrete'")
+        if reward not in REWARDS:
+            raise InputError(f"reward must be one of {', '.join(REWARDS)}, not {reward!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise InputError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
+        substeps = round(decision_dt / physics_dt)
+        if substeps < 1 or abs(substeps * physics_dt - decision_dt) > 1e-9 * decision_dt:
+            raise InputError(
+                f"decision_dt ({decision_dt}) must be a positive multiple of physics_dt "
+                f"({physics_dt})"
+            )
+        if episode_seconds <= 0:
+            raise InputError(f"episode_seconds must be positive, not {episode_seconds}")
+        if grid is not None and (len(grid) != 2 or min(grid) < 1):
+            raise InputError(f"grid must be (n_angle, n_velocity) >= 1, not {grid!r}")
+        damping_coefficients(damping)  # checks it now, not at the first reset
+        self.mode = mode
+        self.reward = reward
+        self.hold_until_change = hold_until_change
+        self.random_start = bool(random_start)
+        # Decisions one held action may last: a quarter swing is 0.62 s; a swing stuck at rest
+        # by dry friction never changes state.
+        self._max_hold = max(1, round(HOLD_LIMIT_S / decision_dt)) if hold_until_change else 1
+        self.observation = observation
+        self.decision_dt = decision_dt
+        self.physics_dt = physics_dt
+        self.substeps = substeps
+        self.episode_seconds = episode_seconds
+        self.max_steps = max(1, round(episode_seconds / decision_dt))
+        self.initial_push_deg = (
+            DEFAULT_PUSH_DEG[mode] if initial_push_deg is None else float(initial_push_deg)
+        )
+        self.initial_noise_deg = initial_noise_deg
+        self.damping = damping
+        self.max_angle = None if max_angle_deg is None else math.radians(max_angle_deg)
+        self.grid = None if grid is None else (int(grid[0]), int(grid[1]))
+        self.grid_angle = math.radians(grid_angle_deg)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / decision_dt))}
+
+        self.action_space = spaces.Discrete(4 if mode == "combined" else 2)
+        self.action_names = ACTION_NAMES[mode]
+        self.posture_names = POSTURE_NAMES[mode]
+        if observation == "box":
+            n = len(self.posture_names)
+            low = np.array([-math.pi, -MAX_ANGULAR_VELOCITY] + [0.0] * n, dtype=np.float32)
+            high = np.array([math.pi, MAX_ANGULAR_VELOCITY] + [1.0] * n, dtype=np.float32)
+            self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        elif self.grid is None:
+            self.observation_space = spaces.Discrete(4)
+        else:
+            self.observation_space = spaces.Discrete(self.grid[0] * self.grid[1])
+        self._omega0 = small_oscillation_omega()
+        # Per action: the actuator targets (lean, knee, lift).
+        self._n_actions = int(self.action_space.n)
+        self._action_targets = []
+        for action in range(self._n_actions):
+            if mode == "rotational":
+                extended, raised = action, 0
+            elif mode == "parametric":
+                extended, raised = 0, action
+            else:
+                extended, raised = action % 2, action // 2
+            self._action_targets.append(
+                (LEAN_RANGE * extended, KNEE_RANGE * extended, LIFT_STROKE * raised)
+            )
+        self._posture_scales = [(name, POSTURE_RANGES[name]) for name in self.posture_names]
+        # Where the rod's, seat's and lower legs' angles lie in SwingWorld.read_state().
+        self._rod_angle = STATE_OFFSETS["rod"] + _ANGLE
+        self._seat_angle = STATE_OFFSETS["seat"] + _ANGLE
+        self._shank_angle = STATE_OFFSETS["shank"] + _ANGLE
+        self.world: SwingWorld | None = None
+        self._steps = 0
+        self._energy = 0.0
+
+    # --- state, for tests and controllers -------------------------------------------------------
+    @property
+    def angle(self) -> float:
+        """Swing angle, rad."""
+        return self._world.angle
+
+    @property
+    def angular_velocity(self) -> float:
+        """Swing angular velocity, rad/s."""
+        return self._world.angular_velocity
+
+    def energy(self) -> float:
+        """Total mechanical energy, J."""
+        return self._world.energy()
+
+    def posture(self) -> dict[str, float]:
+        """Actuator positions: lean and knee in rad, lift in m."""
+        w = self._world
+        return {"lean": w.lean, "knee": w.knee, "lift": w.lift}
+
+    def amplitude_deg(self) -> float:
+        """The latest half swing's amplitude, deg (0 before two turning points)."""
+        ex = self._world.extremes
+        return math.degrees(abs(ex[-1][1] - ex[-2][1]) / 2) if len(ex) > 1 else 0.0
+
+    @property
+    def _world(self) -> SwingWorld:
+        if self.world is None:
+            raise RuntimeError("call reset() first")
+        return self.world
+
+    # --- Gymnasium API --------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if self.random_start:
+            start_deg = self.np_random.uniform(-1.0, 1.0) * RANDOM_START_DEG
+        else:
+            start_deg = (
+                self.initial_push_deg + self.np_random.uniform(-1.0, 1.0) * self.initial_noise_deg
+            )
+        # A fresh space each episode: nothing (solver warm starts included) carries over, so a
+        # seed gives the same trajectory bit for bit.
+        self.world = SwingWorld(
+            angle=math.radians(start_deg),
+            damping=self.damping,
+            physics_dt=self.physics_dt,
+        )
+        self._steps = 0
+        state = self.world.read_state()
+        self._energy = self.world.energy(state)
+        self._rewarded = self._rewarded_energy(state)
+        self._obs = self._observe(state)
+        return self._obs, self._info(False, state)
+
+    def step(self, action):
+        world = self._world
+        world.set_targets(*self._action_targets[self._action_index(action)])
+        state, energy, obs, over, truncated = self._hold(world)
+        self._obs = obs
+        self._energy = energy
+        rewarded = self._rewarded_energy(state)
+        reward = rewarded - self._rewarded
+        self._rewarded = rewarded
+        return obs, reward, over, truncated, self._info(over, state)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return render_rgb(self._world)
+
+    # --- helpers --------------------------------------------------------------------------------
+    def _action_index(self, action) -> int:
+        try:
+            index = int(action)
+        except (TypeError, ValueError):
+            raise ValueError(f"invalid action {action!r} for {self.action_space}") from None
+        if not 0 <= index < self._n_actions:
+            raise ValueError(f"invalid action {index!r} for {self.action_space}")
+        return index
+
+    def _hold(self, world: SwingWorld) -> tuple[list[float], float, Any, bool, bool]:
+        """Run the decision steps of one action: one, or with ``hold_until_change`` until the
+        discrete state changes. Returns ``(state, energy, obs, terminated, truncated)``."""
+        held = 0
+        advance_read, substeps, max_angle = world.advance_read, self.substeps, self.max_angle
+        while True:
+            # One read of every body serves the energy, the observation and the info.
+            state, energy = advance_read(substeps)
+            self._steps += 1
+            held += 1
+            over = max_angle is not None and abs(state[self._rod_angle]) > max_angle
+            truncated = not over and self._steps >= self.max_steps
+            obs = self._observe(state)
+            if over or truncated or held >= self._max_hold or obs != self._obs:
+                return state, energy, obs, over, truncated
+
+    def _observe(self, state: list[float] | None = None):
+        world = self._world
+        if state is None:
+            state = world.read_state()
+        rod = self._rod_angle
+        # Keep the angle in [-pi, pi) when the swing may loop over the top.
+        angle = (state[rod] + math.pi) % (2 * math.pi) - math.pi
+        w = state[rod + _W]
+        if self.observation == "discrete":
+            if self.grid is None:
+                return discrete_state(angle, w)
+            n_angle, n_velocity = self.grid
+            i = _bin(angle, self.grid_angle, n_angle)
+            j = _bin(w, self.grid_angle * self._omega0, n_velocity)
+            return i * n_velocity + j
+        # Clipped by comparisons: the same floats as min/max, faster (envs/SWING.md).
+        top = MAX_ANGULAR_VELOCITY
+        values = [angle, top if w > top else (-top if w < -top else w)]
+        seat, shank = self._seat_angle, self._shank_angle
+        for name, scale in self._posture_scales:
+            if name == "lean":  # as SwingWorld.lean and .knee, from the state just read
+                value = (state[seat] - state[rod]) / scale
+            elif name == "knee":
+                value = (state[shank] - state[seat]) / scale
+            else:
+                value = world.lift / scale
+            values.append(0.0 if value < 0.0 else (1.0 if value > 1.0 else value))
+        return np.array(values, dtype=np.float32)
+
+    def _rewarded_energy(self, state: list[float]) -> float:
+        """The energy whose change is the reward: the total (seed 002), or the oscillation's,
+        the total less what the swing would have hanging at rest in the current posture."""
+        if self.reward == "energy":
+            return self._energy
+        rod, seat, shank = self._rod_angle, self._seat_angle, self._shank_angle
+        lean, knee = state[seat] - state[rod], state[shank] - state[seat]
+        return self._energy - resting_energy(lean, knee, self._world.lift)
+
+    def _info(self, over: bool, state: list[float]) -> dict[str, Any]:
+        world = self._world
+        ex = world.extremes  # as amplitude_deg(), inline: this runs once per decision
+        return {
+            "angle_deg": math.degrees(state[self._rod_angle]),
+            "amplitude_deg": math.degrees(abs(ex[-1][1] - ex[-2][1]) / 2) if len(ex) > 1 else 0.0,
+            "energy": self._energy,
+            "time": world.time,
+            "over_the_top": over,
+        }
+
+
+def _bin(value: float, half_range: float, n: int) -> int:
+    """Index of ``value`` among ``n`` equal bins over [-half_range, half_range], clipped."""
+    i = int((value + half_range) / (2 * half_range) * n)
+    return min(max(i, 0), n - 1)

@@ -1,0 +1,126 @@
+"""The swing's posture geometry: where each body sits for a posture of the actuators, and what
+follows from it for the swing held rigid in that posture (its resting angle, its resting energy,
+its small-oscillation frequency). Pure functions of the constants in ``params``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from envs.swing.params import (
+    GRAVITY,
+    HIP_HEIGHT,
+    HIP_X,
+    LEG_THICKNESS,
+    LIFT_FRACTIONS,
+    LOWER_LEG_LENGTH,
+    LOWER_LEG_MASS,
+    ROD_MASS,
+    SEAT_MASS,
+    SEAT_WIDTH,
+    SWING_LENGTH,
+    THIGH_LENGTH,
+    THIGH_THICKNESS,
+    TORSO_COM_HEIGHT,
+    TORSO_DEPTH,
+    TORSO_HEIGHT,
+    UPPER_BODY_MASS,
+    UPPER_LEG_MASS,
+)
+
+
+def _box_moment(mass: float, height: float, width: float) -> float:
+    return mass * (height**2 + width**2) / 12.0
+
+
+def _rotate(point: tuple[float, float], angle: float) -> tuple[float, float]:
+    c, s = math.cos(angle), math.sin(angle)
+    return (c * point[0] - s * point[1], s * point[0] + c * point[1])
+
+
+# Mass and moment of inertia about the centre of mass of each body.
+BODY_INERTIA = {
+    "rod": (ROD_MASS, ROD_MASS * SWING_LENGTH**2 / 12.0),
+    "seat": (SEAT_MASS, SEAT_MASS * SEAT_WIDTH**2 / 12.0),
+    "torso": (UPPER_BODY_MASS, _box_moment(UPPER_BODY_MASS, TORSO_HEIGHT, TORSO_DEPTH)),
+    "thigh": (UPPER_LEG_MASS, _box_moment(UPPER_LEG_MASS, THIGH_LENGTH, THIGH_THICKNESS)),
+    "shank": (LOWER_LEG_MASS, _box_moment(LOWER_LEG_MASS, LOWER_LEG_LENGTH, LEG_THICKNESS)),
+}
+
+
+def layout(
+    lean: float = 0.0, knee: float = 0.0, lift: float = 0.0
+) -> dict[str, tuple[tuple[float, float], float]]:
+    """Where each body's centre of mass is, and its angle, for a posture, with the rod hanging
+    straight down from the pivot at the origin: ``{name: ((x, y), angle)}``.
+
+    Also gives the seat-frame points the joints use: ``"hip"``, ``"knee"`` (the knee's pin on
+    the seat) and ``"hinge"``.
+    """
+    hinge = (0.0, -SWING_LENGTH)
+    c, s = math.cos(lean), math.sin(lean)
+
+    def seat_point(p: tuple[float, float]) -> tuple[float, float]:
+        # _rotate(p, lean), with its cosine and sine taken once
+        x, y = c * p[0] - s * p[1], s * p[0] + c * p[1]
+        return (hinge[0] + x, hinge[1] + y)
+
+    # Points in the seat's frame (origin at the hinge), moved up by the lift.
+    hip = (HIP_X, HIP_HEIGHT + LIFT_FRACTIONS["torso"] * lift)
+    thigh = (HIP_X + THIGH_LENGTH / 2, HIP_HEIGHT + LIFT_FRACTIONS["thigh"] * lift)
+    knee_pin = (HIP_X + THIGH_LENGTH, HIP_HEIGHT + LIFT_FRACTIONS["shank"] * lift)
+    torso = (hip[0], hip[1] + TORSO_COM_HEIGHT)
+    shin = _rotate((0.0, -LOWER_LEG_LENGTH / 2), knee)
+    shank = (knee_pin[0] + shin[0], knee_pin[1] + shin[1])
+    return {
+        "rod": ((0.0, -SWING_LENGTH / 2), 0.0),
+        "seat": (hinge, lean),
+        "torso": (seat_point(torso), lean),
+        "thigh": (seat_point(thigh), lean),
+        "shank": (seat_point(shank), lean + knee),
+        "hip": (seat_point(hip), lean),
+        "knee": (seat_point(knee_pin), lean),
+        "hinge": (hinge, lean),
+    }
+
+
+_MASSES = tuple((name, m) for name, (m, _) in BODY_INERTIA.items())
+_TOTAL_MASS = sum(m for _, m in _MASSES)
+
+
+def equilibrium_angle(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> float:
+    """Swing angle (rad) at which the swing, held in this posture, hangs at rest: the one that
+    puts the centre of mass of everything under the pivot. Leaning back moves the robot's mass
+    behind the hinge, so the swing comes to rest slightly in front (positive angle)."""
+    places = layout(lean, knee, lift)
+    x = y = 0.0
+    for name, m in _MASSES:
+        (px, py), _ = places[name]
+        x += m * px
+        y += m * py
+    x /= _TOTAL_MASS
+    y /= _TOTAL_MASS
+    # Turning the swing by a moves the centre of mass to x cos a - y sin a; that is 0 at:
+    return math.atan(x / y)
+
+
+def resting_energy(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> float:
+    """Gravitational energy (J) of the swing hanging at rest in this posture: the centre of mass
+    of everything straight below the pivot, at its distance from it."""
+    places = layout(lean, knee, lift)
+    x = sum(m * places[name][0][0] for name, m in _MASSES)
+    y = sum(m * places[name][0][1] for name, m in _MASSES)
+    return -GRAVITY * math.hypot(x, y)
+
+
+def small_oscillation_omega(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> float:
+    """Small-oscillation angular frequency (rad/s) of the swing held in a posture: a rigid
+    compound pendulum, w = sqrt(m g d / I_pivot)."""
+    places = layout(lean, knee, lift)
+    moment = 0.0
+    for name, (m, i_cm) in BODY_INERTIA.items():
+        (x, y), _ = places[name]
+        moment += i_cm + m * (x * x + y * y)
+    x = sum(m * places[name][0][0] for name, (m, _) in BODY_INERTIA.items())
+    y = sum(m * places[name][0][1] for name, (m, _) in BODY_INERTIA.items())
+    return math.sqrt(GRAVITY * math.hypot(x, y) / moment)
