@@ -33,7 +33,7 @@ from agents import ALGOS
 from agents.monitor import TrainingMonitor
 from agents.training import TrainingHooks
 from benchmarks.common import RESULTS, Target, machine_lines, run_all, run_command, write_results
-from envs.swing_control import evaluate_swing_policy, reference_amplitude
+from envs.swing import evaluate_swing_policy, reference_amplitude
 from safeio import atomic
 
 # (spec, world options every run of it gets)
@@ -44,7 +44,7 @@ WORLDS = {
 }
 TABULAR = ["q", "sarsa", "bqsa"]
 DEEP = ["es", "dqn", "ppo"]
-# bqsa with the swing world's learning aids (envs/swing.py): exploring starts, the oscillation's
+# bqsa with the swing world's learning aids (envs/swing/env.py): exploring starts, the oscillation's
 # energy as reward, one decision per state visit. Not in the preset: seed 002's setup is.
 VARIANTS = {
     "bqsa + aids": (

@@ -19,7 +19,7 @@ rows:
 * ``gym.make("Swing-v0")``, Box observation: the same through Gymnasium's default wrappers;
 * the reference controller of each mode (what ``evaluate.py --optimum`` runs), Box;
 * ``SwingWorld.advance`` alone: the physics with its damping, no decisions (the compiled loop
-  of ``envs/swing_loop.py``);
+  of ``envs/swing/loop.py``);
 * Chipmunk's ``cpSpaceStep`` alone: the solver for these 5 bodies and 11 joints with no Python
   around it but the loop, the ceiling for a physics loop in Python.
 
@@ -41,8 +41,7 @@ import pymunk  # noqa: E402
 
 import envs  # noqa: E402, F401  (registers Swing-v0)
 from benchmarks.common import ROOT, Target, write_results  # noqa: E402
-from envs.swing import MODES, PHYSICS_DT, SwingEnv, SwingWorld  # noqa: E402
-from envs.swing_control import ReferenceController  # noqa: E402
+from envs.swing import MODES, PHYSICS_DT, ReferenceController, SwingEnv, SwingWorld  # noqa: E402
 
 TARGET = 2000.0  # x real time, issue 6
 HOLD_DECISIONS = 12  # the fixed policy holds each action for 12 decisions (0.6 s)
