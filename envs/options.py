@@ -83,8 +83,8 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
             check_grid(options["grid"], prefix)
 
 
-# The swing's damping coefficients (the keys of envs/swing/params.py's DEFAULT_DAMPING; a test checks
-# they agree): named here so the swing's options are checked without importing the swing.
+# The swing's damping coefficients (the keys of envs/swing/params.py's DEFAULT_DAMPING; a test
+# checks they agree): named here so the swing's options are checked without importing the swing.
 DAMPING_KEYS = ("pivot_friction", "hinge_friction", "rod_drag_width", "robot_drag_area")
 
 

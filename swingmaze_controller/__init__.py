@@ -18,7 +18,8 @@ the robot's code. `evaluate.py RUN_DIR --export DIR` writes what it loads:
 Observations are what the world's `step` returns: a maze's state index; the swing's Box vector
 (angle rad, angular velocity rad/s, actuator positions 0-1). A table trained on the swing's
 discrete states also accepts the raw (angle, angular velocity, ...) vector and discretizes it
-with the thresholds stored in the file, the same rule as `envs/swing/env.py` (tests check they agree).
+with the thresholds stored in the file, the same rule as `envs/swing/env.py` (tests check they
+agree).
 
 `act` takes one observation and returns a Python int, or a batch and returns an int64 array:
 
