@@ -30,7 +30,7 @@ import torch
 import envs
 from agents.base import Learner
 from agents.tabular import QTableAgent
-from envs.evaluation import finite_world
+from envs.evaluation import declared, finite_world
 from envs.render import grid_ansi
 from safeio import atomic
 from safeio.errors import InputError
@@ -68,7 +68,7 @@ def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt:
         "seed": int(config["seed"]),
         "world": world_description(config, env),
         "observation": observation_description(env, getattr(learner, "obs_kind", None)),
-        "actions": action_names(env),
+        "actions": list(env.unwrapped.action_names),  # the world class declares them
     }
     files: dict[str, bytes] = {}
     if fmt == "json":
@@ -102,22 +102,10 @@ def dump_json(meta: dict) -> str:
 
 
 # --- what the robot needs to know about the world -----------------------------------------------
-def world_family(env: gym.Env) -> str:
-    from envs.compound import CompoundMazeEnv
-    from envs.maze import MazeEnv
-
-    world = env.unwrapped
-    if isinstance(world, CompoundMazeEnv):
-        return "compound"
-    if isinstance(world, MazeEnv):
-        return "maze"
-    return "swing"
-
-
 def world_description(config: dict, env: gym.Env) -> dict:
     description = {
         "env": config["env"],
-        "family": world_family(env),
+        "family": declared(env, "family"),
         "env_kwargs": {
             k: v
             for k, v in (config.get("env_kwargs") or {}).items()
@@ -170,14 +158,6 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
         }
     obs["description"] = "state index; or give the raw [angle, angular_velocity] to discretize"
     return obs
-
-
-def action_names(env: gym.Env) -> list[str]:
-    from envs.compound import ACTION_NAMES as GRID_ACTIONS
-
-    if world_family(env) == "swing":
-        return list(env.unwrapped.action_names)
-    return list(GRID_ACTIONS[: int(env.action_space.n)])  # a maze uses the first four
 
 
 def qtable_csv(meta: dict) -> str:

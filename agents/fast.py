@@ -198,7 +198,7 @@ def _explore_kind(explorer) -> int | None:
 
 
 def _world(env):
-    from envs.maze import GridWorld
+    from envs.grid_world import GridWorld
 
     if not isinstance(env, GridWorld) or env.unwrapped is not env:
         return None

@@ -30,13 +30,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 import envs
 from agents import checkpoint
 from agents.base import Budget, Learner
-from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import IMAGE_NETS, VEC_ENVS, check_sb3_args
 from envs.evaluation import finite_world
-from envs.maze import GridWorld
+from envs.finite_vec_env import FiniteVecEnv
+from envs.grid_world import GridWorld
 from envs.observations import ENCODINGS, CountBonus, EncodeObservation, encode
 from safeio import atomic
 from safeio.errors import InputError

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from envs.finite import grid_model, single_step, state_index
 from envs.grid import (
     DELTAS,
     EAST,
     NORTH,
     SOUTH,
+    STEP_NAMES,
     WEST,
     Grid,
     check_markers,
@@ -27,7 +27,7 @@ from envs.grid import (
     neighbour_free,
     read_text_file,
 )
-from envs.maze import GridWorld
+from envs.grid_world import GridWorld, grid_model, single_step, state_index
 from envs.options import check_world_options
 from envs.planning import shortest_steps
 from safeio.errors import InputError
@@ -40,7 +40,7 @@ NORTH_TO_WALL, EAST_TO_WALL, SOUTH_TO_WALL, WEST_TO_WALL = 4, 5, 6, 7
 # The optional wall-following actions (`wall_following=True`).
 NORTH_ALONG_WALL, EAST_ALONG_WALL, SOUTH_ALONG_WALL, WEST_ALONG_WALL = 8, 9, 10, 11
 ACTION_NAMES = (
-    "NORTH", "EAST", "SOUTH", "WEST",
+    *STEP_NAMES,
     "NORTH-TO-WALL", "EAST-TO-WALL", "SOUTH-TO-WALL", "WEST-TO-WALL",
     "NORTH-ALONG-WALL", "EAST-ALONG-WALL", "SOUTH-ALONG-WALL", "WEST-ALONG-WALL",
 )  # fmt: skip
@@ -310,6 +310,7 @@ class CompoundMazeEnv(GridWorld):
     `random_start` (accepted for the CLIs' exploring starts; every start is random anyway).
     """
 
+    family = "compound"
     reports_cost = True
 
     def __init__(
@@ -334,4 +335,5 @@ class CompoundMazeEnv(GridWorld):
         model = grid_model(grid, -1.0, float(goal_reward), moves, costs, goal_pays_cost=True)
         self.layout = layout
         self.wall_following = bool(wall_following)
+        self.action_names = ACTION_NAMES[: model.n_actions]
         self._setup(grid, model, random_start, max_episode_steps, render_mode)

@@ -1,19 +1,22 @@
-"""Score a policy of a finite world against the world's optimum, from every start.
+"""Score a policy of a finite world against the world's optimum, from every start; find the
+evaluator and the optimum of any world family.
 
 A policy is a function from observations to actions that also takes a batch (an array of
-observations gives an array of actions): `Q[s].argmax(-1)` and SB3's `predict` both do. The
-rollout is the episode the environment itself would run: from each start until a goal or the
-step cap (`max_episode_steps`), all starts at once.
+observations gives an array of actions): `Q[s].argmax(-1)` and SB3's `predict` both do. Its
+metrics are those of the rollout, the episode the environment itself would run from each start
+until a goal or the step cap (`max_episode_steps`), all starts at once, through the model's
+`step`. `FiniteEvaluator` gets the same numbers, bit for bit, from the policy's action table
+on worlds of at most `TABLE_STATES` states (`follow`, `greedy_paths`; how: envs/FINITE.md).
 
-`FiniteEvaluator` scores without stepping: on a world of at most `TABLE_STATES` states it asks
-the policy once for every state's action, then follows the paths on that table, all starts at
-once (`follow`: doubling jumps along the policy's successor graph; `greedy_paths`: relaxation
-over every state), and sums each path's rewards and costs in the order of the episode, so its
-metrics are the rollout's, bit for bit, at a fraction of the cost. Larger worlds use `rollout`.
+`world_evaluator(env)` and `world_optimum(env)` serve every world family: each world class
+declares `evaluator_entry_point` and `optimum_entry_point` (envs/grid_world.py's `GridWorld`
+does), the `"module:name"` of `evaluator(world) -> (policy -> metrics)` and
+`optimum(world) -> dict`.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 
 import numpy as np
@@ -73,13 +76,13 @@ def rollout(world, policy: Policy, starts: np.ndarray) -> dict[str, np.ndarray]:
             break
         s = state[live]
         a = np.asarray(policy(obs_of(s) if obs_of else s)).reshape(-1).astype(np.int64)
-        ret[live] += model.reward[s, a]
+        s_next, reward, ended = model.step(s, a)
+        ret[live] += reward
         cost[live] += model.cost[s, a]
         steps[live] += 1
-        ended = model.terminated[s, a]
         reached[live[ended]] = True
         done[live[ended]] = True
-        state[live] = model.next_state[s, a]
+        state[live] = s_next
     return {"steps": steps, "return": ret, "cost": cost, "reached": reached}
 
 
@@ -93,9 +96,7 @@ def policy_table(world, policy: Policy) -> np.ndarray:
 def greedy_paths(model: FiniteModel, actions: np.ndarray, cap: int) -> np.ndarray:
     """Steps from every state to a goal following `actions[s]`; inf where the path loops or
     needs more than `cap` steps (the env's step cap, as the rollout)."""
-    idx = np.arange(model.n_states)
-    nxt = model.next_state[idx, actions]
-    ends = model.terminated[idx, actions]
+    nxt, _, ends = model.step(np.arange(model.n_states), actions)
     steps = np.where(ends, 1.0, np.inf)
     # A deterministic policy is a functional graph: relaxing along it converges after as many
     # sweeps as the longest path to a goal; looping states stay inf.
@@ -113,9 +114,8 @@ def follow(model: FiniteModel, actions: np.ndarray, starts: np.ndarray, cap: int
     """`rollout` on the action table `actions[s]`, no policy calls: the same steps, returns,
     costs and successes, bit for bit (each path's rewards are added in the episode's order)."""
     idx = np.arange(model.n_states)
-    nxt = model.next_state[idx, actions]
-    ends = model.terminated[idx, actions]
-    sums = (model.reward[idx, actions], model.cost[idx, actions])
+    nxt, reward, ends = model.step(idx, actions)
+    sums = (reward, model.cost[idx, actions])
     state = np.array(starts, dtype=np.int64)
     reached = model.is_goal[state].copy()
     steps, (ret, cost), arrived = _walk(nxt, ends, state[~reached], cap, sums)
@@ -130,12 +130,8 @@ def follow(model: FiniteModel, actions: np.ndarray, starts: np.ndarray, cap: int
 def _walk(nxt, ends, starts, cap, tables):
     """Follow the successor table `nxt` from each start for `cap` steps or until a step `ends`
     (None: never), summing each of `tables` (a value per state) along the way in step order.
-    Returns (steps taken, [sum per table], whether it ended), one entry per start.
-
-    Paths advance in blocks of steps (64, 128, ...): a block's states come from jumps of 1, 2,
-    4, ... steps (`nxt^(2^k)`, kept between blocks), so a block of n steps costs log2(n) array
-    operations; its values are summed by `np.add.accumulate`, which adds row after row as the
-    episode does (a reduction, `np.sum`, pairs them up and rounds differently)."""
+    Returns (steps taken, [sum per table], whether it ended), one entry per start. Paths
+    advance in blocks of doubling length, by jumps `nxt^(2^k)` (envs/FINITE.md)."""
     n = len(starts)
     state = np.array(starts, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
@@ -233,8 +229,7 @@ class FiniteEvaluator:
         if self.returns:
             out["return"] = np.zeros(len(self.starts))
             out["return"][reached] = run["return"]
-            nxt = model.next_state[np.arange(model.n_states), actions]
-            rew = model.reward[np.arange(model.n_states), actions]
+            nxt, rew, _ = model.step(np.arange(model.n_states), actions)
             _, (ret,), _ = _walk(nxt, None, self.starts[~reached], cap, (rew,))
             out["return"][~reached] = ret
         return out
@@ -275,17 +270,47 @@ def evaluate_finite(world, policy: Policy, opt: dict | None = None) -> dict:
     return FiniteEvaluator(world, opt)(policy)
 
 
-def world_evaluator(env) -> Callable[[Policy], dict]:
-    """The evaluator of the world family `env` belongs to: policy -> metrics.
+# The declarations of a world family that its world class does not make yet. Only the swing
+# (envs/swing.py, moving into envs/swing/) lacks them, until it declares its own.
+UNDECLARED = {
+    "family": "swing",
+    "evaluator_entry_point": "envs.evaluation:swing_evaluator",
+    "optimum_entry_point": "envs.evaluation:swing_optimum",
+}
 
-    Finite worlds score paths from every start against the shortest path; the swing scores the
-    amplitude of one deterministic episode against its reference pumping controller."""
-    world = finite_world(env)
-    if world is not None:
-        return FiniteEvaluator(world)  # the optimum once: training evaluates many times
+
+def declared(env, name: str):
+    """What the world family of `env` (any wrappers) declares as `name` on its world class:
+    `family`, `evaluator_entry_point`, `optimum_entry_point`."""
+    world = getattr(env, "unwrapped", env)
+    return getattr(world, name) if hasattr(world, name) else UNDECLARED[name]
+
+
+def _load(entry_point: str):
+    module, _, name = entry_point.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def world_evaluator(env) -> Callable[[Policy], dict]:
+    """The evaluator of the world family `env` belongs to: policy -> metrics. Finite worlds
+    score paths from every start against the shortest path (`FiniteEvaluator`, the optimum
+    computed once: training evaluates many times)."""
+    world = getattr(env, "unwrapped", env)
+    return _load(declared(world, "evaluator_entry_point"))(world)
+
+
+def world_optimum(env) -> dict:
+    """`--optimum`: the optimum from every start, or the swing's reference amplitude."""
+    world = getattr(env, "unwrapped", env)
+    return _load(declared(world, "optimum_entry_point"))(world)
+
+
+def swing_evaluator(world) -> Callable[[Policy], dict]:
+    """The swing's: the amplitude of one deterministic episode against its reference pumping
+    controller (envs/swing_control.py), `mean_reward` reported as `mean_return`."""
     from envs.swing_control import evaluate_swing_policy
 
-    kwargs = dict(env.unwrapped.spec.kwargs)
+    kwargs = dict(world.spec.kwargs)
 
     def evaluate_swing(policy: Policy) -> dict:
         metrics = evaluate_swing_policy(policy, **kwargs)
@@ -295,11 +320,8 @@ def world_evaluator(env) -> Callable[[Policy], dict]:
     return evaluate_swing
 
 
-def world_optimum(env) -> dict:
-    """`--optimum`: the optimum from every start, or the swing's reference amplitude."""
-    world = finite_world(env)
-    if world is not None:
-        return optimum(world)
+def swing_optimum(world) -> dict:
+    """The swing's: the reference controller's amplitude."""
     from envs.swing_control import reference_amplitude
 
-    return reference_amplitude(**env.unwrapped.spec.kwargs)
+    return reference_amplitude(**world.spec.kwargs)

@@ -25,9 +25,10 @@ import numpy as np
 
 from safeio.errors import InputError
 
-# Action order shared by every grid world: N, E, S, W.
+# The single steps every grid world has, its actions 0-3, in this order: N, E, S, W.
 NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3
-DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))
+STEP_NAMES = ("NORTH", "EAST", "SOUTH", "WEST")
+DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))  # (row, col) change of each step
 
 # The size limit: 2**20 cells (1024x1024; 1000x1000 loads) keeps the model arrays ~100 MB.
 MAX_CELLS = 1 << 20

@@ -18,8 +18,6 @@ from envs.jit import njit
 UNREACHABLE = -1
 
 
-
-
 @njit
 def _reverse_graph(next_state, is_goal):
     """The states one action away from each state, as CSR arrays: the predecessors of `t` are
@@ -167,10 +165,9 @@ def evaluate_deterministic_policy(
     rewards over the next 2^k steps, hold the discount left and the state reached. The discount
     left falls to zero (gamma^(2^k), or 0 once an episode terminates) within ~60 rounds.
     """
-    s = np.arange(model.n_states)
-    acc = model.reward[s, policy].astype(np.float64)
-    disc = np.where(model.terminated[s, policy], 0.0, gamma)
-    ptr = model.next_state[s, policy].copy()
+    ptr, reward, terminated = model.step(np.arange(model.n_states), policy)
+    acc = reward.astype(np.float64)
+    disc = np.where(terminated, 0.0, gamma)
     for _ in range(128):
         if disc.max() * max(1.0, np.abs(acc).max()) < 1e-300:
             break

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.grid import EAST, NORTH, SOUTH, WEST, Cell, Grid
+from envs.grid import DELTAS, EAST, NORTH, SOUTH, WEST, Cell, Grid
 
 WALL_RGB = (40, 40, 48)
 FREE_RGB = (245, 245, 240)
@@ -124,7 +124,7 @@ def _draw_arrow(img: np.ndarray, r: int, c: int, action: int, px: int) -> None:
     """A short shaft from the cell centre in the action's direction, with a dot at its tip."""
     direction = action % 4
     cy, cx = r * px + px // 2, c * px + px // 2
-    dy, dx = ((-1, 0), (0, 1), (1, 0), (0, -1))[direction]
+    dy, dx = DELTAS[direction]
     length = px // 2 - max(1, px // 8) - 1
     for k in range(length):
         img[cy + dy * k, cx + dx * k] = ARROW_RGB

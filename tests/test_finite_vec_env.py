@@ -12,7 +12,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
 import train
-from agents.finite_vec_env import FiniteVecEnv
+from envs.finite_vec_env import FiniteVecEnv
 from envs.observations import CountBonus, EncodeObservation
 from tests.conftest import run_cli
 

@@ -9,10 +9,9 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from envs.evaluation import evaluate_finite
-from envs.finite import grid_model
 from envs.generators import perfect_maze, random_maze, regular_maze
 from envs.grid import block_grid, read_npy
-from envs.maze import GridWorld
+from envs.grid_world import GridWorld, grid_model
 from envs.planning import (
     cheapest_costs,
     evaluate_deterministic_policy,

@@ -1,14 +1,9 @@
-"""An SB3 VecEnv that steps every copy of a finite grid world at once, from its model's arrays.
+"""An SB3 VecEnv that steps every copy of a finite grid world at once, through its model.
 
-SB3's `DummyVecEnv` steps its copies one by one through the wrapper stack (`Monitor`,
-`CountBonus`, `EncodeObservation`) and deep-copies every info dict, and on a maze that costs more
-than the step itself: about a quarter of PPO's time on perfect-29x29. `FiniteVecEnv` does the
-same job with one numpy lookup per step for all copies: `next_state[s, a]`, `reward[s, a]`,
-`terminated[s, a]` of the world's `FiniteModel`.
-
-It gives what `DummyVecEnv([Monitor -> CountBonus -> EncodeObservation over world_k])` gives,
-transition for transition (`tests/test_sb3.py` compares the two on a maze with exploring starts
-and the bonus):
+`FiniteVecEnv(worlds, obs_kind, count_bonus)` steps all copies with one `FiniteModel.step`
+instead of one wrapper stack per copy (why: envs/FINITE.md). It gives what
+`DummyVecEnv([Monitor -> CountBonus -> EncodeObservation over world_k])` gives, transition for
+transition (tests/test_finite_vec_env.py compares the two):
 - Each copy keeps its own world object and resets through it (`world.reset()`), so the starts
   come from the same random streams, seeded as SB3 seeds its copies (`seed + k`).
 - The count bonus adds `beta / sqrt(N_k(s'))` with copy k's own visit counts, as one
@@ -42,11 +37,7 @@ class FiniteVecEnv(VecEnv):
         self.obs_kind = obs_kind
         self.beta = float(count_bonus)
         model = first.model
-        self._next_state, self._reward, self._terminated = (
-            model.next_state,
-            model.reward,
-            model.terminated,
-        )
+        self.model = model
         self._max_steps = np.array([w.max_episode_steps for w in self.worlds], dtype=np.int64)
         n = len(self.worlds)
         self._counts = np.zeros((n, model.n_states), dtype=np.int64)
@@ -80,9 +71,7 @@ class FiniteVecEnv(VecEnv):
 
     def step_wait(self):
         s, a = self._states, self._actions
-        s_next = self._next_state[s, a]
-        reward = self._reward[s, a]
-        terminated = self._terminated[s, a]
+        s_next, reward, terminated = self.model.step(s, a)
         self._elapsed += 1
         self._returns += reward
         truncated = ~terminated & (self._elapsed >= self._max_steps)
