@@ -96,3 +96,42 @@ def test_thin_wall_ascii_rendering():
     env.reset()
     lines = env.render().splitlines()
     assert len(lines) == 7 and lines[0] == "+--+--+--+" and lines[1].startswith("|@")
+
+
+@pytest.mark.parametrize("spec", ["maze:regular-5x5", "compound"])
+def test_the_model_step_is_the_one_transition(spec):
+    """`FiniteModel.step` on arrays is the model's arrays; on scalars it is what the env steps."""
+    world = envs.make(spec).unwrapped
+    model = world.model
+    s = np.repeat(np.arange(model.n_states), model.n_actions)
+    a = np.tile(np.arange(model.n_actions), model.n_states)
+    s_next, reward, terminated = model.step(s, a)
+    assert s_next.dtype == np.int64 and reward.dtype == np.float64 and terminated.dtype == bool
+    shape = (model.n_states, model.n_actions)
+    assert np.array_equal(s_next.reshape(shape), model.next_state)
+    assert np.array_equal(reward.reshape(shape), model.reward)
+    assert np.array_equal(terminated.reshape(shape), model.terminated)
+    rng = np.random.default_rng(0)
+    world.reset(seed=0)
+    for _ in range(200):
+        state, action = world.s, int(rng.integers(model.n_actions))
+        want = tuple(x.item() for x in model.step(state, action))
+        obs, r, term, _, info = world.step(action)
+        assert (obs, r, term) == want and info["cost"] == model.cost[state, action]
+        if term:
+            world.reset()
+
+
+def test_each_world_class_declares_its_family_and_actions():
+    from envs.evaluation import FiniteEvaluator, declared, world_evaluator
+
+    maze, compound = envs.make("maze:regular-5x5"), envs.make("compound", wall_following=True)
+    assert declared(maze, "family") == "maze" and declared(compound, "family") == "compound"
+    assert maze.unwrapped.action_names == ("NORTH", "EAST", "SOUTH", "WEST")
+    names = compound.unwrapped.action_names
+    assert len(names) == compound.action_space.n == 12 and names[:4] == maze.unwrapped.action_names
+    assert names[4] == "NORTH-TO-WALL" and names[-1] == "WEST-ALONG-WALL"
+    assert len(envs.make("compound").unwrapped.action_names) == 8
+    assert isinstance(world_evaluator(compound), FiniteEvaluator)
+    # The swing declares none yet: envs.evaluation.UNDECLARED stands in.
+    assert declared(envs.make("swing:rotational"), "family") == "swing"
