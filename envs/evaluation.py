@@ -1,19 +1,22 @@
-"""Score a policy of a finite world against the world's optimum, from every start.
+"""Score a policy of a finite world against the world's optimum, from every start; find the
+evaluator and the optimum of any world family.
 
 A policy is a function from observations to actions that also takes a batch (an array of
-observations gives an array of actions): `Q[s].argmax(-1)` and SB3's `predict` both do. The
-rollout is the episode the environment itself would run: from each start until a goal or the
-step cap (`max_episode_steps`), all starts at once.
+observations gives an array of actions): `Q[s].argmax(-1)` and SB3's `predict` both do. Its
+metrics are those of the rollout, the episode the environment itself would run from each start
+until a goal or the step cap (`max_episode_steps`), all starts at once, through the model's
+`step`. `FiniteEvaluator` gets the same numbers, bit for bit, from the policy's action table
+on worlds of at most `TABLE_STATES` states (`follow`, `greedy_paths`; how: envs/FINITE.md).
 
-`FiniteEvaluator` scores without stepping: on a world of at most `TABLE_STATES` states it asks
-the policy once for every state's action, then follows the paths on that table, all starts at
-once (`follow`: doubling jumps along the policy's successor graph; `greedy_paths`: relaxation
-over every state), and sums each path's rewards and costs in the order of the episode, so its
-metrics are the rollout's, bit for bit, at a fraction of the cost. Larger worlds use `rollout`.
+`world_evaluator(env)` and `world_optimum(env)` serve every world family: each world class
+declares `evaluator_entry_point` and `optimum_entry_point` (envs/grid_world.py's `GridWorld`
+does), the `"module:name"` of `evaluator(world) -> (policy -> metrics)` and
+`optimum(world) -> dict`.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 
 import numpy as np
@@ -73,13 +76,13 @@ def rollout(world, policy: Policy, starts: np.ndarray) -> dict[str, np.ndarray]:
             break
         s = state[live]
         a = np.asarray(policy(obs_of(s) if obs_of else s)).reshape(-1).astype(np.int64)
-        ret[live] += model.reward[s, a]
+        s_next, reward, ended = model.step(s, a)
+        ret[live] += reward
         cost[live] += model.cost[s, a]
         steps[live] += 1
-        ended = model.terminated[s, a]
         reached[live[ended]] = True
         done[live[ended]] = True
-        state[live] = model.next_state[s, a]
+        state[live] = s_next
     return {"steps": steps, "return": ret, "cost": cost, "reached": reached}
 
 
@@ -93,9 +96,7 @@ def policy_table(world, policy: Policy) -> np.ndarray:
 def greedy_paths(model: FiniteModel, actions: np.ndarray, cap: int) -> np.ndarray:
     """Steps from every state to a goal following `actions[s]`; inf where the path loops or
     needs more than `cap` steps (the env's step cap, as the rollout)."""
-    idx = np.arange(model.n_states)
-    nxt = model.next_state[idx, actions]
-    ends = model.terminated[idx, actions]
+    nxt, _, ends = model.step(np.arange(model.n_states), actions)
     steps = np.where(ends, 1.0, np.inf)
     # A deterministic policy is a functional graph: relaxing along it converges after as many
     # sweeps as the longest path to a goal; looping states stay inf.
@@ -113,9 +114,8 @@ def follow(model: FiniteModel, actions: np.ndarray, starts: np.ndarray, cap: int
     """`rollout` on the action table `actions[s]`, no policy calls: the same steps, returns,
     costs and successes, bit for bit (each path's rewards are added in the episode's order)."""
     idx = np.arange(model.n_states)
-    nxt = model.next_state[idx, actions]
-    ends = model.terminated[idx, actions]
-    sums = (model.reward[idx, actions], model.cost[idx, actions])
+    nxt, reward, ends = model.step(idx, actions)
+    sums = (reward, model.cost[idx, actions])
     state = np.array(starts, dtype=np.int64)
     reached = model.is_goal[state].copy()
     steps, (ret, cost), arrived = _walk(nxt, ends, state[~reached], cap, sums)
@@ -130,12 +130,8 @@ def follow(model: FiniteModel, actions: np.ndarray, starts: np.ndarray, cap: int
 def _walk(nxt, ends, starts, cap, tables):
     """Follow the successor table `nxt` from each start for `cap` steps or until a step `ends`
     (None: never), summing each of `tables` (a value per state) along the way in step order.
-    Returns (steps taken, [sum per table], whether it ended), one entry per start.
-
-    Paths advance in blocks of steps (64, 128, ...): a block's states come from jumps of 1, 2,
-    4, ... steps (`nxt^(2^k)`, kept between blocks), so a block of n steps costs log2(n) array
-    operations; its values are summed by `np.add.accumulate`, which adds row after row as the
-    episode does (a reduction, `np.sum`, pairs them up and rounds differently)."""
+    Returns (steps taken, [sum per table], whether it ended), one entry per start. Paths
+    advance in blocks of doubling length, by jumps `nxt^(2^k)` (envs/FINITE.md)."""
     n = len(starts)
     state = np.array(starts, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
@@ -233,8 +229,7 @@ class FiniteEvaluator:
         if self.returns:
             out["return"] = np.zeros(len(self.starts))
             out["return"][reached] = run["return"]
-            nxt = model.next_state[np.arange(model.n_states), actions]
-            rew = model.reward[np.arange(model.n_states), actions]
+            nxt, rew, _ = model.step(np.arange(model.n_states), actions)
             _, (ret,), _ = _walk(nxt, None, self.starts[~reached], cap, (rew,))
             out["return"][~reached] = ret
         return out
@@ -275,31 +270,26 @@ def evaluate_finite(world, policy: Policy, opt: dict | None = None) -> dict:
     return FiniteEvaluator(world, opt)(policy)
 
 
+def declared(env, name: str):
+    """What the world class of `env` (any wrappers) declares as `name`: `family`,
+    `evaluator_entry_point`, `optimum_entry_point` ("module:function", as `gym.register`)."""
+    return getattr(getattr(env, "unwrapped", env), name)
+
+
+def _load(entry_point: str):
+    module, _, name = entry_point.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
 def world_evaluator(env) -> Callable[[Policy], dict]:
-    """The evaluator of the world family `env` belongs to: policy -> metrics.
-
-    Finite worlds score paths from every start against the shortest path; the swing scores the
-    amplitude of one deterministic episode against its reference pumping controller."""
-    world = finite_world(env)
-    if world is not None:
-        return FiniteEvaluator(world)  # the optimum once: training evaluates many times
-    from envs.swing import evaluate_swing_policy
-
-    kwargs = dict(env.unwrapped.spec.kwargs)
-
-    def evaluate_swing(policy: Policy) -> dict:
-        metrics = evaluate_swing_policy(policy, **kwargs)
-        metrics["mean_return"] = metrics.pop("mean_reward")
-        return metrics
-
-    return evaluate_swing
+    """The evaluator of the world family `env` belongs to: policy -> metrics. Finite worlds
+    score paths from every start against the shortest path (`FiniteEvaluator`, the optimum
+    computed once: training evaluates many times)."""
+    world = getattr(env, "unwrapped", env)
+    return _load(declared(world, "evaluator_entry_point"))(world)
 
 
 def world_optimum(env) -> dict:
     """`--optimum`: the optimum from every start, or the swing's reference amplitude."""
-    world = finite_world(env)
-    if world is not None:
-        return optimum(world)
-    from envs.swing import reference_amplitude
-
-    return reference_amplitude(**env.unwrapped.spec.kwargs)
+    world = getattr(env, "unwrapped", env)
+    return _load(declared(world, "optimum_entry_point"))(world)

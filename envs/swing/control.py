@@ -257,3 +257,21 @@ def evaluate_swing_policy(
         "over_the_top": result["over_the_top"],
         "seconds": result["seconds"],
     }
+
+
+def evaluator(world) -> Callable[[Any], dict]:
+    """The swing's: the amplitude of one deterministic episode against its reference pumping
+    controller, `mean_reward` reported as `mean_return` (the entry point `SwingEnv` declares)."""
+    kwargs = dict(world.spec.kwargs)
+
+    def evaluate_swing(policy) -> dict:
+        metrics = evaluate_swing_policy(policy, **kwargs)
+        metrics["mean_return"] = metrics.pop("mean_reward")
+        return metrics
+
+    return evaluate_swing
+
+
+def optimum(world) -> dict:
+    """The swing's optimum: the reference controller's amplitude (`evaluate.py --optimum`)."""
+    return reference_amplitude(**world.spec.kwargs)

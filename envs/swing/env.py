@@ -172,6 +172,11 @@ class SwingEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    # Declared for the tools that serve every world family (envs/evaluation.py, export).
+    family = "swing"
+    reports_cost = False
+    evaluator_entry_point = "envs.swing.control:evaluator"
+    optimum_entry_point = "envs.swing.control:optimum"
 
     def __init__(
         self,
