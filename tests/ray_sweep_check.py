@@ -1,0 +1,110 @@
+"""A sweep through faults, run by tests/test_sweep.py inside a private network namespace (only
+loopback up: Ray binds to 127.0.0.1 there). Prints one JSON object of what it saw.
+
+    python tests/ray_sweep_check.py WORKDIR
+
+1. `sweep.py` starts 3 trials, one at a time; once the first trial has evaluated, one Ray
+   worker is killed with SIGKILL (the trial must be retried, and the report must say so).
+2. Once a trial has completed, the sweep gets SIGINT (Ctrl-C): it must stop, exit 130 and name
+   the `--resume` command.
+3. `sweep.py --resume` must complete the sweep.
+Throughout, every listening socket must be on loopback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "3", "--seeds", "2",
+         "--episodes", "100", "--concurrent", "1", "--pruner", "none", "--cpus", "2",
+         "--name", "faults"]  # fmt: skip
+
+
+def listening() -> list[str]:
+    """Local addresses of every listening TCP/UDP socket (ss), loopback or not."""
+    out = subprocess.run(["ss", "-Hltun"], capture_output=True, text=True).stdout
+    return [line.split()[4] for line in out.splitlines() if len(line.split()) > 4]
+
+
+def on_loopback(address: str) -> bool:
+    host = address.rsplit(":", 1)[0].strip("[]")
+    return host.removeprefix("::ffff:").startswith("127.") or host == "::1"
+
+
+def workers() -> list[int]:
+    """Process ids of Ray's trial workers (their titles name the trainable's actor)."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                title = (proc / "cmdline").read_bytes().decode(errors="replace")
+            except OSError:
+                continue
+            if "ImplicitFunc" in title:
+                pids.append(int(proc.name))
+    return pids
+
+
+def wait_for(condition, timeout: float, what: str) -> None:
+    deadline = time.time() + timeout
+    while not condition():
+        if time.time() > deadline:
+            raise SystemExit(f"timed out waiting for {what}")
+        time.sleep(0.2)
+
+
+def main(workdir: Path) -> int:
+    seen: dict = {"sockets": set()}
+    trials = workdir / "sweeps" / "faults" / "trials"
+
+    def complete(trial: Path) -> bool:
+        result = trial / "result.json"
+        lines = result.read_text().splitlines() if result.exists() else []
+        return bool(lines) and json.loads(lines[-1]).get("complete", False)
+
+    def evaluating() -> bool:  # a trial has evaluated and is still running
+        seen["sockets"].update(listening())
+        return any(any(t.glob("seed-*/progress.csv")) and not complete(t)
+                   for t in trials.glob("trial-*"))  # fmt: skip
+
+    def completed(n: int):
+        def check() -> bool:
+            seen["sockets"].update(listening())
+            return sum(complete(t) for t in trials.glob("trial-*")) >= n
+        return check
+
+    cmd = [sys.executable, str(ROOT / "sweep.py")]
+    log = (workdir / "sweep.log").open("w")  # a file: a full pipe would block the sweep
+    proc = subprocess.Popen([*cmd, *SWEEP], cwd=workdir, stdout=log, stderr=subprocess.STDOUT)
+    wait_for(evaluating, 120, "a trial's first evaluation")
+    killed = workers()[:1]
+    for pid in killed:
+        os.kill(pid, signal.SIGKILL)
+    wait_for(completed(2), 180, "two completed trials")  # the killed one rerun among them
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=120)
+    log.close()
+    out = (workdir / "sweep.log").read_text()
+    resumed = subprocess.run([*cmd, "--resume", "sweeps/faults", "--cpus", "2"], cwd=workdir,
+                             capture_output=True, text=True, timeout=300)  # fmt: skip
+    print(json.dumps({
+        "killed": killed,
+        "first_exit": proc.returncode,
+        "first_out": out[-3000:],
+        "resume_exit": resumed.returncode,
+        "resume_out": (resumed.stdout + resumed.stderr)[-3000:],
+        "sockets": sorted(seen["sockets"]),
+        "off_loopback": sorted(a for a in seen["sockets"] if not on_loopback(a)),
+    }))  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(Path(sys.argv[1])))
