@@ -7,8 +7,8 @@ its greedy `policy()`, and saves itself to / loads itself from a run directory.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Protocol
@@ -16,7 +16,7 @@ from typing import Any, ClassVar, Protocol
 import gymnasium as gym
 import numpy as np
 
-from envs.validate import check_against_defaults
+from agents.args import Args
 from safeio.errors import InputError
 
 Policy = Any  # observation(s) -> action(s); batched: an array in, an array out
@@ -73,72 +73,43 @@ class Budget:
         )
 
 
-MAX_NESTING = 32  # levels of lists and mappings in one hyperparameter's value
-
-
-def check_finite(hyperparams: dict[str, Any]) -> None:
-    """NaN and infinities are no one's hyperparameter: refuse them up front (nested lists and
-    mappings included) rather than let them poison a table or a network mid-run."""
-
-    def walk(key: str, value: Any, depth: int) -> None:
-        if depth > MAX_NESTING:  # also a YAML anchor that contains itself (`&a [*a]`)
-            raise InputError(f"--hp {key}: nested more than {MAX_NESTING} levels deep")
-        if isinstance(value, float) and not math.isfinite(value):
-            raise InputError(f"--hp {key}={value}: must be a finite number")
-        if isinstance(value, dict):
-            for k, v in value.items():
-                walk(f"{key}.{k}", v, depth + 1)
-        elif isinstance(value, list | tuple):
-            for v in value:
-                walk(key, v, depth + 1)
-
-    for key, value in hyperparams.items():
-        walk(key, value, 0)
-
-
-def check_types(hyperparams: dict[str, Any], defaults: dict[str, Any]) -> None:
-    """Each hyperparameter of its declared default's type (`Learner.check_hyperparams`)."""
-    check_against_defaults("--hp ", hyperparams, defaults)
-
-
 class Learner(ABC):
     """Base class of all learners (SB3-style: small overridable hooks, type hints).
 
-    Subclasses set `algo` (the `--algo` name) and `default_hyperparams` (every key they accept;
-    `check_hyperparams` rejects any other).
+    Subclasses set `algo` (the `--algo` name) and `args_class`, the frozen dataclass of their
+    settings (`agents.args`), which the learner holds as `self.args`; `default_hyperparams` is
+    derived from it.
     """
 
     algo: ClassVar[str]
-    default_hyperparams: ClassVar[dict[str, Any]] = {}
+    args_class: ClassVar[type[Args]] = Args
+    default_hyperparams: ClassVar[dict[str, Any]] = {}  # every setting's default (`args_class`)
     checkpoint_file: ClassVar[str] = ""  # the model file `save` writes in a run directory
 
-    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+    def __init_subclass__(cls, **kwargs: Any):
+        super().__init_subclass__(**kwargs)
+        cls.default_hyperparams = cls.args_class.defaults()
+
+    def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
+        """`hyperparams`: the settings given (preset + `--hp`, or a run's config.yml); the
+        others take their defaults. InputError if one is bad (`check_hyperparams`)."""
         self.env = env
-        self.hp = {**self.default_hyperparams, **hyperparams}
+        self.args = self.args_class.from_mapping(hyperparams, self.algo)
         self.seed = seed
         self.rng = np.random.default_rng(seed)
 
     @classmethod
     def known_hyperparams(cls) -> set[str]:
-        """Every key `check_hyperparams` accepts (by default those of `default_hyperparams`)."""
-        return set(cls.default_hyperparams)
+        """Every key `check_hyperparams` accepts."""
+        return cls.args_class.known()
 
     @classmethod
     def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
-        """The one check every learner's hyperparameters pass, before anything is built or
-        written: finite numbers, known keys, and each value of its declared default's type
-        (`envs.validate.rule_of_default`: a float default takes an int or a float, never a
-        bool or a string; an int default only an int, so 2.5 is not truncated to 2; a bool
-        default only true or false; a str default a string; a None, list or mapping default is
-        the learner's to check). Learners add their ranges on top (an override calls this)."""
-        check_finite(hyperparams)
-        unknown = sorted(set(hyperparams) - cls.known_hyperparams())
-        if unknown:
-            known = ", ".join(sorted(cls.known_hyperparams())) or "none"
-            raise InputError(
-                f"--hp {unknown[0]}: unknown hyperparameter for --algo {cls.algo} (known: {known})"
-            )
-        check_types(hyperparams, cls.default_hyperparams)
+        """Raise InputError if `hyperparams` would not build this learner's settings, before
+        anything is built or written: finite numbers, known keys, each value of its field's
+        type and in its range, and the settings' own checks (`agents.args`). What depends on
+        the world is checked when the learner is built."""
+        cls.args_class.from_mapping(hyperparams, cls.algo)
 
     @abstractmethod
     def learn(self, budget: Budget, monitor: Monitor) -> None:
@@ -180,6 +151,10 @@ class Learner(ABC):
         """Load the last checkpoint of `run_dir` with its training state, and return its
         document (`checkpoint_state`) for the monitor; InputError if it has none."""
         raise InputError(f"{run_dir}: --algo {self.algo} runs cannot be resumed")
+
+    def stats(self) -> dict[str, float]:
+        """Values worth logging at an evaluation (tag -> value); by default none."""
+        return {}
 
     def save_best(self, run_dir: Path) -> None:  # noqa: B027 - a hook, optional to override
         """Write the model as the run's best evaluated one (`best_*` files), atomically. The

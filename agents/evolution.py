@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import signal
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,8 +28,10 @@ import numpy as np
 from gymnasium.envs.registration import load_env_creator
 
 from agents import checkpoint
+from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, setting
 from agents.base import Budget, Learner
 from agents.genome import (
+    ACTIVATIONS,
     BEST_GENOME_FILE,
     FORMAT_VERSION,
     GENOME_FILE,
@@ -40,12 +43,14 @@ from agents.genome import (
 )
 from agents.monitor import TrainingMonitor
 from agents.safe_load import load_npz
-from agents.schedules import KINDS, make_schedule
+from agents.schedules import KINDS, checked_decay, schedule_from
+from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
 
 FITNESS = ("return", "amplitude")
 SELECTIONS = ("truncation", "tournament")
+SCHEDULE = Rule("str", choices=KINDS)
 
 
 # --- rollouts (in this process or in workers) ------------------------------------------------
@@ -107,15 +112,6 @@ def rollout_seeds(seed: int, generation: int, k: int) -> list[int]:
 
 
 # --- the learner ---------------------------------------------------------------------------------
-def _positive_int(hp: dict, key: str, minimum: int = 1, maximum: int | None = None) -> int:
-    value = hp[key]
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise InputError(f"--hp {key}={value}: must be an integer >= {minimum}")
-    if maximum is not None and value > maximum:
-        raise InputError(f"--hp {key}={value}: must be an integer from {minimum} to {maximum}")
-    return value
-
-
 MAX_WORKERS = 1024
 MAX_ROLLOUTS = 100_000  # episodes per genome per generation
 # population x weights per genome: half of what a genome file may unpack to (float64), so the
@@ -123,104 +119,84 @@ MAX_ROLLOUTS = 100_000  # episodes per genome per generation
 MAX_POPULATION_WEIGHTS = MAX_GENOME_BYTES // 16
 
 
-def _number(hp: dict, key: str, low: float, high: float, low_open: bool = False) -> float:
-    value = hp[key]
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if ok:
-        ok = (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        if high == math.inf:
-            wanted = f"a number > {low:g}" if low_open else f"a number >= {low:g}"
-        else:
-            wanted = f"a number in {'(' if low_open else '['}{low:g}, {high:g}]"
-        raise InputError(f"--hp {key}={value}: must be {wanted}")
-    return float(value)
+def count(default: int | None, high: int) -> Any:
+    """A setting that counts from 1 to `high` (or is None, when that is its default)."""
+    rule = Rule("int", 1, high, optional=default is None)
+    return setting(default, rule, f"must be an integer from 1 to {high}")
+
+
+def layer_sizes(value: Any) -> bool:
+    """A list of layer sizes, or one size (one layer), each an integer >= 1."""
+    sizes = [value] if isinstance(value, int) and not isinstance(value, bool) else value
+    return isinstance(sizes, list | tuple) and all(
+        isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in sizes
+    )
+
+
+@dataclass(frozen=True)
+class ESArgs(Args):
+    """The GA's settings (agents/EVOLUTION.md has the reasons for the defaults)."""
+
+    population: int = setting(32, Rule("int", 2))  # genomes per generation
+    elite: int = setting(2, Rule("int", 0))  # copied unchanged into the next generation
+    selection: str = setting("truncation", Rule("str", choices=SELECTIONS))
+    parents: int = setting(8, Rule("int", 1))  # truncation: parents are drawn from the best ones
+    tournament_size: int = count(3, MAX_ROLLOUTS)  # tournament: a parent is the best of this many
+    crossover: float = setting(0.0, PROBABILITY)  # chance a child is a uniform crossover of two
+    init_scale: float = setting(1.0, POSITIVE)  # initial weights N(0, init_scale^2 / fan_in)
+    sigma: float = setting(0.3, POSITIVE)  # mutation step: sigma * N(0, 1) on a gene
+    mutation_rate: float = setting(1.0, Rule("number", 0.0, 1.0, low_open=True))  # genes changed
+    sigma_schedule: str = setting("exponential", SCHEDULE)
+    sigma_end: float = setting(0.02, NON_NEGATIVE)
+    sigma_decay: float = setting(0.98, NON_NEGATIVE)  # exponential: per generation; linear: count
+    rollouts: int = count(1, MAX_ROLLOUTS)  # episodes per genome per generation
+    fitness: str = setting("return", Rule("str", choices=FITNESS))  # amplitude: the swing's
+    rollout_steps: int | None = count(None, 2**31 - 1)  # a rollout's cap; None: the world's
+    hidden: list[int] = setting([16], layer_sizes, "expected a list of positive layer sizes")
+    activation: str = setting("relu", Rule("str", choices=ACTIVATIONS))
+    # Box: a multiplier, or a list for the first dimensions; None = 1 (`architecture_for`)
+    obs_scale: float | list[float] | None = None
+    workers: int = count(1, MAX_WORKERS)  # processes playing the population (the same result)
+
+    def check(self) -> None:
+        super().check()
+        if self.elite >= self.population:
+            raise InputError(
+                f"--hp elite={self.elite}: must be less than population={self.population}"
+            )
+        if self.parents > self.population:
+            raise InputError(
+                f"--hp parents={self.parents}: must be at most population={self.population}"
+            )
+        checked_decay(self, "sigma")
 
 
 class Evolution(Learner):
     """`--algo es`: a GA over the weights of a small MLP policy (module docstring)."""
 
     algo = "es"
+    args_class = ESArgs
+    args: ESArgs
     checkpoint_file = GENOME_FILE
-    default_hyperparams = {
-        "population": 32,
-        "elite": 2,  # copied unchanged into the next generation
-        "selection": "truncation",
-        "parents": 8,  # truncation: children's parents are drawn from the best `parents`
-        "tournament_size": 3,  # tournament: a parent is the best of this many
-        "crossover": 0.0,  # probability a child is a uniform crossover of two parents
-        "init_scale": 1.0,  # initial weights and biases N(0, init_scale^2 / fan_in)
-        "sigma": 0.3,  # mutation step: sigma * N(0, 1) on a gene
-        "mutation_rate": 1.0,  # fraction of the genes a mutation changes
-        "sigma_schedule": "exponential",
-        "sigma_end": 0.02,
-        "sigma_decay": 0.98,  # exponential: factor per generation; linear: generations
-        "rollouts": 1,  # episodes per genome per generation
-        "fitness": "return",  # or amplitude (swing)
-        "rollout_steps": None,  # cap on a training rollout's steps; None: the world's episode
-        "hidden": [16],
-        "activation": "relu",
-        "obs_scale": None,  # Box: a multiplier, or a list for the first dimensions; None = 1
-        "workers": 1,
-    }
 
-    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+    def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
-        self.check_hyperparams(hyperparams)
-        hp = self.hp
-        self.arch = architecture_for(env, hp)
-        self.population = _positive_int(hp, "population", 2)
-        if self.population * self.arch.n_params > MAX_POPULATION_WEIGHTS:
+        args = self.args
+        self.arch = architecture_for(env, args.hidden, args.activation, args.obs_scale)
+        if args.population * self.arch.n_params > MAX_POPULATION_WEIGHTS:
             raise InputError(
-                f"--hp population={self.population}: {self.population} genomes of "
+                f"--hp population={args.population}: {args.population} genomes of "
                 f"{self.arch.n_params} weights is over {MAX_POPULATION_WEIGHTS} in all "
                 "(a smaller population or hidden)"
             )
-        self.elite = _positive_int(hp, "elite", 0)
-        if self.elite >= self.population:
-            raise InputError(
-                f"--hp elite={self.elite}: must be less than population={self.population}"
-            )
-        if hp["selection"] not in SELECTIONS:
-            raise InputError(
-                f"--hp selection={hp['selection']}: expected one of {', '.join(SELECTIONS)}"
-            )
-        self.parents = _positive_int(hp, "parents")
-        if self.parents > self.population:
-            raise InputError(
-                f"--hp parents={self.parents}: must be at most population={self.population}"
-            )
-        self.tournament_size = _positive_int(hp, "tournament_size", maximum=MAX_ROLLOUTS)
-        self.crossover = _number(hp, "crossover", 0.0, 1.0)
-        self.mutation_rate = _number(hp, "mutation_rate", 0.0, 1.0, low_open=True)
-        if hp["sigma_schedule"] not in KINDS:
-            raise InputError(
-                f"--hp sigma_schedule={hp['sigma_schedule']}: expected one of {', '.join(KINDS)}"
-            )
-        sigma = _number(hp, "sigma", 0.0, math.inf, low_open=True)
-        sigma_end = _number(hp, "sigma_end", 0.0, math.inf)
-        sigma_decay = _number(hp, "sigma_decay", 0.0, math.inf)
-        try:
-            self.sigma_at = make_schedule(hp["sigma_schedule"], sigma, sigma_end, sigma_decay)
-        except InputError as exc:
-            raise InputError(f"--hp sigma_decay={sigma_decay}: {exc}") from None
-        self.rollouts = _positive_int(hp, "rollouts", maximum=MAX_ROLLOUTS)
-        if hp["fitness"] not in FITNESS:
-            raise InputError(f"--hp fitness={hp['fitness']}: expected one of {', '.join(FITNESS)}")
         from envs.evaluation import finite_world
 
-        if hp["fitness"] == "amplitude" and finite_world(env) is not None:
+        if args.fitness == "amplitude" and finite_world(env) is not None:
             raise InputError("--hp fitness=amplitude: only for the swing (mazes score returns)")
-        self.max_steps = (
-            None
-            if hp["rollout_steps"] is None
-            else _positive_int(hp, "rollout_steps", maximum=2**31 - 1)
-        )
-        self.workers = _positive_int(hp, "workers", maximum=MAX_WORKERS)
-        self.config = RolloutConfig(self.arch, hp["fitness"], self.max_steps)
-        init_scale = _number(hp, "init_scale", 0.0, math.inf, low_open=True)
+        self.sigma_at = schedule_from(args, "sigma")
+        self.config = RolloutConfig(self.arch, args.fitness, args.rollout_steps)
         self.genomes = np.stack(
-            [self.arch.init_genome(self.rng, init_scale) for _ in range(self.population)]
+            [self.arch.init_genome(self.rng, args.init_scale) for _ in range(args.population)]
         )
         self.best = self.genomes[0].copy()
         self.best_fitness = math.nan
@@ -230,7 +206,7 @@ class Evolution(Learner):
 
     # -- protocol ---------------------------------------------------------------------------
     def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
-        pool = self._pool() if self.workers > 1 else None
+        pool = self._pool() if self.args.workers > 1 else None
         try:
             while not budget.exhausted(monitor.episodes, monitor.timesteps):
                 fitness, episodes = self._evaluate(pool, self.generation)
@@ -322,18 +298,18 @@ class Evolution(Learner):
             raise InputError("--hp workers: needs a world built from a spec (envs.make)")
         context = multiprocessing.get_context("spawn")
         return context.Pool(
-            self.workers,
+            self.args.workers,
             initializer=_worker_init,
             initargs=(spec.entry_point, dict(spec.kwargs), self.config),
         )
 
     def _evaluate(self, pool, generation: int) -> tuple[np.ndarray, list]:
-        seeds = rollout_seeds(self.seed, generation, self.rollouts)
+        seeds = rollout_seeds(self.seed, generation, self.args.rollouts)
         if pool is None:
             results = [play(self.env, self.config, g, seeds) for g in self.genomes]
         else:
             tasks = [(g, seeds) for g in self.genomes]
-            chunk = max(1, math.ceil(len(tasks) / (4 * self.workers)))
+            chunk = max(1, math.ceil(len(tasks) / (4 * self.args.workers)))
             results = pool.map(_worker_play, tasks, chunksize=chunk)
         fitness = np.array([f for f, _ in results], dtype=np.float64)
         episodes = [e for _, eps in results for e in eps]
@@ -345,30 +321,32 @@ class Evolution(Learner):
         self.best = self.genomes[rank[0]].copy()
         self.best_fitness = float(fitness[rank[0]])
         self.mean_fitness = float(fitness.mean())
+        args = self.args
         sigma = self.sigma_at(self.generation)
         self.generation += 1
-        n_children = self.population - self.elite
+        n_children = args.population - args.elite
         children = np.empty((n_children, self.arch.n_params))
         for i in range(n_children):
             child = self.genomes[self._pick(rank, fitness)].copy()
-            if self.crossover > 0 and self.rng.random() < self.crossover:
+            if args.crossover > 0 and self.rng.random() < args.crossover:
                 other = self.genomes[self._pick(rank, fitness)]
                 mask = self.rng.random(child.shape) < 0.5
                 child[mask] = other[mask]
             noise = sigma * self.rng.standard_normal(child.shape)
-            if self.mutation_rate < 1.0:
-                noise[self.rng.random(child.shape) >= self.mutation_rate] = 0.0
+            if args.mutation_rate < 1.0:
+                noise[self.rng.random(child.shape) >= args.mutation_rate] = 0.0
             child += noise
             children[i] = child
-        self.genomes = np.concatenate([self.genomes[rank[: self.elite]], children])
+        self.genomes = np.concatenate([self.genomes[rank[: args.elite]], children])
 
     def _pick(self, rank: np.ndarray, fitness: np.ndarray) -> int:
-        if self.hp["selection"] == "truncation":
-            return int(rank[self.rng.integers(self.parents)])
-        drawn = self.rng.integers(self.population, size=self.tournament_size)
+        args = self.args
+        if args.selection == "truncation":
+            return int(rank[self.rng.integers(args.parents)])
+        drawn = self.rng.integers(args.population, size=args.tournament_size)
         # The best drawn; among equals the one ranked first (the stable order of `rank`).
-        position = np.empty(self.population, dtype=np.int64)
-        position[rank] = np.arange(self.population)
+        position = np.empty(args.population, dtype=np.int64)
+        position[rank] = np.arange(args.population)
         return int(drawn[np.argmin(position[drawn])])
 
     def _report(self, monitor: TrainingMonitor, budget: Budget) -> bool:

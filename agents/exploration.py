@@ -17,37 +17,14 @@ taking action 0. Schedules run over finished episodes (`self.episode`).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from agents.schedules import Schedule, schedule_from
-from safeio.errors import InputError
+from agents.args import NON_NEGATIVE, PROBABILITY, Args, setting
+from agents.schedules import KINDS, checked_decay, schedule_from
+from envs.validate import Rule
 
-# Hyperparameters of the exploration rules; learners merge them into their defaults.
-EXPLORATION_DEFAULTS = {
-    "explore": "egreedy",
-    # egreedy
-    "epsilon": 0.1,
-    "epsilon_schedule": "constant",
-    "epsilon_end": 0.0,
-    "epsilon_decay": 1.0,
-    # boltzmann and sa (T_{k+1} = decay * T_k with the exponential schedule, as Guo et al.)
-    # (the mazes' rewards are O(1): T ~ 1e-3 separates a step's value; scale T with rewards)
-    "temperature": 0.001,
-    "temperature_schedule": "exponential",
-    "temperature_end": 0.0,
-    "temperature_decay": 0.98,
-    # hypermutation: N_c = sum_{i=1..clone_n} round(clone_beta * N / i), N = number of actions
-    # (beta 0.25, n 1: one clone per step on 4-action mazes, annealed to none in ~14 episodes)
-    "clone_beta": 0.25,
-    "clone_beta_schedule": "exponential",
-    "clone_beta_end": 0.0,
-    "clone_beta_decay": 0.95,
-    "clone_n": 1,
-    # which drawn clone becomes the action: `farthest` (the pseudo-code's literal loop) or
-    # `roulette` (a clone with probability proportional to its affinity |Q(s,a_g) - Q(s,a_R)|)
-    "clone_selection": "farthest",
-}
 CLONE_SELECTIONS = ("farthest", "roulette")
 
 # Past exp(-MAX_EXP) ~ 1e-304 a weight is taken as exactly 0; clipping there first keeps
@@ -86,8 +63,8 @@ def boltzmann_weights(row: list[float], temperature: float) -> list[float]:
 class Explorer:
     """Base rule: greedy. Subclasses override `select`; `episode` counts finished episodes."""
 
-    def __init__(self, hp: dict, n_actions: int):
-        self.hp = hp
+    def __init__(self, args: ExplorationArgs, n_actions: int):
+        self.args = args
         self.n_actions = n_actions
         self.episode = 0
 
@@ -110,31 +87,12 @@ class Greedy(Explorer):
     """Always the best-valued action (seed 000's "basic Q-learning")."""
 
 
-# The range of each scheduled exploration setting, its start and its end (the rules below
-# check it, and so does `TabularLearner.check_hyperparams` before anything is built).
-EXPLORATION_RANGES = {
-    "epsilon": (0.0, 1.0),
-    "temperature": (0.0, math.inf),
-    "clone_beta": (0.0, math.inf),
-}
-
-
-def checked_schedule(hp: dict, name: str) -> Schedule:
-    """The schedule of `name`, its start and end checked to lie in EXPLORATION_RANGES[name]."""
-    low, high = EXPLORATION_RANGES[name]
-    for key in (name, f"{name}_end"):
-        value = float(hp[key])
-        if not low <= value <= high:
-            raise InputError(f"--hp {key}={hp[key]}: must be in [{low}, {high}]")
-    return schedule_from(hp, name)
-
-
 class EpsilonGreedy(Explorer):
     """With probability epsilon a uniformly random action, else the greedy one."""
 
-    def __init__(self, hp: dict, n_actions: int):
-        super().__init__(hp, n_actions)
-        self.epsilon = checked_schedule(hp, "epsilon")
+    def __init__(self, args: ExplorationArgs, n_actions: int):
+        super().__init__(args, n_actions)
+        self.epsilon = schedule_from(args, "epsilon")
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
         if rng.random() < self.epsilon(self.episode):
@@ -152,9 +110,9 @@ class Boltzmann(Explorer):
     for Q in the thousands; T = 0 (or a schedule ending there) is the greedy limit.
     """
 
-    def __init__(self, hp: dict, n_actions: int):
-        super().__init__(hp, n_actions)
-        self.temperature = checked_schedule(hp, "temperature")
+    def __init__(self, args: ExplorationArgs, n_actions: int):
+        super().__init__(args, n_actions)
+        self.temperature = schedule_from(args, "temperature")
 
     def probabilities(self, q_row: np.ndarray) -> np.ndarray:
         weights = np.array(boltzmann_weights(q_row.tolist(), self.temperature(self.episode)))
@@ -182,9 +140,9 @@ class SimulatedAnnealing(Explorer):
     cools (T_{k+1} = decay * T_k per episode with the exponential schedule, as Guo et al.).
     """
 
-    def __init__(self, hp: dict, n_actions: int):
-        super().__init__(hp, n_actions)
-        self.temperature = checked_schedule(hp, "temperature")
+    def __init__(self, args: ExplorationArgs, n_actions: int):
+        super().__init__(args, n_actions)
+        self.temperature = schedule_from(args, "temperature")
 
     def acceptance(self, gap: float) -> float:
         """Metropolis probability of a move that changes Q by `gap` (<= 0 against a_p)."""
@@ -239,18 +197,11 @@ class Hypermutation(Explorer):
     N_c = 1 both readings are the same rule, bit for bit (a lone positive clone needs no draw).
     """
 
-    def __init__(self, hp: dict, n_actions: int):
-        super().__init__(hp, n_actions)
-        self.beta = checked_schedule(hp, "clone_beta")
-        self.n_selected = hp["clone_n"]
-        if not isinstance(self.n_selected, int) or self.n_selected < 1:
-            raise InputError(f"--hp clone_n={self.n_selected}: must be a positive integer")
-        selection = hp.get("clone_selection", "farthest")
-        if selection not in CLONE_SELECTIONS:
-            raise InputError(
-                f"--hp clone_selection={selection}: expected one of {', '.join(CLONE_SELECTIONS)}"
-            )
-        self.roulette = selection == "roulette"
+    def __init__(self, args: ExplorationArgs, n_actions: int):
+        super().__init__(args, n_actions)
+        self.beta = schedule_from(args, "clone_beta")
+        self.n_selected = args.clone_n
+        self.roulette = args.clone_selection == "roulette"
         self.n_clones = self.clone_count()
 
     def clone_count(self) -> int:
@@ -310,10 +261,43 @@ EXPLORERS: dict[str, type[Explorer]] = {
     "sa": SimulatedAnnealing,
     "hypermutation": Hypermutation,
 }
+EXPLORE = Rule("str", choices=tuple(EXPLORERS))
+SCHEDULE = Rule("str", choices=KINDS)
 
 
-def make_explorer(hp: dict, n_actions: int) -> Explorer:
-    name = hp["explore"]
-    if name not in EXPLORERS:
-        raise InputError(f"--hp explore={name}: expected one of {', '.join(EXPLORERS)}")
-    return EXPLORERS[name](hp, n_actions)
+@dataclass(frozen=True)
+class ExplorationArgs(Args):
+    """The exploration rules' settings, every rule's whichever `explore` picks (an `epsilon=2`
+    is an error with `explore=greedy` too). A scheduled value `<name>` runs over episodes from
+    `<name>` to `<name>_end` by `<name>_schedule` and `<name>_decay` (agents/schedules.py)."""
+
+    explore: str = setting("egreedy", EXPLORE)  # the rule (EXPLORERS)
+    epsilon: float = setting(0.1, PROBABILITY)  # egreedy: chance of a uniformly random action
+    epsilon_schedule: str = setting("constant", SCHEDULE)
+    epsilon_end: float = setting(0.0, PROBABILITY)
+    epsilon_decay: float = 1.0  # exponential: factor per episode; linear: episodes (`check`)
+    # boltzmann and sa: T (T_{k+1} = decay * T_k with the exponential schedule, as Guo et al.);
+    # the mazes' rewards are O(1): T ~ 1e-3 separates a step's value; scale T with rewards
+    temperature: float = setting(0.001, NON_NEGATIVE)
+    temperature_schedule: str = setting("exponential", SCHEDULE)
+    temperature_end: float = setting(0.0, NON_NEGATIVE)
+    temperature_decay: float = 0.98
+    # hypermutation: N_c = sum_{i=1..clone_n} round(clone_beta * N / i), N = number of actions
+    # (beta 0.25, n 1: one clone per step on 4-action mazes, annealed to none in ~14 episodes)
+    clone_beta: float = setting(0.25, NON_NEGATIVE)
+    clone_beta_schedule: str = setting("exponential", SCHEDULE)
+    clone_beta_end: float = setting(0.0, NON_NEGATIVE)
+    clone_beta_decay: float = 0.95
+    clone_n: int = setting(1, Rule("int", 1))  # n, the selected antibodies
+    # which drawn clone becomes the action: `farthest` (the pseudo-code's literal loop) or
+    # `roulette` (a clone with probability proportional to its affinity |Q(s,a_g) - Q(s,a_R)|)
+    clone_selection: str = setting("farthest", Rule("str", choices=CLONE_SELECTIONS))
+
+    def check(self) -> None:
+        super().check()
+        for name in ("epsilon", "temperature", "clone_beta"):
+            checked_decay(self, name)
+
+
+def make_explorer(args: ExplorationArgs, n_actions: int) -> Explorer:
+    return EXPLORERS[args.explore](args, n_actions)

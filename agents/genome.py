@@ -6,6 +6,7 @@ export, and `genome.npz` (never pickle; capped in size). agents/EVOLUTION.md has
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -113,28 +114,24 @@ class Architecture:
         }
 
 
-def architecture_for(env: gym.Env, hp: dict[str, Any]) -> Architecture:
-    """The MLP for `env`'s spaces and the hyperparameters (checked: InputError if bad)."""
+def architecture_for(
+    env: gym.Env, hidden: int | Sequence[int], activation: str, obs_scale: Any
+) -> Architecture:
+    """The MLP for `env`'s spaces with the (checked: `ESArgs`) `hidden` layer sizes (one int:
+    one layer) and `activation`; `obs_scale` is checked against the observation space here
+    (InputError if bad)."""
     if not isinstance(env.action_space, gym.spaces.Discrete):
         raise InputError(f"--algo es: needs a discrete action space, got {env.action_space}")
-    hidden = hp["hidden"]
-    if isinstance(hidden, int) and not isinstance(hidden, bool):
+    if isinstance(hidden, int):
         hidden = [hidden]
-    if not isinstance(hidden, list | tuple) or not all(
-        isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden
-    ):
-        raise InputError(f"--hp hidden={hp['hidden']}: expected a list of positive layer sizes")
-    activation = hp["activation"]
-    if activation not in ACTIVATIONS:
-        raise InputError(f"--hp activation={activation}: expected one of {', '.join(ACTIVATIONS)}")
     space = env.observation_space
     if isinstance(space, gym.spaces.Discrete):
-        if hp["obs_scale"] is not None:
+        if obs_scale is not None:
             raise InputError("--hp obs_scale: only for Box observations (states are one-hot)")
         n_in, kind, scale = int(space.n), "discrete", ()
     elif isinstance(space, gym.spaces.Box):
         n_in, kind = int(np.prod(space.shape)), "box"
-        raw = 1.0 if hp["obs_scale"] is None else hp["obs_scale"]
+        raw = 1.0 if obs_scale is None else obs_scale
         # A list scales the first dimensions (the rest stay as they are): the swing presets
         # scale angle and rate whatever the mode's number of posture inputs.
         values = list(raw) if isinstance(raw, list | tuple) else [raw] * n_in

@@ -7,28 +7,40 @@ save Q* as a Q-table, so `evaluate.py` and exports treat them like any tabular r
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 
+from agents.args import Args, setting
 from agents.base import Budget
 from agents.monitor import TrainingMonitor
 from agents.tabular import QTableAgent
 from envs.planning import policy_iteration, q_from_v, value_iteration
+from envs.validate import Rule
 from safeio.errors import InputError
 
 
-class Planner(QTableAgent):
-    default_hyperparams = {"gamma": 0.99}
+@dataclass(frozen=True)
+class PlannerArgs(Args):
+    """A planner's one setting."""
 
-    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+    # discount, below 1 so that the iterations converge on any maze
+    gamma: float = setting(
+        0.99, Rule("number", 0.0, 1.0, low_open=True, high_open=True), "planners need 0 < gamma < 1"
+    )
+
+
+class Planner(QTableAgent):
+    args_class = PlannerArgs
+    args: PlannerArgs
+
+    def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
         self.model = getattr(env.unwrapped, "model", None)
         if self.model is None:
             raise InputError(f"--algo {self.algo}: needs a world with a known model (a maze)")
-        self.gamma = float(self.hp["gamma"])
-        if not 0.0 < self.gamma < 1.0:
-            raise InputError(f"--hp gamma={self.gamma}: planners need 0 < gamma < 1")
         self.iterations = 0
 
     def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
@@ -47,7 +59,7 @@ class ValueIteration(Planner):
     algo = "vi"
 
     def solve(self):
-        _, q, self.iterations = value_iteration(self.model, self.gamma)
+        _, q, self.iterations = value_iteration(self.model, self.args.gamma)
         return q
 
 
@@ -55,5 +67,5 @@ class PolicyIteration(Planner):
     algo = "pi"
 
     def solve(self):
-        v, _, self.iterations = policy_iteration(self.model, self.gamma)
-        return q_from_v(self.model, v, self.gamma)
+        v, _, self.iterations = policy_iteration(self.model, self.args.gamma)
+        return q_from_v(self.model, v, self.args.gamma)

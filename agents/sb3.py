@@ -5,16 +5,17 @@ exploration aids, hands SB3 our logger so its `train/*` tags land in the same ev
 reports episodes and steps to the `TrainingMonitor` through an SB3 callback, which evaluates
 the deterministic policy with the world's own evaluator every `eval_every` steps.
 
-Hyperparameters: the adapter's own (`ADAPTER_DEFAULTS`) plus any constructor argument of the SB3
-class (`learning_rate`, `buffer_size`, `n_steps`, `policy_kwargs`, ...), checked against its
+Settings (`agents.sb3_args.SB3Args`): the adapter's own plus any constructor argument of the
+SB3 class (`learning_rate`, `buffer_size`, `n_steps`, `policy_kwargs`, ...), checked against its
 signature.
 """
 
 from __future__ import annotations
 
-import inspect
 import io
 import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -34,38 +35,25 @@ from agents.finite_vec_env import FiniteVecEnv
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
-from agents.sb3_args import IMAGE_NETS, VEC_ENVS, check_sb3_args
+from agents.sb3_args import SB3Args
 from envs.evaluation import finite_world
 from envs.maze import GridWorld
-from envs.observations import ENCODINGS, CountBonus, EncodeObservation, encode
+from envs.observations import CountBonus, EncodeObservation, encode
 from safeio import atomic
 from safeio.errors import InputError
 
 MODEL_FILE = "model.zip"
 BEST_MODEL_FILE = "best_model.zip"
-ADAPTER_DEFAULTS: dict[str, Any] = {
-    "policy": "MlpPolicy",
-    "obs": "onehot",  # grid worlds only; the swing's Box observation is used as it is
-    "n_envs": 1,
-    "count_bonus": 0.0,  # beta of the count-based bonus beta / sqrt(N(s')); 0 = off
-    "torch_threads": 1,  # about 10% faster than the default for small MLPs on these CPUs
-    "image_net": "cnn",  # obs=image: `cnn` (GridCNN, agents/networks.py) or `mlp` (flattened)
-    # `finite`: FiniteVecEnv (agents/finite_vec_env.py) steps all copies of a grid world at once;
-    # `dummy`: SB3's DummyVecEnv over the wrappers (the same transitions, slower). `auto` picks
-    # `finite` for grid worlds and `dummy` for the rest (the swing).
-    "vec_env": "auto",
-}
-# Arguments the adapter itself passes to SB3; a preset or --hp cannot set them. Those a user
-# might try get a reason instead of "unknown hyperparameter".
-RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model",
-            "device"}  # fmt: skip
-RESERVED_WHY = {
-    "device": "the adapter always trains on the CPU",
-    "seed": "use --seed",
-    "env": "use --env, and --hp env.KEY=VALUE for world options",
-    "verbose": "set by the adapter",
-    "tensorboard_log": "train.py logs into the run directory",
-}
+
+
+@dataclass(frozen=True)
+class DQNArgs(SB3Args):
+    sb3_class: ClassVar[type[BaseAlgorithm]] = DQN
+
+
+@dataclass(frozen=True)
+class PPOArgs(SB3Args):
+    sb3_class: ClassVar[type[BaseAlgorithm]] = PPO
 
 
 class MonitorCallback(BaseCallback):
@@ -89,47 +77,28 @@ class MonitorCallback(BaseCallback):
 
 class SB3Learner(Learner):
     sb3_class: ClassVar[type[BaseAlgorithm]]
+    args_class = SB3Args
+    args: SB3Args
     resumed_at = 0  # the step a resumed run continues from (0: `learn` starts afresh)
-    default_hyperparams = ADAPTER_DEFAULTS
     checkpoint_file = MODEL_FILE
 
-    @classmethod
-    def known_hyperparams(cls) -> set[str]:
-        return set(ADAPTER_DEFAULTS) | (
-            set(inspect.signature(cls.sb3_class.__init__).parameters) - RESERVED
-        )
-
-    @classmethod
-    def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
-        reserved = sorted(set(hyperparams) & set(RESERVED_WHY))
-        if reserved:
-            key = reserved[0]
-            raise InputError(f"--hp {key}: reserved, not a hyperparameter ({RESERVED_WHY[key]})")
-        super().check_hyperparams(hyperparams)  # finite, known, the adapter keys' types
-        check_sb3_args(cls.sb3_class, hyperparams, ADAPTER_DEFAULTS)  # agents/sb3_args.py
-
-    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+    def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
-        self.check_hyperparams(hyperparams)
-        torch.set_num_threads(int(self.hp["torch_threads"]))
+        args = self.args
+        torch.set_num_threads(args.torch_threads)
         self.world = finite_world(env)
-        self.obs_kind = self.hp["obs"] if self.world is not None else None
-        if self.obs_kind is not None and self.obs_kind not in ENCODINGS:
-            raise InputError(f"--hp obs={self.obs_kind}: expected one of {', '.join(ENCODINGS)}")
-        if self.world is None and float(self.hp["count_bonus"]) > 0:
+        self.obs_kind = args.obs if self.world is not None else None
+        if self.world is None and args.count_bonus > 0:
             raise InputError("--hp count_bonus: needs a world with discrete states")
-        n_envs = int(self.hp["n_envs"])
-        if n_envs < 1:
-            raise InputError(f"--hp n_envs={n_envs}: must be at least 1")
-        self.vec_env = self._vectorize(env, n_envs)
-        sb3_kwargs = {k: v for k, v in self.hp.items() if k not in ADAPTER_DEFAULTS}
+        self.vec_env = self._vectorize(env, args.n_envs)
+        sb3_kwargs = dict(args.sb3_kwargs)
         if isinstance(sb3_kwargs.get("train_freq"), list):  # YAML's [n, unit]: SB3's tuple
             sb3_kwargs["train_freq"] = tuple(sb3_kwargs["train_freq"])
         if self.obs_kind == "image":
             sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
         try:
             self.model = self.sb3_class(
-                self.hp["policy"],
+                args.policy,
                 self.vec_env,
                 seed=seed,
                 verbose=0,
@@ -145,32 +114,27 @@ class SB3Learner(Learner):
             ) from None
 
     def _vectorize(self, env: gym.Env, n_envs: int):
-        kind = self.hp["vec_env"]
-        if kind not in VEC_ENVS:
-            raise InputError(f"--hp vec_env={kind}: expected one of {', '.join(VEC_ENVS)}")
+        kind = self.args.vec_env
         grid_world = isinstance(env, GridWorld)  # unwrapped: FiniteVecEnv does the wrappers' job
         if kind == "finite" and not grid_world:
             raise InputError("--hp vec_env=finite: needs a maze or the compound maze")
         copies = [env] + [envs.remake(env) for _ in range(n_envs - 1)]
         if kind == "dummy" or not grid_world:
             return DummyVecEnv([lambda e=e: self._wrap(e) for e in copies])
-        return FiniteVecEnv(copies, self.obs_kind, float(self.hp["count_bonus"]))
+        return FiniteVecEnv(copies, self.obs_kind, self.args.count_bonus)
 
     def _image_policy_kwargs(self, policy_kwargs: dict | None) -> dict:
         """The CNN over the maze image unless `image_net=mlp` or the user named an extractor."""
-        net = self.hp["image_net"]
-        if net not in IMAGE_NETS:
-            raise InputError(f"--hp image_net={net}: expected one of {', '.join(IMAGE_NETS)}")
         policy_kwargs = dict(policy_kwargs or {})
-        if net == "cnn":
+        if self.args.image_net == "cnn":
             policy_kwargs.setdefault("features_extractor_class", GridCNN)
         return policy_kwargs
 
     def _wrap(self, env: gym.Env) -> gym.Env:
         """world -> Monitor (true returns) -> count bonus -> observation encoding."""
         wrapped: gym.Env = Monitor(env)
-        if float(self.hp["count_bonus"]) > 0:
-            wrapped = CountBonus(wrapped, float(self.hp["count_bonus"]))
+        if self.args.count_bonus > 0:
+            wrapped = CountBonus(wrapped, self.args.count_bonus)
         if self.obs_kind is not None:
             wrapped = EncodeObservation(wrapped, self.obs_kind)
         return wrapped
@@ -254,8 +218,10 @@ class SB3Learner(Learner):
 class DQNLearner(SB3Learner):
     algo = "dqn"
     sb3_class = DQN
+    args_class = DQNArgs
 
 
 class PPOLearner(SB3Learner):
     algo = "ppo"
     sb3_class = PPO
+    args_class = PPOArgs

@@ -1,5 +1,6 @@
-"""The SB3 DQN and PPO constructor arguments a preset or `--hp` may set, each with its type and
-range, checked before anything is built or written (`SB3Learner.check_hyperparams`).
+"""The SB3 learners' settings (`SB3Args`: the adapter's own, and the SB3 DQN and PPO
+constructor arguments a preset or `--hp` may set, each with its type and range), checked before
+anything is built or written (`SB3Learner.check_hyperparams`).
 
 SB3 itself checks few of them, and some only mid-training: DQN took `batch_size=0`, `gamma=2`
 and `buffer_size=-1`, PPO `n_epochs=0`, and crashed (or trained on nonsense) after the run
@@ -33,8 +34,11 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Mapping
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
+from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, pass_through, setting
+from envs.observations import ENCODINGS
 from envs.validate import Rule, check, is_int, shown
 from safeio.errors import InputError
 
@@ -47,20 +51,71 @@ def positive_int(high: float = math.inf) -> Rule:
     return Rule("int", 1, high)
 
 
-PROBABILITY = Rule("number", 0.0, 1.0)
-POSITIVE = Rule("number", 0.0, low_open=True)
-NON_NEGATIVE = Rule("number", 0.0)
 FLAG = Rule("bool")
 NOTHING = Rule("any", choices=(None,))  # only null
 TRAIN_FREQ_UNITS = ("step", "episode")
-
-# The adapter's own keys (`agents.sb3.ADAPTER_DEFAULTS`); the choices are filled in from
-# agents/sb3.py and envs/observations.py when checked (`adapter_rules`).
-ADAPTER_RULES: dict[str, Rule] = {
-    "n_envs": positive_int(MAX_COPIES),
-    "torch_threads": positive_int(MAX_COPIES),
-    "count_bonus": NON_NEGATIVE,
+IMAGE_NETS = ("cnn", "mlp")
+VEC_ENVS = ("auto", "finite", "dummy")
+# Arguments the adapter itself passes to SB3; a preset or --hp cannot set them. Those a user
+# might try get a reason instead of "unknown hyperparameter".
+RESERVED = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "_init_setup_model",
+            "device"}  # fmt: skip
+RESERVED_WHY = {
+    "device": "the adapter always trains on the CPU",
+    "seed": "use --seed",
+    "env": "use --env, and --hp env.KEY=VALUE for world options",
+    "verbose": "set by the adapter",
+    "tensorboard_log": "train.py logs into the run directory",
 }
+
+
+@dataclass(frozen=True)
+class SB3Args(Args):
+    """An SB3 learner's settings: the adapter's own, then `sb3_kwargs`, the SB3 constructor
+    arguments given (any of `sb3_class`'s but RESERVED, each by its rule in ARGS below)."""
+
+    sb3_class: ClassVar[type]  # DQN or PPO (agents/sb3.py)
+
+    policy: str = "MlpPolicy"  # SB3's policy, one of the class's aliases (`check`)
+    # grid worlds only; the swing's Box observation is used as it is
+    obs: str = setting("onehot", Rule("str", choices=tuple(ENCODINGS)))
+    n_envs: int = setting(1, positive_int(MAX_COPIES))  # copies of the world stepped together
+    count_bonus: float = setting(0.0, NON_NEGATIVE)  # beta of the bonus beta / sqrt(N(s')); 0 off
+    # about 10% faster than the default for small MLPs on these CPUs
+    torch_threads: int = setting(1, positive_int(MAX_COPIES))
+    # obs=image: `cnn` (GridCNN, agents/networks.py) or `mlp` (flattened)
+    image_net: str = setting("cnn", Rule("str", choices=IMAGE_NETS))
+    # `finite`: FiniteVecEnv (agents/finite_vec_env.py) steps all copies of a grid world at
+    # once; `dummy`: SB3's DummyVecEnv over the wrappers (the same transitions, slower);
+    # `auto`: `finite` for grid worlds, `dummy` for the rest (the swing)
+    vec_env: str = setting("auto", Rule("str", choices=VEC_ENVS))
+    sb3_kwargs: Mapping[str, Any] = pass_through()
+
+    @classmethod
+    def known(cls) -> set[str]:
+        sb3 = set(inspect.signature(cls.sb3_class.__init__).parameters) - RESERVED
+        return super().known() | sb3
+
+    @classmethod
+    def field_values(cls, hyperparams: Mapping[str, Any]) -> dict[str, Any]:
+        own = {f.name for f in cls.settings()}
+        values = {k: v for k, v in hyperparams.items() if k in own}
+        return {**values, "sb3_kwargs": {k: v for k, v in hyperparams.items() if k not in own}}
+
+    @classmethod
+    def from_mapping(cls, hyperparams: Mapping[str, Any], algo: str):
+        reserved = sorted(set(hyperparams) & set(RESERVED_WHY))
+        if reserved:
+            key = reserved[0]
+            raise InputError(f"--hp {key}: reserved, not a hyperparameter ({RESERVED_WHY[key]})")
+        return super().from_mapping(hyperparams, algo)
+
+    def check(self) -> None:
+        super().check()
+        check("--hp policy", self.policy, Rule("str", choices=tuple(self.sb3_class.policy_aliases)))
+        adapter = {f.name: getattr(self, f.name) for f in self.settings()}
+        check_sb3_args(self.sb3_class, self.sb3_kwargs, adapter)
+
 
 COMMON: dict[str, Rule] = {
     "learning_rate": POSITIVE,
@@ -129,7 +184,7 @@ GRID_CNN_KWARGS = {"features_dim": positive_int(MAX_LAYER), "channels": positive
 REPLAY_BUFFER_KWARGS = {"handle_timeout_termination": FLAG}
 
 
-def sb3_defaults(sb3_class) -> dict[str, Any]:
+def sb3_defaults(sb3_class: type) -> dict[str, Any]:
     """The defaults of the SB3 class's constructor arguments."""
     return {
         name: p.default
@@ -138,34 +193,19 @@ def sb3_defaults(sb3_class) -> dict[str, Any]:
     }
 
 
-# The adapter's own choices (agents/sb3.py reads them from here).
-IMAGE_NETS = ("cnn", "mlp")
-VEC_ENVS = ("auto", "finite", "dummy")
-
-
-def adapter_rules() -> dict[str, Rule]:
-    from envs.observations import ENCODINGS
-
-    return {
-        **ADAPTER_RULES,
-        "obs": Rule("str", choices=tuple(ENCODINGS)),
-        "vec_env": Rule("str", choices=VEC_ENVS),
-        "image_net": Rule("str", choices=IMAGE_NETS),
-    }
-
-
-def check_sb3_args(sb3_class, hyperparams: Mapping[str, Any], adapter_defaults: Mapping) -> None:
-    """Every SB3 argument and adapter key of `hyperparams` by its rule, then the rules that
-    tie several together, on the values the model would be built with (SB3's defaults, then the
-    adapter's, then `hyperparams`). Known keys only: the caller refuses unknown ones first."""
+def check_sb3_args(
+    sb3_class: type, sb3_kwargs: Mapping[str, Any], adapter: Mapping[str, Any]
+) -> None:
+    """Every SB3 argument of `sb3_kwargs` by its rule, then the rules that tie several together,
+    on the values the model would be built with (SB3's defaults, then the `adapter`'s settings,
+    then `sb3_kwargs`). Known keys only: `SB3Args.from_mapping` refuses unknown ones first."""
     name = sb3_class.__name__
-    rules = {**adapter_rules(), **ARGS[name]}
-    rules["policy"] = Rule("str", choices=tuple(sb3_class.policy_aliases))
-    for key, value in hyperparams.items():
+    rules = ARGS[name]
+    for key, value in sb3_kwargs.items():
         if key not in rules:
             raise InputError(f"--hp {key}: no rule for this {name} argument (agents/sb3_args.py)")
         check(f"--hp {key}", value, rules[key])
-    hp = {**sb3_defaults(sb3_class), **adapter_defaults, **hyperparams}
+    hp = {**sb3_defaults(sb3_class), **adapter, **sb3_kwargs}
     check_policy_kwargs(name, hp)
     if name == "DQN":
         check_train_freq(hp["train_freq"], hp["n_envs"])

@@ -1,12 +1,14 @@
 """Schedules of a value over episodes (exploration rate, temperature): constant, linear,
-exponential. Built from hyperparameters `<name>`, `<name>_schedule`, `<name>_end`,
-`<name>_decay` so every learner and exploration rule reads them the same way.
+exponential. Built from the settings `<name>`, `<name>_schedule`, `<name>_end`, `<name>_decay`
+of a learner's `Args` so every learner and exploration rule reads them the same way.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
+from envs.validate import shown
 from safeio.errors import InputError
 
 Schedule = Callable[[int], float]  # episode index (0-based) -> value
@@ -31,10 +33,20 @@ def make_schedule(kind: str, start: float, end: float, decay: float) -> Schedule
     raise InputError(f"schedule '{kind}': expected one of {', '.join(KINDS)}")
 
 
-def schedule_from(hp: dict, name: str) -> Schedule:
+def schedule_from(args: Any, name: str) -> Schedule:
+    """The schedule of the settings `<name>`, `<name>_schedule`, `<name>_end`, `<name>_decay`."""
     return make_schedule(
-        hp[f"{name}_schedule"],
-        float(hp[name]),
-        float(hp[f"{name}_end"]),
-        float(hp[f"{name}_decay"]),
+        getattr(args, f"{name}_schedule"),
+        getattr(args, name),
+        getattr(args, f"{name}_end"),
+        getattr(args, f"{name}_decay"),
     )
+
+
+def checked_decay(args: Any, name: str) -> None:
+    """InputError naming `<name>_decay` if it does not suit `<name>_schedule` (an `Args.check`)."""
+    try:
+        schedule_from(args, name)
+    except InputError as exc:
+        decay = getattr(args, f"{name}_decay")
+        raise InputError(f"--hp {name}_decay={shown(decay)}: {exc}") from None

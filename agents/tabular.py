@@ -15,26 +15,52 @@ needs one, `end_episode`): its update rule on one screen, CleanRL style, named a
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
-from agents import checkpoint, fast
+from agents import checkpoint, td_kernels
+from agents.args import setting
 from agents.base import Budget, Learner
-from agents.exploration import (
-    CLONE_SELECTIONS,
-    EXPLORATION_DEFAULTS,
-    EXPLORATION_RANGES,
-    EXPLORERS,
-    make_explorer,
-)
+from agents.exploration import EXPLORE, ExplorationArgs, make_explorer
 from agents.monitor import TrainingMonitor
 from agents.qtable import BEST_QTABLE_FILE, QTABLE_FILE, load_qtable, new_qtable, save_qtable
-from agents.schedules import KINDS, make_schedule
-from envs.validate import Rule, check, shown
+from envs.validate import Rule
 from safeio.errors import InputError
+
+STEP_SIZE = Rule("number", 0.0, 1.0, low_open=True)
+DISCOUNT = Rule("number", 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class TDArgs(ExplorationArgs):
+    """A TD learner's settings: the exploration rules' (`ExplorationArgs`), then its update
+    rule's."""
+
+    alpha: float = setting(0.5, STEP_SIZE, "must be in (0, 1]")  # step size
+    gamma: float = setting(0.99, DISCOUNT, "must be in [0, 1]")  # discount
+    q_init: float = 0.0  # every Q(s, a) at the start (seed 000: "arbitrarily")
+
+
+@dataclass(frozen=True)
+class BQSAArgs(TDArgs):
+    """BQSA's: the forward rule's, and the backward pass's own step size and discount."""
+
+    backward_base: str = setting("sarsa", Rule("str", choices=("sarsa", "q")))  # forward rule
+    # 1.0 locks onto the first route in mazes with loops (bqsa.yml)
+    alpha_b: float = setting(0.5, STEP_SIZE, "must be in (0, 1]")
+    gamma_b: float = setting(0.99, DISCOUNT, "must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class ImmuneArgs(TDArgs):
+    """Immune Q-learning's: Q-learning's, exploring by hypermutation."""
+
+    explore: str = setting("hypermutation", EXPLORE)
 
 
 class QTableAgent(Learner):
@@ -42,9 +68,8 @@ class QTableAgent(Learner):
 
     checkpoint_file = QTABLE_FILE
 
-    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+    def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
-        self.check_hyperparams(hyperparams)  # also when built from a run's config.yml
         if not isinstance(env.observation_space, gym.spaces.Discrete) or not isinstance(
             env.action_space, gym.spaces.Discrete
         ):
@@ -54,7 +79,11 @@ class QTableAgent(Learner):
             )
         self.n_states = int(env.observation_space.n)
         self.n_actions = int(env.action_space.n)
-        self.Q = new_qtable(self.n_states, self.n_actions, self.hp.get("q_init", 0.0))
+        self.Q = new_qtable(self.n_states, self.n_actions, self.initial_value())
+
+    def initial_value(self) -> float:
+        """Every Q(s, a) of a new table (a hook)."""
+        return 0.0
 
     def policy(self):
         q = self.Q
@@ -87,16 +116,18 @@ class QTableAgent(Learner):
 class TabularLearner(QTableAgent):
     """Episode loop for TD learners. Subclasses implement `step_update`.
 
-    `learn` runs the compiled loop of `agents.fast` when it reproduces this one exactly (a bare
-    finite world, q / sarsa / bqsa, greedy or e-greedy exploration): the same Q-table, bit for
-    bit, many times faster. `fast_path = False` forces the Python loop; `used_fast_path` says
-    which loop the last `learn` ran.
+    `learn` runs the compiled loop of `agents.td_kernels` when it reproduces this one exactly (a
+    bare finite world, q / sarsa / bqsa, greedy or e-greedy exploration): the same Q-table, bit
+    for bit, many times faster. `fast_path = False` forces the Python loop; `used_fast_path`
+    says which loop the last `learn` ran.
     """
 
+    args_class = TDArgs
+    args: TDArgs
     fast_path = True
-    # The compiled loop's name for this update rule (agents/fast.py KERNELS), None: Python loop
-    # only. A subclass that overrides `step_update`, `end_episode` or `act` gets None unless it
-    # declares its own: the kernel cannot know what it changed.
+    # The compiled loop's name for this update rule (agents/td_kernels.py KERNELS), None: Python
+    # loop only. A subclass that overrides `step_update`, `end_episode` or `act` gets None unless
+    # it declares its own: the kernel cannot know what it changed.
     kernel: ClassVar[str | None] = None
 
     def __init_subclass__(cls, **kwargs):
@@ -105,45 +136,13 @@ class TabularLearner(QTableAgent):
         if "kernel" not in vars(cls) and any(h in vars(cls) for h in hooks):
             cls.kernel = None
 
-    default_hyperparams = {
-        "alpha": 0.5,
-        "gamma": 0.99,
-        "q_init": 0.0,
-        **EXPLORATION_DEFAULTS,
-    }
-
-    @classmethod
-    def check_hyperparams(cls, hyperparams: dict[str, Any]) -> None:
-        """The base check (types), then the exploration rules' settings, every one of them
-        whichever rule `explore` picks (an `epsilon=2` is an error with `explore=greedy` too):
-        the rule's name, each schedule's kind, its start and end in range, its decay valid for
-        its kind. alpha and gamma are checked by `__init__`, before anything is written."""
-        super().check_hyperparams(hyperparams)
-        hp = {**cls.default_hyperparams, **hyperparams}
-        check("--hp explore", hp["explore"], Rule("str", choices=tuple(EXPLORERS)))
-        check("--hp clone_selection", hp["clone_selection"], Rule("str", choices=CLONE_SELECTIONS))
-        for name, (low, high) in EXPLORATION_RANGES.items():
-            for key in (name, f"{name}_end"):
-                if key in hyperparams:
-                    check(f"--hp {key}", hp[key], Rule("number", low, high))
-            kind = hp[f"{name}_schedule"]
-            check(f"--hp {name}_schedule", kind, Rule("str", choices=KINDS))
-            try:
-                make_schedule(kind, hp[name], hp[f"{name}_end"], hp[f"{name}_decay"])
-            except InputError as exc:
-                raise InputError(f"--hp {name}_decay={shown(hp[name + '_decay'])}: {exc}") from None
-        check("--hp clone_n", hp["clone_n"], Rule("int", 1))
-
-    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+    def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
-        self.alpha = float(self.hp["alpha"])
-        self.gamma = float(self.hp["gamma"])
-        if not 0.0 < self.alpha <= 1.0:
-            raise InputError(f"--hp alpha={self.alpha}: must be in (0, 1]")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise InputError(f"--hp gamma={self.gamma}: must be in [0, 1]")
-        self.explorer = make_explorer(self.hp, self.n_actions)
+        self.explorer = make_explorer(self.args, self.n_actions)
         self.env_seeded = False  # the first reset seeds the world (not again when resumed)
+
+    def initial_value(self) -> float:
+        return self.args.q_init
 
     def first_reset_seed(self) -> int | None:
         """The seed of the next `env.reset`: the run's seed the first time, then None."""
@@ -177,7 +176,7 @@ class TabularLearner(QTableAgent):
         self.explorer.end_episode()
 
     def learn(self, budget: Budget, monitor: TrainingMonitor) -> None:
-        self.used_fast_path = fast.learn(self, budget, monitor)
+        self.used_fast_path = td_kernels.learn(self, budget, monitor)
         if not self.used_fast_path:
             self.learn_python(budget, monitor)
 
@@ -210,8 +209,9 @@ class QLearning(TabularLearner):
     kernel = "q"
 
     def step_update(self, s: int, a: int, r: float, s_next: int, terminated: bool) -> int:
-        target = r if terminated else r + self.gamma * self.Q[s_next].max()
-        self.Q[s, a] += self.alpha * (target - self.Q[s, a])
+        alpha, gamma = self.args.alpha, self.args.gamma
+        target = r if terminated else r + gamma * self.Q[s_next].max()
+        self.Q[s, a] += alpha * (target - self.Q[s, a])
         return self.act(s_next)
 
 
@@ -224,10 +224,11 @@ class SARSA(TabularLearner):
     kernel = "sarsa"
 
     def step_update(self, s: int, a: int, r: float, s_next: int, terminated: bool) -> int:
+        alpha, gamma = self.args.alpha, self.args.gamma
         a_next = self.act(s_next)
         # Q(terminal, .) = 0; a truncated episode still bootstraps from Q(S', A').
-        target = r if terminated else r + self.gamma * self.Q[s_next, a_next]
-        self.Q[s, a] += self.alpha * (target - self.Q[s, a])
+        target = r if terminated else r + gamma * self.Q[s_next, a_next]
+        self.Q[s, a] += alpha * (target - self.Q[s, a])
         return a_next
 
 
@@ -247,27 +248,13 @@ class BQSA(TabularLearner):
 
     algo = "bqsa"
     kernel = "bqsa"
-    default_hyperparams = {
-        **TabularLearner.default_hyperparams,
-        "backward_base": "sarsa",
-        "alpha_b": 0.5,  # 1.0 locks onto the first route in mazes with loops (bqsa.yml)
-        "gamma_b": 0.99,
-    }
+    args_class = BQSAArgs
+    args: BQSAArgs
     FORWARD = {"sarsa": SARSA.step_update, "q": QLearning.step_update}
 
-    def __init__(self, env: gym.Env, hyperparams: dict[str, Any], seed: int):
+    def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
-        base = self.hp["backward_base"]
-        if base not in self.FORWARD:
-            raise InputError(f"--hp backward_base={base}: expected one of sarsa, q")
-        self.forward = self.FORWARD[base]
-        self.forward_q = base == "q"  # for the compiled loop
-        self.alpha_b = float(self.hp["alpha_b"])
-        self.gamma_b = float(self.hp["gamma_b"])
-        if not 0.0 < self.alpha_b <= 1.0:
-            raise InputError(f"--hp alpha_b={self.alpha_b}: must be in (0, 1]")
-        if not 0.0 <= self.gamma_b <= 1.0:
-            raise InputError(f"--hp gamma_b={self.gamma_b}: must be in [0, 1]")
+        self.forward = self.FORWARD[self.args.backward_base]
         self.memory: list[tuple[int, int, float, int, bool]] = []  # M
         self.backward_updates = 0
 
@@ -276,9 +263,10 @@ class BQSA(TabularLearner):
         return self.forward(self, s, a, r, s_next, terminated)  # eq. 1
 
     def end_episode(self) -> None:
+        alpha_b, gamma_b = self.args.alpha_b, self.args.gamma_b
         for s, a, r, s_next, terminated in reversed(self.memory):  # eq. 3, j = N, ..., 1
-            target = r if terminated else r + self.gamma_b * self.Q[s_next].max()
-            self.Q[s, a] += self.alpha_b * (target - self.Q[s, a])
+            target = r if terminated else r + gamma_b * self.Q[s_next].max()
+            self.Q[s, a] += alpha_b * (target - self.Q[s, a])
         self.backward_updates += len(self.memory)
         self.memory.clear()
         super().end_episode()
@@ -306,4 +294,4 @@ class ImmuneQLearning(QLearning):
     """
 
     algo = "immune"
-    default_hyperparams = {**QLearning.default_hyperparams, "explore": "hypermutation"}
+    args_class = ImmuneArgs

@@ -12,16 +12,16 @@ import pytest
 
 import envs
 from agents import ALGOS
-from agents.exploration import EXPLORATION_DEFAULTS, Hypermutation, make_explorer
-from agents.fast import supported
+from agents.exploration import ExplorationArgs, Hypermutation, make_explorer
+from agents.td_kernels import supported
 from safeio.errors import InputError
 
 
 def rule(n_clones: int, selection: str = "roulette", n_actions: int = 4) -> Hypermutation:
     beta = n_clones / n_actions  # N_c = round(beta * N) with clone_n = 1
-    hp = {**EXPLORATION_DEFAULTS, "explore": "hypermutation", "clone_beta": beta,
-          "clone_beta_schedule": "constant", "clone_selection": selection}  # fmt: skip
-    explorer = make_explorer(hp, n_actions)
+    args = ExplorationArgs(explore="hypermutation", clone_beta=beta,
+                           clone_beta_schedule="constant", clone_selection=selection)  # fmt: skip
+    explorer = make_explorer(args, n_actions)
     assert explorer.n_clones == n_clones
     return explorer
 
@@ -84,9 +84,9 @@ def test_n_c_one_is_the_same_rule_bit_for_bit():
 
 
 def test_default_is_farthest_and_other_values_are_input_errors():
-    assert EXPLORATION_DEFAULTS["clone_selection"] == "farthest"
+    assert ExplorationArgs().clone_selection == "farthest"
     learner = ALGOS["immune"](envs.make("maze:regular-3x3"), {}, 0)
-    assert learner.hp["clone_selection"] == "farthest" and not learner.explorer.roulette
+    assert learner.args.clone_selection == "farthest" and not learner.explorer.roulette
     with pytest.raises(InputError, match="clone_selection"):
         rule(2, "closest")
     with pytest.raises(InputError, match="clone_selection"):
@@ -97,4 +97,4 @@ def test_default_is_farthest_and_other_values_are_input_errors():
 def test_hypermutation_stays_off_the_compiled_path(selection):
     env = envs.make("maze:regular-3x3")
     learner = ALGOS["q"](env, {"explore": "hypermutation", "clone_selection": selection}, 0)
-    assert not supported(learner)  # agents/fast.py compiles no hypermutation
+    assert not supported(learner)  # agents/td_kernels.py compiles no hypermutation

@@ -47,7 +47,8 @@ def evolve(run_dir: Path, env, hp: dict, generations: int) -> list[float]:
         best.append(learner.best_fitness)
 
     learner._select = select
-    per_generation = learner.population * learner.rollouts * learner.max_steps
+    args = learner.args
+    per_generation = args.population * args.rollouts * args.rollout_steps
     budget = Budget(timesteps=generations * per_generation)
     monitor = TrainingMonitor(run_dir, learner, lambda policy: {}, budget, 10**12,
                               logger=NullLogger())  # fmt: skip

@@ -1,4 +1,4 @@
-"""The compiled episode loops (agents/fast.py) give the Python loop's results bit for bit, and
+"""The compiled episode loops (agents/td_kernels.py) give the Python loop's results bit for bit, and
 the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit for bit."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 from stable_baselines3.common.logger import Logger
 
 import envs
-from agents import ALGOS, fast
+from agents import ALGOS, td_kernels
 from agents.base import Budget
 from agents.exploration import EpsilonGreedy
 from agents.monitor import TrainingMonitor
@@ -213,19 +213,19 @@ def test_unsupported_settings_fall_back_to_python(hp, wrap):
     env = gym.make("Maze-v0", maze="regular-5x5") if wrap else envs.make("maze:regular-5x5")
     learner = ALGOS["q"](env, hp, 0)
     if subclass:
-        learner.explorer = NotEGreedy(learner.hp, learner.n_actions)
+        learner.explorer = NotEGreedy(learner.args, learner.n_actions)
     budget = Budget(episodes=5)
     learner.learn(budget, Recording(learner, budget, 10**9))
-    assert not fast.supported(learner) and not learner.used_fast_path
+    assert not td_kernels.supported(learner) and not learner.used_fast_path
 
 
 def test_immune_default_is_python_and_q_default_is_fast():
     env = envs.make("maze:regular-5x5")
-    assert not fast.supported(ALGOS["immune"](env, {}, 0))
-    assert fast.supported(ALGOS["q"](env, {}, 0))
+    assert not td_kernels.supported(ALGOS["immune"](env, {}, 0))
+    assert td_kernels.supported(ALGOS["q"](env, {}, 0))
     learner = ALGOS["q"](env, {}, 0)
     learner.fast_path = False
-    assert not fast.supported(learner)
+    assert not td_kernels.supported(learner)
 
 
 # -- the table-based evaluator is the rollout ---------------------------------------------------

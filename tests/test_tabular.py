@@ -22,10 +22,10 @@ from agents.base import Budget
 from agents.exploration import (
     Boltzmann,
     EpsilonGreedy,
+    ExplorationArgs,
     Explorer,
     Hypermutation,
     SimulatedAnnealing,
-    make_explorer,
     round_half_up,
 )
 from agents.monitor import TrainingMonitor
@@ -52,7 +52,7 @@ class Scripted(Explorer):
     """Takes the given actions in order (the learner's exploration rule, replaced)."""
 
     def __init__(self, actions: list[int]):
-        super().__init__({}, 4)
+        super().__init__(ExplorationArgs(), 4)
         self.actions = list(actions)
 
     def select(self, q_row, rng) -> int:
@@ -145,10 +145,8 @@ def test_chain_immune_updates_as_q_learning(chain, tmp_path):
 
 
 # -- exploration rules ------------------------------------------------------------------------
-def hp(**over):
-    from agents.exploration import EXPLORATION_DEFAULTS
-
-    return {**EXPLORATION_DEFAULTS, **over}
+def hp(**over) -> ExplorationArgs:
+    return ExplorationArgs(**over)
 
 
 def test_schedules():
@@ -168,8 +166,8 @@ def test_egreedy_decays_per_episode():
     rule.end_episode()
     rule.end_episode()
     assert rule.stats() == {"train/epsilon": 0.25}
-    with pytest.raises(InputError):
-        EpsilonGreedy(hp(epsilon=1.5), 4)
+    with pytest.raises(InputError, match=r"^--hp epsilon=1.5: must be a number in \[0, 1\]$"):
+        hp(epsilon=1.5)
 
 
 @pytest.mark.parametrize("temperature", [1e3, 1.0, 1e-3, 1e-300, 5e-324, 0.0])
@@ -268,13 +266,14 @@ def test_hypermutation_clone_count_and_update():
 
 
 def test_bad_rule_settings_are_input_errors():
-    for bad in (
-        {"explore": "softmax"},
-        {"explore": "hypermutation", "clone_n": 0},
-        {"explore": "boltzmann", "temperature": -1.0},
+    for bad, key in (
+        ({"explore": "softmax"}, "explore"),
+        ({"explore": "hypermutation", "clone_n": 0}, "clone_n"),
+        ({"explore": "boltzmann", "temperature": -1.0}, "temperature"),
+        ({"epsilon_schedule": "linear", "epsilon_decay": 0}, "epsilon_decay"),
     ):
-        with pytest.raises(InputError):
-            make_explorer(hp(**bad), 4)
+        with pytest.raises(InputError, match=f"^--hp {key}="):
+            hp(**bad)
     with pytest.raises(InputError, match="backward_base"):
         ALGOS["bqsa"](envs.make("maze:regular-3x3"), {"backward_base": "sa"}, 0)
     with pytest.raises(InputError, match="unknown hyperparameter"):

@@ -23,8 +23,8 @@ import train
 from agents import ALGOS
 from agents.cli import fail, new_run_dir, parse_hp, resolve_settings, run_main
 from agents.presets import named_presets
-from agents.sb3 import RESERVED, SB3Learner
-from agents.sb3_args import ARGS
+from agents.sb3 import SB3Learner
+from agents.sb3_args import ARGS, RESERVED
 from envs.evaluation import FiniteEvaluator
 from envs.grid import parse_csv
 from envs.validate import Rule, check, rule_of_default

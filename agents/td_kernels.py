@@ -1,5 +1,11 @@
-"""Compiled episode loops (numba) for the TD learners on finite worlds, bit for bit the same
+"""The TD learners' episode loop compiled (numba) for finite worlds, bit for bit the same
 Q-tables as the Python loop of `agents.tabular`.
+
+`run_episodes` is a pure function of arrays and named scalars: the world's transition arrays,
+the Q-table and the two generators it updates in place, and the update rule as its parameters
+(`forward` rule, `alpha`, `gamma`, the optional `backward` pass with `alpha_b`, `gamma_b`), the
+exploration rule, and the batch's limits. A learner declares its rule's name as its class's
+`kernel` (`agents/tabular.py`); `rule_parameters` reads the rule's values from its `args`.
 
 `TabularLearner.learn` hands its run here when `supported` says the world and the learner are
 ones the kernel reproduces exactly:
@@ -8,8 +14,8 @@ ones the kernel reproduces exactly:
   could change the dynamics) with GridWorld's own `reset` and `step`: its transitions are the
   `FiniteModel` arrays, its starts the model's starts, or the exploring starts with
   `random_start=True`, and its step cap `max_episode_steps`;
-- the learner is `q` (also `immune` with a non-hypermutation rule), `sarsa` or `bqsa` (either
-  backward base) with their own update rules;
+- the learner declares a `kernel` of KERNELS: `q` (also `immune` with a non-hypermutation
+  rule), `sarsa` or `bqsa` (either backward base), with their own update rules;
 - the exploration rule is `greedy` or `egreedy` (any epsilon schedule).
 
 Anything else (Boltzmann, SA, hypermutation, a replaced explorer, wrapped envs, subclasses
@@ -38,8 +44,8 @@ import numpy as np
 
 from envs.jit import njit, numba
 
-# algorithms and exploration rules, as the kernel knows them
-Q_LEARNING, SARSA, BQSA = 0, 1, 2
+# forward update rules and exploration rules, as the kernel knows them
+Q_LEARNING, SARSA = 0, 1
 GREEDY, EGREEDY = 0, 1
 BATCH_EPISODES = 4096  # most episodes per kernel call (the size of its output arrays)
 # A call ends with the episode that reaches this many steps: Ctrl-C (which Python sees only
@@ -91,33 +97,43 @@ def run_episodes(
     terminated,
     starts,
     epsilons,
-    fparams,
-    iparams,
     rng,
     env_rng,
     returns,
     lengths,
-    out,
+    forward,
+    alpha,
+    gamma,
+    backward,
+    alpha_b,
+    gamma_b,
+    explore,
+    cap,
+    max_episodes,
+    max_steps,
+    s0,
+    ep0,
 ):
-    """Whole episodes of `TabularLearner.learn`, updating `q` in place.
+    """Whole episodes of `TabularLearner.learn`, updating `q`, `rng` and `env_rng` in place.
 
-    fparams: alpha, gamma, alpha_b, gamma_b. iparams: algo, explore, backward base is Q (0/1),
-    step cap, most episodes, most steps (the batch ends with the episode that reaches it),
-    first state (-1: draw it), index of the first episode's epsilon. Writes each episode's
-    return and length, and out = (episodes, steps, last state, last action, last length).
+    The world: `next_state`, `reward`, `terminated` (S x A arrays), `starts` (its reset
+    draws `starts[env_rng.integers(n)]`) and the step cap `cap`. The update rule: `forward`
+    (Q_LEARNING or SARSA) with step size `alpha` and discount `gamma`; `backward`: then BQSA's
+    pass over the episode, Q-learning in reverse with `alpha_b` and `gamma_b`. Exploration:
+    `explore` (GREEDY or EGREEDY), episode k's epsilon `epsilons[ep0 + k]`. The batch: at most
+    `max_episodes` episodes, ending with the episode that reaches `max_steps` steps; the first
+    episode starts in `s0` (-1: drawn). Writes each episode's return and length into `returns`
+    and `lengths`; returns (episodes, steps, last state, last action, last episode's length).
     """
-    algo, explore, forward_q, cap = iparams[0], iparams[1], iparams[2], iparams[3]
-    max_episodes, max_total, s0, ep0 = iparams[4], iparams[5], iparams[6], iparams[7]
-    alpha, gamma, alpha_b, gamma_b = fparams[0], fparams[1], fparams[2], fparams[3]
-    q_rule = algo == Q_LEARNING or (algo == BQSA and forward_q == 1)
-    size = 64 if algo == BQSA else 1
+    q_rule = forward == Q_LEARNING
+    size = 64 if backward else 1
     mem_s = np.empty(size, np.int64)
     mem_a = np.empty(size, np.int64)
     mem_r = np.empty(size, np.float64)
     mem_n = np.empty(size, np.int64)
     mem_t = np.empty(size, np.bool_)
     total, k, s, last_a, length = 0, 0, 0, 0, 0
-    while k < max_episodes and total < max_total:
+    while k < max_episodes and total < max_steps:
         if k == 0 and s0 >= 0:
             s = s0
         else:  # GridWorld.reset: starts[integers(n)], or choice(explore_starts)
@@ -131,7 +147,7 @@ def run_episodes(
             r = reward[s, a]
             term = terminated[s, a]
             length += 1
-            if algo == BQSA:  # eq. 2: record the quadruple in M
+            if backward:  # eq. 2: record the quadruple in M
                 if length > mem_s.shape[0]:
                     grow = 2 * mem_s.shape[0]
                     mem_s2 = np.empty(grow, np.int64)
@@ -161,7 +177,7 @@ def run_episodes(
             ep_return += r
             if term or length >= cap:
                 break
-        if algo == BQSA:  # eq. 3: Q-learning over M in reverse
+        if backward:  # eq. 3: Q-learning over M in reverse
             for j in range(length - 1, -1, -1):
                 sj, aj, rj = mem_s[j], mem_a[j], mem_r[j]
                 target = rj if mem_t[j] else rj + gamma_b * _row_max(q, mem_n[j])
@@ -170,21 +186,26 @@ def run_episodes(
         lengths[k] = length
         total += length
         k += 1
-    out[0], out[1], out[2], out[3], out[4] = k, total, s, last_a, length
+    return k, total, s, last_a, length
 
 
 # -- dispatch --------------------------------------------------------------------------------
-# the update rules the kernel knows, by the learners' declared `kernel`
-KERNELS = {"q": Q_LEARNING, "sarsa": SARSA, "bqsa": BQSA}
+KERNELS = ("q", "sarsa", "bqsa")  # the update rules a learner's `kernel` may name
+FORWARD = {"q": Q_LEARNING, "sarsa": SARSA}
 
 
-def _kinds(learner) -> tuple[int, int] | None:
-    """(algorithm, backward base is Q) of a learner the kernel reproduces, else None: its class
-    declares a `kernel` (agents/tabular.py) and, for bqsa, which forward rule it runs."""
-    algo = KERNELS.get(getattr(type(learner), "kernel", None))
-    if algo is None:
-        return None
-    return algo, int(algo == BQSA and getattr(learner, "forward_q", False))
+def rule_parameters(kernel: str, args) -> dict[str, int | float | bool]:
+    """`run_episodes`'s update-rule parameters for a learner that declares `kernel` (one of
+    KERNELS) and holds the settings `args` (`TDArgs`; `BQSAArgs` for bqsa)."""
+    backward = kernel == "bqsa"
+    return {
+        "forward": FORWARD[args.backward_base if backward else kernel],
+        "alpha": args.alpha,
+        "gamma": args.gamma,
+        "backward": backward,
+        "alpha_b": args.alpha_b if backward else 0.0,
+        "gamma_b": args.gamma_b if backward else 0.0,
+    }
 
 
 def _explore_kind(explorer) -> int | None:
@@ -210,9 +231,9 @@ def _world(env):
 
 def supported(learner) -> bool:
     """Whether `learn` would run `learner` in the compiled loop."""
-    if numba is None or not getattr(learner, "fast_path", True):
+    if numba is None or not learner.fast_path:
         return False
-    if _kinds(learner) is None or _explore_kind(learner.explorer) is None:
+    if type(learner).kernel not in KERNELS or _explore_kind(learner.explorer) is None:
         return False
     if _world(learner.env) is None or not isinstance(learner.rng, np.random.Generator):
         return False
@@ -247,7 +268,7 @@ def learn(learner, budget, monitor) -> bool:
     `supported` says no."""
     if not supported(learner):
         return False
-    algo, forward_q = _kinds(learner)
+    rule = rule_parameters(type(learner).kernel, learner.args)
     explorer = learner.explorer
     explore = _explore_kind(explorer)
     world = _world(learner.env)
@@ -258,12 +279,8 @@ def learn(learner, budget, monitor) -> bool:
     starts = np.ascontiguousarray(
         world.explore_starts if world.random_start else model.starts, dtype=np.int64
     )
-    alpha_b = float(getattr(learner, "alpha_b", 0.0))
-    gamma_b = float(getattr(learner, "gamma_b", 0.0))
-    fparams = np.array([learner.alpha, learner.gamma, alpha_b, gamma_b], dtype=np.float64)
     returns = np.zeros(BATCH_EPISODES)
     lengths = np.zeros(BATCH_EPISODES, dtype=np.int64)
-    out = np.zeros(5, dtype=np.int64)
     epsilons = _Epsilons(explorer, explore)
     batchable = getattr(monitor, "batches_episodes", False)
     s0 = -1
@@ -283,29 +300,28 @@ def learn(learner, budget, monitor) -> bool:
         max_eps = int(max(1, min(max_eps, max_steps, BATCH_EPISODES)))
         ep0 = explorer.episode
         table = epsilons.upto(ep0 + max_eps)
-        iparams = np.array(
-            [algo, explore, forward_q, world.max_episode_steps, max_eps, max_steps, s0, ep0],
-            dtype=np.int64,
-        )
-        run_episodes(
+        n, steps, last_s, last_a, last_len = run_episodes(
             learner.Q,
             next_state,
             reward,
             terminated,
             starts,
             table,
-            fparams,
-            iparams,
             learner.rng,
             world.np_random,
             returns,
             lengths,
-            out,
+            **rule,
+            explore=explore,
+            cap=world.max_episode_steps,
+            max_episodes=max_eps,
+            max_steps=max_steps,
+            s0=s0,
+            ep0=ep0,
         )
         s0 = -1
-        n, steps, last_s, last_a, last_len = (int(x) for x in out)
         world.s, world.lastaction, world.elapsed = last_s, last_a, last_len
-        if algo == BQSA:
+        if rule["backward"]:
             learner.backward_updates += steps
         keep_going = True
         for k in range(n):
