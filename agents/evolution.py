@@ -139,20 +139,21 @@ class ESArgs(Args):
 
     population: int = setting(32, Rule("int", 2))  # genomes per generation
     elite: int = setting(2, Rule("int", 0))  # copied unchanged into the next generation
-    selection: str = setting("truncation", Rule("str", choices=SELECTIONS))
+    selection: str = setting("truncation", Rule("str", choices=SELECTIONS))  # picks the parents
     parents: int = setting(8, Rule("int", 1))  # truncation: parents are drawn from the best ones
     tournament_size: int = count(3, MAX_ROLLOUTS)  # tournament: a parent is the best of this many
     crossover: float = setting(0.0, PROBABILITY)  # chance a child is a uniform crossover of two
     init_scale: float = setting(1.0, POSITIVE)  # initial weights N(0, init_scale^2 / fan_in)
     sigma: float = setting(0.3, POSITIVE)  # mutation step: sigma * N(0, 1) on a gene
     mutation_rate: float = setting(1.0, Rule("number", 0.0, 1.0, low_open=True))  # genes changed
-    sigma_schedule: str = setting("exponential", SCHEDULE)
-    sigma_end: float = setting(0.02, NON_NEGATIVE)
+    sigma_schedule: str = setting("exponential", SCHEDULE)  # sigma over generations
+    sigma_end: float = setting(0.02, NON_NEGATIVE)  # the schedule's end
     sigma_decay: float = setting(0.98, NON_NEGATIVE)  # exponential: per generation; linear: count
     rollouts: int = count(1, MAX_ROLLOUTS)  # episodes per genome per generation
     fitness: str = setting("return", Rule("str", choices=FITNESS))  # amplitude: the swing's
     rollout_steps: int | None = count(None, 2**31 - 1)  # a rollout's cap; None: the world's
-    hidden: list[int] = setting([16], layer_sizes, "expected a list of positive layer sizes")
+    # the hidden layers' sizes (one int: one layer), and their activation
+    hidden: int | list[int] = setting([16], layer_sizes, "expected a list of positive layer sizes")
     activation: str = setting("relu", Rule("str", choices=ACTIVATIONS))
     # Box: a multiplier, or a list for the first dimensions; None = 1 (`architecture_for`)
     obs_scale: float | list[float] | None = None

@@ -272,22 +272,23 @@ class ExplorationArgs(Args):
     `<name>` to `<name>_end` by `<name>_schedule` and `<name>_decay` (agents/schedules.py)."""
 
     explore: str = setting("egreedy", EXPLORE)  # the rule (EXPLORERS)
-    epsilon: float = setting(0.1, PROBABILITY)  # egreedy: chance of a uniformly random action
-    epsilon_schedule: str = setting("constant", SCHEDULE)
-    epsilon_end: float = setting(0.0, PROBABILITY)
+    # egreedy: a uniformly random action with probability epsilon
+    epsilon: float = setting(0.1, PROBABILITY)  # at the first episode
+    epsilon_schedule: str = setting("constant", SCHEDULE)  # how it moves over episodes
+    epsilon_end: float = setting(0.0, PROBABILITY)  # where the schedule ends
     epsilon_decay: float = 1.0  # exponential: factor per episode; linear: episodes (`check`)
-    # boltzmann and sa: T (T_{k+1} = decay * T_k with the exponential schedule, as Guo et al.);
-    # the mazes' rewards are O(1): T ~ 1e-3 separates a step's value; scale T with rewards
-    temperature: float = setting(0.001, NON_NEGATIVE)
-    temperature_schedule: str = setting("exponential", SCHEDULE)
-    temperature_end: float = setting(0.0, NON_NEGATIVE)
-    temperature_decay: float = 0.98
+    # boltzmann and sa: the temperature T (T_{k+1} = decay * T_k when exponential, as Guo et
+    # al.); the mazes' rewards are O(1): T ~ 1e-3 separates a step's value; scale T with them
+    temperature: float = setting(0.001, NON_NEGATIVE)  # at the first episode
+    temperature_schedule: str = setting("exponential", SCHEDULE)  # over episodes
+    temperature_end: float = setting(0.0, NON_NEGATIVE)  # the floor
+    temperature_decay: float = 0.98  # factor per episode (linear: episodes)
     # hypermutation: N_c = sum_{i=1..clone_n} round(clone_beta * N / i), N = number of actions
     # (beta 0.25, n 1: one clone per step on 4-action mazes, annealed to none in ~14 episodes)
-    clone_beta: float = setting(0.25, NON_NEGATIVE)
-    clone_beta_schedule: str = setting("exponential", SCHEDULE)
-    clone_beta_end: float = setting(0.0, NON_NEGATIVE)
-    clone_beta_decay: float = 0.95
+    clone_beta: float = setting(0.25, NON_NEGATIVE)  # beta at the first episode
+    clone_beta_schedule: str = setting("exponential", SCHEDULE)  # "update N_c" per episode
+    clone_beta_end: float = setting(0.0, NON_NEGATIVE)  # the floor
+    clone_beta_decay: float = 0.95  # factor per episode (linear: episodes)
     clone_n: int = setting(1, Rule("int", 1))  # n, the selected antibodies
     # which drawn clone becomes the action: `farthest` (the pseudo-code's literal loop) or
     # `roulette` (a clone with probability proportional to its affinity |Q(s,a_g) - Q(s,a_R)|)

@@ -51,9 +51,9 @@ class BQSAArgs(TDArgs):
     """BQSA's: the forward rule's, and the backward pass's own step size and discount."""
 
     backward_base: str = setting("sarsa", Rule("str", choices=("sarsa", "q")))  # forward rule
-    # 1.0 locks onto the first route in mazes with loops (bqsa.yml)
+    # the backward pass's step size (1.0 locks onto the first route in mazes with loops: bqsa.yml)
     alpha_b: float = setting(0.5, STEP_SIZE, "must be in (0, 1]")
-    gamma_b: float = setting(0.99, DISCOUNT, "must be in [0, 1]")
+    gamma_b: float = setting(0.99, DISCOUNT, "must be in [0, 1]")  # the backward pass's discount
 
 
 @dataclass(frozen=True)
