@@ -1,6 +1,6 @@
 """Speed, as ratios measured in one process (robust to the load of a shared machine): our maze's
 `env.step` against Gymnasium's FrozenLake, tabular training throughput (the compiled path of
-`agents/fast.py`) against a plain Python Q-learning loop that learns the same Q-table, SB3 DQN
+`agents/td_kernels.py`) against a plain Python Q-learning loop that learns the same Q-table, SB3 DQN
 and PPO through our adapters against SB3 on FrozenLake, and the swing's real-time factor.
 
     .venv/bin/python -m benchmarks.speed            # full (about 2 minutes)
@@ -255,7 +255,8 @@ def tabular_section(plan: Plan) -> tuple[list[str], float, bool]:
         )
     )
     rows.append(("our `q`, Python loop (`fast_path = False`)", steps, t_py, t_plain / t_py))
-    rows.append(("our `q`, compiled loop (`agents/fast.py`)", steps, t_fast, t_plain / t_fast))
+    compiled = "our `q`, compiled loop (`agents/td_kernels.py`)"
+    rows.append((compiled, steps, t_fast, t_plain / t_fast))
     (q_e, steps_e, t_e), _ = best_of(rounds, lambda: train_ours("q", episodes, True, None, 500))
     (q_e_py, _, t_e_py), _ = best_of(rounds, lambda: train_ours("q", episodes, False, None, 500))
     same = same and np.array_equal(q_e, q_fast) and np.array_equal(q_e_py, q_fast)

@@ -1,5 +1,5 @@
 """numba's `njit` (cached), or the plain Python function where numba is missing: the compiled
-loops of `envs.planning` and `agents.fast` then run in Python, slower but the same."""
+loops of `envs.planning` and `agents.td_kernels` then run in Python, slower but the same."""
 
 from __future__ import annotations
 

@@ -24,8 +24,8 @@ from agents import ALGOS
 from agents.cli import fail, parse_hp, run_main
 from agents.presets import named_presets
 from agents.run_config import RUN_KEYS, new_run_dir, resolve_settings
-from agents.sb3 import RESERVED, SB3Learner
-from agents.sb3_args import ARGS
+from agents.sb3 import SB3Learner
+from agents.sb3_args import ARGS, RESERVED
 from envs.evaluation import FiniteEvaluator
 from envs.grid import parse_csv
 from envs.validate import Rule, check, rule_of_default
