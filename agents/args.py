@@ -28,7 +28,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import MISSING, Field, dataclass, field, fields
 from functools import cache
-from typing import Any, TypeVar, get_type_hints
+from typing import Any, ClassVar, TypeVar, get_type_hints
 
 from envs.validate import Rule, check, matches, shown
 from safeio.errors import InputError
@@ -93,6 +93,8 @@ def _types(cls: type) -> dict[str, Any]:
 class Args:
     """Base of every learner's settings (module docstring); it has none of its own."""
 
+    shown_first: ClassVar[tuple[str, ...]] = ()  # listed first in `defaults()` and config.yml
+
     def __post_init__(self) -> None:
         types = _types(type(self))
         for f in fields(self):  # 3. the types, all of them first
@@ -121,8 +123,11 @@ class Args:
 
     @classmethod
     def defaults(cls) -> dict[str, Any]:
-        """Every setting's default, in the fields' order (`Learner.default_hyperparams`)."""
-        return {f.name: _default(f) for f in cls.settings()}
+        """Every setting's default (`Learner.default_hyperparams`), in the fields' order but for
+        `shown_first` (the order config.yml lists them in)."""
+        values = {f.name: _default(f) for f in cls.settings()}
+        first = [name for name in cls.shown_first if name in values]
+        return {**{name: values[name] for name in first}, **values}
 
     @classmethod
     def field_values(cls, hyperparams: Mapping[str, Any]) -> dict[str, Any]:

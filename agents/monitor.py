@@ -202,7 +202,7 @@ class TrainingMonitor:
         for key, tag in EVAL_TAGS.items():
             if key in metrics:
                 self.logger.record(tag, metrics[key])
-        for tag, value in self.learner_stats().items():
+        for tag, value in self.learner.stats().items():
             self.logger.record(tag, value)
         elapsed = max(self.elapsed(), 1e-9)
         self.logger.record("time/episodes", self.episodes)
@@ -256,9 +256,6 @@ class TrainingMonitor:
         else:
             self.bar.update(self.timesteps)
 
-    def learner_stats(self) -> dict[str, float]:
-        stats = getattr(self.learner, "stats", None)
-        return stats() if callable(stats) else {}
 
     def steps_to_next_eval(self) -> int:
         """Environment steps until the next evaluation is due (0: due now, or never done)."""

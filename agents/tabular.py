@@ -39,8 +39,9 @@ DISCOUNT = Rule("number", 0.0, 1.0)
 @dataclass(frozen=True)
 class TDArgs(ExplorationArgs):
     """A TD learner's settings: the exploration rules' (`ExplorationArgs`), then its update
-    rule's."""
+    rule's (listed first, as config.yml always has)."""
 
+    shown_first: ClassVar[tuple[str, ...]] = ("alpha", "gamma", "q_init")
     alpha: float = setting(0.5, STEP_SIZE, "must be in (0, 1]")  # step size
     gamma: float = setting(0.99, DISCOUNT, "must be in [0, 1]")  # discount
     q_init: float = 0.0  # every Q(s, a) at the start (seed 000: "arbitrarily")
