@@ -44,7 +44,7 @@ format: $(STAMP)
 
 # Each benchmark writes benchmarks/results/<name>.md + .json; report.py gathers them into
 # benchmarks/RESULTS.md. bench-quick does the same on tiny budgets (RESULTS-quick.md, ignored).
-BENCHMARKS := holdout tabular seed000 deep swing_learning evolution speed swing_speed hostile faults
+BENCHMARKS := holdout stats tabular seed000 deep swing_learning evolution speed swing_speed hostile faults sweeps
 
 bench: $(STAMP)
 	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b"; $(PY) -m benchmarks.$$b || exit 1; done

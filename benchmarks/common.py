@@ -37,14 +37,43 @@ class Target:
 
 def run_all(fn: Callable[[Any], Any], jobs: Sequence, workers: int, desc: str) -> list:
     """`[fn(job) for job in jobs]` in `workers` processes (in order), with a progress bar.
-    `fn` must be a module-level function, so the worker processes can import it."""
+    `fn` must be a module-level function, so the worker processes can import it. With
+    `RAY_ADDRESS` set (a cluster, or `ray start --head` here) each job is a Ray task instead,
+    wherever the cluster has a CPU: the same results (the runs are seeded), another wall clock."""
     from tqdm import tqdm
 
     bar = {"total": len(jobs), "desc": desc, "unit": "run", "dynamic_ncols": True}
+    if os.environ.get("RAY_ADDRESS"):
+        return run_on_ray(fn, jobs, bar)
     if workers <= 1:
         return [fn(job) for job in tqdm(jobs, **bar)]
     with ProcessPoolExecutor(workers) as pool:
         return list(tqdm(pool.map(fn, jobs, chunksize=1), **bar))
+
+
+def run_on_ray(fn: Callable[[Any], Any], jobs: Sequence, bar: dict) -> list:
+    """`[fn(job) for job in jobs]` as Ray tasks on the Ray of `RAY_ADDRESS`, in order. A task
+    whose worker dies is run again (twice at most); one that still fails stops the benchmark,
+    naming the job."""
+    import ray
+    from tqdm import tqdm
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=2)(fn)
+        refs = [task.remote(job) for job in jobs]
+        results = []
+        for job, ref in tqdm(list(zip(jobs, refs, strict=True)), **bar):
+            try:
+                results.append(ray.get(ref))
+            except ray.exceptions.RayError as exc:
+                raise SystemExit(f"a Ray task failed after its retries: {job!r}: {exc}") from None
+        return results
+    finally:
+        if started_here:
+            ray.shutdown()
 
 
 def results_path(name: str, quick: bool, suffix: str) -> Path:

@@ -1,7 +1,7 @@
 """kill -9 and Ctrl-C at random moments of real runs: what is left behind, and `--resume`.
 
     python -m benchmarks.faults            # 100 SIGKILLs and 40 SIGINTs over four learners
-    python -m benchmarks.faults --quick    # 3 and 1, on q and es only (a smoke test)
+    python -m benchmarks.faults --quick    # 3 and 1, on q only (a smoke test)
 
 Each trial starts `python train.py ...` exactly as a user would and sends SIGKILL (or SIGINT)
 after a random delay: in half of each learner's trials drawn uniformly over the run's whole
@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     RUNS.mkdir(parents=True, exist_ok=True)
-    names = ["q (Python loop)", "es"] if args.quick else list(LEARNERS)
+    names = ["q (Python loop)"] if args.quick else list(LEARNERS)
     refs = {name: reference(name) for name in names}
     rng = random.Random(20261215)
     n_kill, n_int = (3, 1) if args.quick else (100, 40)

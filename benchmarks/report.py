@@ -20,6 +20,7 @@ from safeio import atomic
 # (name, title, what it reproduces), in the order RESULTS.md shows them
 BENCHMARKS = [
     ("holdout", "Held-out mazes", "what a user gets on mazes no preset was tuned on"),
+    ("stats", "Multi-seed statistics", "median and IQM with bootstrap intervals, profiles"),
     ("tabular", "Tabular learners", "seed 001's mazes (q, bqsa), every learner and rule"),
     ("seed000", "Seed 000 under each reading", "seed 000's Fig. 2 and Table 1, each reading"),
     ("deep", "DQN and PPO", "seed 001's DQN table, and each exploration aid's effect"),
@@ -29,6 +30,7 @@ BENCHMARKS = [
     ("swing_speed", "Swing simulation speed", "simulated seconds per wall-clock second"),
     ("hostile", "Hostile input", "every hostile case ends in success or one clean error"),
     ("faults", "Faults", "kill -9 and Ctrl-C at random moments, then --resume"),
+    ("sweeps", "Sweeps on Ray", "a sweep's best.yml against the preset, and Ray's overhead"),
 ]  # fmt: skip
 SEED001_LEARNERS = ["q", "bqsa", "dqn", "ppo"]
 
@@ -136,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, title, what in BENCHMARKS:
         lines += [f"## {title}", "", f"_{what}; `benchmarks/{name}.py`._", ""]
         if reports[name] is None:
-            lines += [f"_Not run yet: `python benchmarks/{name}.py{' --quick' * args.quick}`._", ""]
+            lines += [f"_Not run yet: `python -m benchmarks.{name}{' --quick' * args.quick}`._", ""]
             continue
         record = records[name] or {}
         if record:

@@ -3,7 +3,7 @@ loopback up: Ray binds to 127.0.0.1 there). Prints one JSON object of what it sa
 
     python tests/ray_sweep_check.py WORKDIR
 
-1. `sweep.py` starts 3 trials, one at a time; once the first trial has evaluated, one Ray
+1. `sweep.py` starts 4 trials, one at a time; once the first trial has evaluated, one Ray
    worker is killed with SIGKILL (the trial must be retried, and the report must say so).
 2. Once a trial has completed, the sweep gets SIGINT (Ctrl-C): it must stop, exit 130 and name
    the `--resume` command.
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "3", "--seeds", "2",
+SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "4", "--seeds", "2",
          "--episodes", "100", "--concurrent", "1", "--pruner", "none", "--cpus", "2",
          "--name", "faults"]  # fmt: skip
 
