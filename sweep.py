@@ -18,8 +18,6 @@ if __name__ == "__main__":  # Ctrl-C while the libraries load: exit 130, no trac
 import os
 from pathlib import Path
 
-import yaml
-
 import envs
 from agents import ALGOS
 from agents.cli import Parser, parse_hp, run_script
@@ -29,7 +27,9 @@ from agents.sweep import OBJECTIVES, PRUNERS, SWEEP_FILE, SweepConfig, check_swe
 from agents.sweep_report import write_report
 from safeio.atomic import write_yaml
 from safeio.errors import InputError
+from safeio.reading import read_yaml
 
+MAX_SWEEP_BYTES = 1 << 20
 TUNING_SEED = 500  # the first seed sweeps train with; reports use others (benchmarks/holdout.py)
 
 
@@ -96,12 +96,14 @@ def resumed(args) -> SweepConfig:
     if given:
         raise InputError(f"--resume continues the sweep as it was: drop --{given[0]}")
     path = args.resume / SWEEP_FILE
+    if not path.is_file():
+        raise InputError(f"{path}: missing (not a sweep's directory?)")
+    doc = read_yaml(path, MAX_SWEEP_BYTES, "not a sweep's settings")
     try:
-        doc = yaml.safe_load(path.read_text())
         doc["space"] = {k: parse_dimension(f"{path}: space: {k}", v)
                         for k, v in doc["space"].items()}  # fmt: skip
         sweep = SweepConfig(**{**doc, "seeds": tuple(doc["seeds"]), "directory": args.resume})
-    except (OSError, yaml.YAMLError, TypeError, KeyError, AttributeError) as exc:
+    except (TypeError, KeyError, AttributeError) as exc:
         raise InputError(f"{path}: not a sweep's settings ({exc.__class__.__name__})") from None
     check_sweep(sweep)
     return sweep

@@ -10,14 +10,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 import envs
 from agents import ALGOS
 from agents.base import Budget
 from agents.presets import evaluate_formulas, resolve_preset
 from envs.validate import Rule, check, shown
 from safeio.errors import InputError
+from safeio.reading import read_yaml
 
 CONFIG_FILE = "config.yml"
 EVAL_FILE = "eval.json"
@@ -228,15 +227,7 @@ def read_config(run_dir: Path) -> dict[str, Any]:
         raise InputError(f"{run_dir}: no such run directory")
     if not path.is_file():
         raise InputError(f"{path}: missing (not a run directory?)")
-    try:
-        if path.stat().st_size > MAX_CONFIG_BYTES:
-            raise InputError(f"{path}: corrupt config (over {MAX_CONFIG_BYTES} bytes)")
-        config = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError, ValueError, RecursionError) as exc:
-        # ValueError: an integer of over 4300 digits; RecursionError: nesting thousands deep
-        raise InputError(f"{path}: corrupt config ({exc.__class__.__name__})") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    config = read_yaml(path, MAX_CONFIG_BYTES, "corrupt config")
     if not isinstance(config, dict) or not {"algo", "env", "seed"} <= set(config):
         raise InputError(f"{path}: corrupt config (needs algo, env, seed)")
     check_config(config, path)

@@ -19,10 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from agents import ALGOS
 from safeio.errors import InputError
+from safeio.reading import read_yaml
 
 SPACES_DIR = Path(__file__).resolve().parent.parent / "hyperparams" / "spaces"
 TYPES = ("float", "int", "categorical")
@@ -75,14 +74,7 @@ def read_space(algo: str, path: Path | None = None) -> dict[str, Dimension]:
         if path == space_path(algo):
             raise InputError(f"--algo {algo}: no search space (hyperparams/spaces/{algo}.yml)")
         raise InputError(f"--space {path}: no such file")
-    try:
-        if path.stat().st_size > MAX_SPACE_BYTES:
-            raise InputError(f"{path}: over {MAX_SPACE_BYTES} bytes")
-        doc = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise InputError(f"{path}: not a YAML mapping ({exc.__class__.__name__})") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    doc = read_yaml(path, MAX_SPACE_BYTES, "not a search space")
     if not isinstance(doc, dict) or not doc:
         raise InputError(f"{path}: expected a mapping of hyperparameter: dimension")
     space = {str(name): parse_dimension(f"{path}: {name}", spec) for name, spec in doc.items()}

@@ -29,25 +29,32 @@ from safeio.errors import InputError
 
 WORLD = "maze:random-10x10"
 REPORT_SEEDS = tuple(range(1000, 1010))  # disjoint from the sweep's tuning seeds (500+)
-SHORT = ("q", "maze:regular-5x5", 200)  # one short run: algo, world, episodes
+SHORT = ("immune", "maze:random-10x10", 1000)  # one short run (about a second, Python loop)
+INNER = "SWINGMAZE_ON_LOOPBACK"  # set in the re-run inside the private network namespace
 
 
 def in_private_network() -> bool:
-    """True inside a network namespace whose only interface is loopback."""
-    net = Path("/sys/class/net")
-    return net.exists() and [p.name for p in net.iterdir()] == ["lo"]
+    """True inside a network namespace whose only interface is loopback (/proc/net/dev lists
+    the current namespace's interfaces; /sys/class/net would show the host's)."""
+    try:
+        lines = Path("/proc/net/dev").read_text().splitlines()[2:]
+    except OSError:
+        return False
+    return [line.split(":")[0].strip() for line in lines] == ["lo"]
 
 
 def reexec_on_loopback() -> None:
     """Run this script again inside `unshare -n` (loopback only), unless it is there already,
     a cluster is named, or `unshare` cannot make one."""
-    if os.environ.get("RAY_ADDRESS") or in_private_network() or shutil.which("unshare") is None:
+    if os.environ.get("RAY_ADDRESS") or os.environ.get(INNER) or in_private_network():
         return
-    probe = subprocess.run(["unshare", "-n", "true"], capture_output=True)
-    if probe.returncode != 0:
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "-n", "true"],
+                                                         capture_output=True).returncode:
         return
     inner = " ".join([sys.executable, "-m", "benchmarks.sweeps", *sys.argv[1:]])
-    code = subprocess.call(["unshare", "-n", "sh", "-c", f"ip link set lo up; exec {inner}"])
+    env = {**os.environ, INNER: "1"}  # never again, whatever the checks above say
+    code = subprocess.call(["unshare", "-n", "sh", "-c", f"ip link set lo up; exec {inner}"],
+                           env=env)  # fmt: skip
     sys.exit(code)
 
 
@@ -76,7 +83,7 @@ def ray_overhead(n: int) -> dict:
     init_s = time.perf_counter() - started
     try:
         task = ray.remote(num_cpus=1)(short_run)
-        ray.get(task.remote(0))  # warm the workers (imports, compiled kernels) before timing
+        ray.get([task.remote(0), task.remote(1)])  # warm both workers (imports, kernels)
         t0 = time.perf_counter()
         through_ray = ray.get([task.remote(seed) for seed in range(n)])
         ray_s = time.perf_counter() - t0
@@ -199,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         f"Ray tasks on a local 2-CPU Ray: {overhead['ray_s']:.2f} s; the same runs two at a time "
         f"in a ProcessPoolExecutor: {overhead['plain_s']:.2f} s (both after one warm-up run per "
         f"worker; Ray's start, {overhead['init_s']:.1f} s, not counted). Ratio {ratio:.2f}.",
-        "" if cluster is None else (
+        "(two nodes: the full run only)" if cluster is None else (
             f"## Two nodes\n\nbenchmarks/tabular.py's quick plan, {cluster[1]} runs, as Ray "
             f"tasks on a two-node `ray.cluster_utils.Cluster` (one CPU per node): {cluster[2]:.0f} "
             f"s; two plain processes: {cluster[3]:.0f} s. Every run's result (episodes to "

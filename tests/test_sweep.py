@@ -58,7 +58,7 @@ def test_every_learner_with_settings_has_a_default_space_its_check_accepts():
         (["--algo", "q", "--hp", "alpha=0.5"], "--hp alpha: also in the search space"),
         (["--algo", "q", "--space", "missing.yml"], "--space missing.yml: no such file"),
         (["--algo", "q", "--name", "../up"], "a plain directory name"),
-        (["--resume", "sweeps/none"], "not a sweep's settings"),
+        (["--resume", "sweeps/none"], "missing (not a sweep's directory?)"),
         (["--resume", "sweeps/none", "--algo", "q"], "drop --algo"),
     ],
 )  # fmt: skip
