@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import multiprocessing
 import os
 import shutil
 import subprocess
@@ -83,14 +84,16 @@ def ray_overhead(n: int) -> dict:
     init_s = time.perf_counter() - started
     try:
         task = ray.remote(num_cpus=1)(short_run)
-        ray.get([task.remote(0), task.remote(1)])  # warm both workers (imports, kernels)
+        # Warm every worker (imports, compiled kernels) before timing: four at once, so the
+        # second worker gets some too.
+        ray.get([task.remote(seed) for seed in range(4)])
         t0 = time.perf_counter()
         through_ray = ray.get([task.remote(seed) for seed in range(n)])
         ray_s = time.perf_counter() - t0
     finally:
         ray.shutdown()
     with ProcessPoolExecutor(2) as pool:
-        list(pool.map(short_run, [0, 1]))  # the same warm-up
+        list(pool.map(short_run, range(4)))  # the same warm-up
         t0 = time.perf_counter()
         plain = list(pool.map(short_run, range(n)))
         plain_s = time.perf_counter() - t0
@@ -161,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="tiny budgets: a smoke test")
     args = parser.parse_args(argv)
     reexec_on_loopback()
+    # Worker processes made after Ray has run in this process must not be forked from it.
+    multiprocessing.set_start_method("spawn", force=True)
     started = time.perf_counter()
     trials, seeds, episodes, n_short, report = (
         (2, 1, 60, 4, REPORT_SEEDS[:1]) if args.quick else (20, 3, None, 40, REPORT_SEEDS)
@@ -204,8 +209,9 @@ def main(argv: list[str] | None = None) -> int:
         "## Ray's overhead",
         f"{n_short} runs of `{SHORT[0]}` on `{SHORT[1]}` ({SHORT[2]} episodes, in memory) as "
         f"Ray tasks on a local 2-CPU Ray: {overhead['ray_s']:.2f} s; the same runs two at a time "
-        f"in a ProcessPoolExecutor: {overhead['plain_s']:.2f} s (both after one warm-up run per "
-        f"worker; Ray's start, {overhead['init_s']:.1f} s, not counted). Ratio {ratio:.2f}.",
+        f"in a ProcessPoolExecutor: {overhead['plain_s']:.2f} s (both after four warm-up runs, "
+        "so that every worker has imported and loaded the kernels; Ray's start, "
+        f"{overhead['init_s']:.1f} s, not counted). Ratio {ratio:.2f}.",
         "(two nodes: the full run only)" if cluster is None else (
             f"## Two nodes\n\nbenchmarks/tabular.py's quick plan, {cluster[1]} runs, as Ray "
             f"tasks on a two-node `ray.cluster_utils.Cluster` (one CPU per node): {cluster[2]:.0f} "
