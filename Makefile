@@ -25,7 +25,7 @@ setup: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -e '.[dev]'
 	touch $(STAMP)
 
 train: $(STAMP)
@@ -33,7 +33,7 @@ train: $(STAMP)
 	@echo "TensorBoard: $(BIN)/tensorboard --logdir checkpoints"
 
 test: $(STAMP) lint
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadfile
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -50,11 +50,17 @@ bench: $(STAMP)
 	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b"; $(PY) -m benchmarks.$$b || exit 1; done
 	$(PY) -m benchmarks.report
 
+# Two at a time: a smoke test, not a measurement (the speed ratios of a quick run mean little).
 bench-quick: $(STAMP)
-	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b --quick"; \
-		log=benchmarks/results/$$b-quick.log; \
-		$(PY) -m benchmarks.$$b --quick > $$log 2>&1 || { tail -30 $$log; exit 1; }; done
+	@$(MAKE) --no-print-directory -j2 $(BENCHMARKS:%=quick-%)
 	$(PY) -m benchmarks.report --quick
+
+quick-%: $(STAMP)
+	@echo "== python -m benchmarks.$* --quick"
+	@log=benchmarks/results/$*-quick.log; \
+		$(PY) -m benchmarks.$* --quick > $$log 2>&1 || { tail -30 $$log; exit 1; }
+
+quick-stats: quick-holdout  # its statistics are of the holdout runs
 
 mazes: $(STAMP)
 	$(PY) -m envs.generators

@@ -38,18 +38,14 @@ def on_loopback(address: str) -> bool:
     return host.removeprefix("::ffff:").startswith("127.") or host == "::1"
 
 
-def workers() -> list[int]:
-    """Process ids of Ray's trial workers (their titles name the trainable's actor)."""
-    pids = []
-    for proc in Path("/proc").iterdir():
-        if proc.name.isdigit():
-            try:
-                title = (proc / "cmdline").read_bytes().decode(errors="replace")
-            except OSError:
-                continue
-            if "ImplicitFunc" in title:
-                pids.append(int(proc.name))
-    return pids
+def running_trial_worker(trials: Path, complete) -> list[int]:
+    """The process id of the Ray worker running an unfinished trial: its TensorBoard writer
+    names its process in the event file's name (events.out.tfevents.<time>.<host>.<pid>.0)."""
+    for trial in trials.glob("trial-*"):
+        if not complete(trial):
+            for events in trial.glob("seed-*/events.out.tfevents.*"):
+                return [int(events.name.split(".")[-2])]
+    return []
 
 
 def wait_for(condition, timeout: float, what: str) -> None:
@@ -71,7 +67,7 @@ def main(workdir: Path) -> int:
 
     def evaluating() -> bool:  # a trial has evaluated and is still running
         seen["sockets"].update(listening())
-        return any(any(t.glob("seed-*/progress.csv")) and not complete(t)
+        return any(any(t.glob("seed-*/events.out.tfevents.*")) and not complete(t)
                    for t in trials.glob("trial-*"))  # fmt: skip
 
     def completed(n: int):
@@ -84,7 +80,7 @@ def main(workdir: Path) -> int:
     log = (workdir / "sweep.log").open("w")  # a file: a full pipe would block the sweep
     proc = subprocess.Popen([*cmd, *SWEEP], cwd=workdir, stdout=log, stderr=subprocess.STDOUT)
     wait_for(evaluating, 120, "a trial's first evaluation")
-    killed = workers()[:1]
+    killed = running_trial_worker(trials, complete)
     for pid in killed:
         os.kill(pid, signal.SIGKILL)
     wait_for(completed(2), 180, "two completed trials")  # the killed one rerun among them
