@@ -75,3 +75,10 @@ def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=300
     )
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The slowest tests first (`make bench-quick` runs every benchmark: minutes): with
+    `pytest -n 2` (make test) a run that met them last would end on one busy core."""
+    slow = ("test_benchmarks.py", "test_sweep.py")
+    items.sort(key=lambda item: 0 if item.path.name in slow else 1)
