@@ -33,7 +33,7 @@ train: $(STAMP)
 	@echo "TensorBoard: $(BIN)/tensorboard --logdir checkpoints"
 
 test: $(STAMP) lint
-	$(PY) -m pytest -n 2 --dist worksteal
+	$(PY) -m pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -2,7 +2,7 @@
 seeds the sweep never used, and what Ray costs against plain worker processes.
 
     .venv/bin/python -m benchmarks.sweeps           # 20 trials x 3 seeds; 40 short runs
-    .venv/bin/python -m benchmarks.sweeps --quick   # 2 trials x 1 seed; 4 short runs
+    .venv/bin/python -m benchmarks.sweeps --quick   # 1 trial x 1 seed, no overhead runs
 
 Writes benchmarks/results/sweeps.md / .json. Ray here binds to the machine's external interface
 even when told 127.0.0.1, so unless `RAY_ADDRESS` names a cluster the script re-runs itself in a
@@ -168,14 +168,16 @@ def main(argv: list[str] | None = None) -> int:
     multiprocessing.set_start_method("spawn", force=True)
     started = time.perf_counter()
     trials, seeds, episodes, n_short, report = (
-        (2, 1, 60, 4, REPORT_SEEDS[:1]) if args.quick else (20, 3, None, 40, REPORT_SEEDS)
+        (1, 1, 40, 0, REPORT_SEEDS[:1]) if args.quick else (20, 3, None, 40, REPORT_SEEDS)
     )
     runs = RESULTS / "runs" / "sweeps"
     best, sweep_s, command = run_the_sweep(trials, seeds, episodes, runs)
     preset = [steps_to_optimal({}, s, episodes) for s in report]
     tuned = [steps_to_optimal(best, s, episodes) for s in report]
     mean_preset, mean_tuned = sum(preset) / len(preset), sum(tuned) / len(tuned)
-    overhead = ray_overhead(n_short)
+    # (quick: no overhead runs; a second Ray start costs more than the smoke test is worth)
+    overhead = ray_overhead(n_short) if n_short else {"runs": 0, "ray_s": 0.0, "plain_s": 1.0,
+                                                      "init_s": 0.0, "same": True}  # fmt: skip
     ratio = overhead["ray_s"] / overhead["plain_s"]
     cluster = None if args.quick else two_nodes_same_table(seeds=3)
     targets = [
