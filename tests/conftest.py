@@ -78,7 +78,7 @@ def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """The slowest tests first (`make bench-quick` runs every benchmark: minutes): with
-    `pytest -n 2` (make test) a run that met them last would end on one busy core."""
+    """The slowest files first (`make bench-quick` runs every benchmark; the sweep on Ray): what
+    they find shows within the first minutes, and a parallel run (`pytest -n 2`) starts on them."""
     slow = ("test_benchmarks.py", "test_sweep.py")
     items.sort(key=lambda item: 0 if item.path.name in slow else 1)
