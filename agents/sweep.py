@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -151,8 +152,6 @@ def run_trial(params: dict[str, Any], sweep: SweepConfig) -> None:
             config = config.replace(stop_at_optimal=True)
         run_dir = trial_dir / f"seed-{seed}"
         if run_dir.exists():  # a retried trial starts its seeds afresh
-            import shutil
-
             shutil.rmtree(run_dir)
         run_dir.mkdir(parents=True)
         reporter = TuneReporter(sweep, done, seed)

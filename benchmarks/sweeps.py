@@ -23,6 +23,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from agents.monitor import is_optimal
 from agents.run_config import resolve_config
 from agents.training import run_training
 from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results
@@ -64,8 +65,7 @@ def steps_to_optimal(hp: dict, seed: int, episodes: int | None) -> float:
     world's preset plus `hp`."""
     config = resolve_config("q", WORLD, seed=seed, hp=hp, episodes=episodes)
     result = run_training(config.replace(stop_at_optimal=True))
-    optimal = (result.metrics or {}).get("optimality_ratio", 0.0) >= 1.0 - 1e-12
-    return float(result.timesteps) if optimal else 2.0 * result.timesteps
+    return float(result.timesteps) if is_optimal(result.metrics or {}) else 2.0 * result.timesteps
 
 
 def short_run(seed: int) -> str:
