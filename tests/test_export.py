@@ -41,10 +41,10 @@ RUNS = {
     "ppo-maze-image": ["--algo", "ppo", "--env", "maze:regular-5x5", "--timesteps", "1024",
                        "--hp", "obs=image", "image_net=mlp"],
     # The CNN's actions vary only once it has learnt (one agent pixel moves between states):
-    # trained to the optimum (about 35k steps).
+    # on the 3x3 maze 6,144 steps are enough for two actions (the 5x5 maze took 35k steps).
     # (4 copies of 128 steps and a [64, 64] head on the CNN: the maze preset's 64 linear
     # copies are tuned for the one-hot state.)
-    "ppo-maze-cnn": ["--algo", "ppo", "--env", "maze:regular-5x5", "--timesteps", "60000",
+    "ppo-maze-cnn": ["--algo", "ppo", "--env", "maze:regular-3x3", "--timesteps", "6144",
                      "--hp", "obs=image", "learning_rate=0.003", "n_envs=4", "n_steps=128",
                      "batch_size=128", "policy_kwargs={net_arch: [64, 64]}"],
     "ppo-swing-box": ["--algo", "ppo", "--env", "swing:parametric", "--timesteps", "1024",
