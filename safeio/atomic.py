@@ -46,7 +46,7 @@ def signals_held() -> Iterator[None]:
             if callable(handler):
                 handler(s, None)
             elif handler == signal.SIG_DFL:
-                os.kill(os.getpid(), s)  # the default action, now that the file is whole
+                signal.raise_signal(s)  # the default action, now that the file is whole
 
 
 def _umask() -> int:

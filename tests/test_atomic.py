@@ -17,15 +17,21 @@ def test_ctrl_c_inside_a_write_arrives_after_the_rename(tmp_path, monkeypatch):
     real_replace = os.replace
 
     def replace_after_ctrl_c(src, dst):
-        os.kill(os.getpid(), signal.SIGINT)  # lands between the write and the rename
+        # raise_signal, not os.kill(getpid()): kill may hand the signal to another of the
+        # process's threads (torch's), which runs the C handler whenever it is scheduled.
+        signal.raise_signal(signal.SIGINT)  # lands between the write and the rename
         real_replace(src, dst)
 
     monkeypatch.setattr(atomic.os, "replace", replace_after_ctrl_c)
-    with pytest.raises(KeyboardInterrupt):
-        atomic.write_bytes(target, b"whole")
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # whatever ran before
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            atomic.write_bytes(target, b"whole")
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert target.read_bytes() == b"whole"
     assert [p.name for p in tmp_path.iterdir()] == ["f.bin"]  # no temporary file left
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 def test_a_custom_handler_gets_the_held_signal_once(tmp_path):
@@ -33,8 +39,8 @@ def test_a_custom_handler_gets_the_held_signal_once(tmp_path):
     previous = signal.signal(signal.SIGTERM, lambda s, f: calls.append(s))
     try:
         with atomic.signals_held():
-            os.kill(os.getpid(), signal.SIGTERM)
-            os.kill(os.getpid(), signal.SIGTERM)
+            signal.raise_signal(signal.SIGTERM)
+            signal.raise_signal(signal.SIGTERM)
             assert calls == []
         assert calls == [signal.SIGTERM]
     finally:
