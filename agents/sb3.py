@@ -46,6 +46,21 @@ MODEL_FILE = "model.zip"
 BEST_MODEL_FILE = "best_model.zip"
 
 
+def _optimizers_without_dynamo() -> None:
+    """torch wraps `Optimizer.add_param_group`, `state_dict`, `zero_grad`, ... in
+    `torch._compile._disable_dynamo`, which imports `torch._dynamo` (1.4 s, a third of
+    `evaluate.py RUN`'s start) on the first call, only to mark them as not to be compiled. We
+    never `torch.compile`, so each is marked with itself: the same call, no import. (A private
+    torch attribute: should it change, this does nothing and dynamo is imported as before.)"""
+    for attribute in vars(torch.optim.Optimizer).values():
+        wrapped = getattr(attribute, "__wrapped__", None)
+        if callable(wrapped) and getattr(wrapped, "__dynamo_disable", None) is None:
+            wrapped.__dynamo_disable = wrapped
+
+
+_optimizers_without_dynamo()
+
+
 @dataclass(frozen=True)
 class DQNArgs(SB3Args):
     sb3_class: ClassVar[type[BaseAlgorithm]] = DQN

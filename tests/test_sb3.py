@@ -36,9 +36,11 @@ def test_reaches_the_optimum_on_a_small_maze(tmp_path, algo):
     assert result["optimality_ratio"] == 1.0
     assert result["timesteps"] < 30000  # stop_at_optimal ended it early
     assert (run_dir / "model.zip").is_file() and (run_dir / "best_model.zip").is_file()
-    scored = run_cli("evaluate.py", str(run_dir), "--json")
+    scored = run_cli("-X", "importtime", "evaluate.py", str(run_dir), "--json")
     assert scored.returncode == 0, scored.stderr
     assert json.loads(scored.stdout)["optimality_ratio"] == 1.0
+    # agents.sb3 spares evaluation torch._dynamo's import (1.4 s of its start)
+    assert "| torch._dynamo\n" not in scored.stderr and "| torch\n" in scored.stderr
 
 
 def test_encodings():
@@ -79,9 +81,11 @@ def test_image_observation_goes_through_the_grid_cnn(tmp_path):
             "--hp", "obs=image", "--run-dir", str(run_dir)]  # fmt: skip
     assert train.main(args) == 0
     assert json.loads((run_dir / "eval.json").read_text())["optimality_ratio"] == 1.0
-    scored = run_cli("evaluate.py", str(run_dir), "--json")
+    scored = run_cli("-X", "importtime", "evaluate.py", str(run_dir), "--json")
     assert scored.returncode == 0, scored.stderr
     assert json.loads(scored.stdout)["optimality_ratio"] == 1.0
+    # agents.sb3 spares evaluation torch._dynamo's import (1.4 s of its start)
+    assert "| torch._dynamo\n" not in scored.stderr and "| torch\n" in scored.stderr
 
 
 def test_count_bonus_decays_with_visits():
