@@ -11,6 +11,7 @@ import json
 import pathlib
 import pickle
 import shutil
+import subprocess
 import zipfile
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import evaluate
 import swingmaze_controller as controller
 import train
 from agents import safe_load
+from agents.cli import run_main
 from envs.evaluation import world_evaluator
 from safeio.errors import InputError
 from tests.conftest import run_cli
@@ -104,6 +106,19 @@ def copy_run(runs, tmp_path):
     return copy
 
 
+def evaluate_here(capsys, *argv: str) -> subprocess.CompletedProcess:
+    """`python evaluate.py ARGV` in this process (4 s less than a new interpreter each): its
+    exit code and output as run_cli gives them. The cases whose warnings or interpreter matter
+    run as real processes."""
+    code = 0
+    try:
+        code = run_main(evaluate.main, list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(["evaluate.py", *argv], code, out, err)
+
+
 def assert_one_error_line(proc, path: Path) -> None:
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()
@@ -145,21 +160,23 @@ def test_the_loader_gives_sb3s_weights_and_actions(runs, algo):
 
 
 @pytest.mark.parametrize("algo", list(RUNS))
-def test_planted_payloads_never_run_on_json(runs, copy_run, tmp_path, algo):
+def test_planted_payloads_never_run_on_json(runs, copy_run, tmp_path, capsys, algo):
     run_dir, marker = copy_run(algo), tmp_path / "pwned"
     plant_payloads(run_dir / "model.zip", marker)
-    proc = run_cli("evaluate.py", str(run_dir), "--json")
+    argv = (str(run_dir), "--json")  # a real process for DQN, this one for PPO
+    proc = run_cli("evaluate.py", *argv) if algo == "dqn" else evaluate_here(capsys, *argv)
     assert not marker.exists()
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout) == runs[algo][1]  # the honest weights' evaluation
 
 
 @pytest.mark.parametrize("algo", list(RUNS))
-def test_planted_payloads_never_run_on_export(runs, copy_run, tmp_path, algo):
+def test_planted_payloads_never_run_on_export(runs, copy_run, tmp_path, capsys, algo):
     run_dir, marker = copy_run(algo), tmp_path / "pwned"
     plant_payloads(run_dir / "model.zip", marker)
     export_dir = tmp_path / "export"
-    proc = run_cli("evaluate.py", str(run_dir), "--export", str(export_dir))
+    argv = (str(run_dir), "--export", str(export_dir))  # a real process for PPO
+    proc = run_cli("evaluate.py", *argv) if algo == "ppo" else evaluate_here(capsys, *argv)
     assert not marker.exists()
     assert proc.returncode == 0, proc.stderr
     _, env, honest = evaluate.load_run(runs[algo][0])
@@ -168,13 +185,13 @@ def test_planted_payloads_never_run_on_export(runs, copy_run, tmp_path, algo):
     np.testing.assert_array_equal(np.asarray(got), np.asarray(honest.policy()(states)))
 
 
-def test_best_model_payloads_never_run(copy_run, tmp_path):
+def test_best_model_payloads_never_run(copy_run, tmp_path, capsys):
     from agents.sb3 import BEST_MODEL_FILE
 
     run_dir, marker = copy_run("ppo"), tmp_path / "pwned"
     honest = torch.load(io.BytesIO(policy_bytes(run_dir / BEST_MODEL_FILE)), weights_only=True)
     plant_payloads(run_dir / BEST_MODEL_FILE, marker)
-    proc = run_cli("evaluate.py", str(run_dir), "--json")  # reads model.zip beside it
+    proc = evaluate_here(capsys, str(run_dir), "--json")  # reads model.zip beside it
     assert proc.returncode == 0, proc.stderr
     _, _, learner = evaluate.load_run(run_dir)
     learner.load_best(run_dir)
@@ -206,7 +223,7 @@ def wrong_shapes(policy: bytes) -> bytes:
     [("empty", "--json"), ("empty", "--export"), ("pickled_objects", "--json"),
      ("pickled_objects", "--export"), ("plain_pickle", "--json"), ("wrong_shapes", "--json")],
 )  # fmt: skip
-def test_bad_model_files_exit_2_with_one_line(copy_run, tmp_path, damage, flag):
+def test_bad_model_files_exit_2_with_one_line(copy_run, tmp_path, capsys, damage, flag):
     run_dir, marker = copy_run("dqn"), tmp_path / "pwned"
     model = run_dir / "model.zip"
     if damage == "empty":
@@ -218,7 +235,11 @@ def test_bad_model_files_exit_2_with_one_line(copy_run, tmp_path, damage, flag):
     else:
         rewrite_zip(model, policy__pth=wrong_shapes(policy_bytes(model)))
     extra = ["--export", str(tmp_path / "export")] if flag == "--export" else ["--json"]
-    proc = run_cli("evaluate.py", str(run_dir), *extra)
+    # Real processes where a stray warning would show (torch warns about plain pickles) and
+    # for one case of each flag; the others in this one.
+    here = damage in ("pickled_objects", "wrong_shapes")
+    proc = (evaluate_here(capsys, str(run_dir), *extra) if here
+            else run_cli("evaluate.py", str(run_dir), *extra))  # fmt: skip
     assert not marker.exists()
     assert_one_error_line(proc, model)
     assert proc.stdout == ""
