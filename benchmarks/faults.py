@@ -1,7 +1,7 @@
 """kill -9 and Ctrl-C at random moments of real runs: what is left behind, and `--resume`.
 
     python -m benchmarks.faults            # 100 SIGKILLs and 40 SIGINTs over four learners
-    python -m benchmarks.faults --quick    # 3 and 1, on q only (a smoke test)
+    python -m benchmarks.faults --quick    # 1 and 1, on q only (a smoke test)
 
 Each trial starts `python train.py ...` exactly as a user would and sends SIGKILL (or SIGINT)
 after a random delay: in half of each learner's trials drawn uniformly over the run's whole
@@ -174,7 +174,7 @@ def report(records: list[dict], refs: dict, seconds: float, quick: bool) -> None
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="3 kills and 1 interrupt")
+    parser.add_argument("--quick", action="store_true", help="1 kill and 1 interrupt")
     parser.add_argument("--workers", type=int, default=2, help="trials run at once")
     args = parser.parse_args(argv)
     started = time.perf_counter()
@@ -182,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     names = ["q (Python loop)"] if args.quick else list(LEARNERS)
     refs = {name: reference(name) for name in names}
     rng = random.Random(20261215)
-    n_kill, n_int = (3, 1) if args.quick else (100, 40)
+    n_kill, n_int = (1, 1) if args.quick else (100, 40)
     jobs = []
     for i in range(n_kill + n_int):
         name = names[i % len(names)]

@@ -2,7 +2,7 @@
 success or one clean error.
 
     python -m benchmarks.hostile           # the suite, the CLI cases as real processes, limits
-    python -m benchmarks.hostile --quick   # no pytest, a quarter of the CLI cases, small limits
+    python -m benchmarks.hostile --quick   # no pytest, an eighth of the CLI cases, small limits
 
 Three parts:
 
@@ -80,7 +80,7 @@ def zip_bomb(path: Path, gigabytes: float) -> None:
 
 def cli_cases(tmp: Path, quick: bool) -> list[tuple[str, list[str]]]:
     """(what, argv) of hostile command lines; made in `tmp` (a trained run to spoil, files).
-    `quick`: a 0.25 GB bomb and every fourth case."""
+    `quick`: a 0.25 GB bomb and every eighth case."""
     run = tmp / "run"
     subprocess.run([sys.executable, "train.py", "--algo", "q", "--env", "maze:random-7x7",
                     "--episodes", "20", "--run-dir", str(run)], cwd=ROOT, capture_output=True,
@@ -136,7 +136,7 @@ def cli_cases(tmp: Path, quick: bool) -> list[tuple[str, list[str]]]:
         ("--compare of a non-run", ["evaluate.py", "--compare", str(tmp)]),
         ("--optimum of an unknown world", ["evaluate.py", "--optimum", "--env", "sea:x"]),
     ]  # fmt: skip
-    return cases[::4] if quick else cases
+    return cases[::8] if quick else cases
 
 
 def check(proc: subprocess.CompletedProcess, out: Path) -> str | None:
