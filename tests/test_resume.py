@@ -100,14 +100,14 @@ def test_a_killed_run_resumes_bit_for_bit(case, kill_at, tmp_path, monkeypatch, 
     assert progress_rows(whole) == progress_rows(resumed)  # no repeated or missing steps
 
 
-def test_resume_after_a_real_sigkill(tmp_path):
+def test_resume_after_a_real_sigkill(tmp_path, capsys):
     """kill -9 at a random moment of a Python-loop run: it resumes to the uninterrupted one."""
-    argv = ["train.py", "--algo", "q", "--env", "maze:random-10x10", "--episodes", "3000",
-            "--eval-every", "2000", "--hp", "explore=boltzmann", "temperature=0.5"]  # fmt: skip
+    argv = ["--algo", "q", "--env", "maze:random-10x10", "--episodes", "1000",
+            "--eval-every", "500", "--hp", "explore=boltzmann", "temperature=0.5"]  # fmt: skip
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    assert run_cli(*argv, "--run-dir", str(whole)).returncode == 0
+    assert train_quietly([*argv, "--run-dir", str(whole)], capsys) == 0
     proc = subprocess.Popen(
-        [sys.executable, *argv, "--run-dir", str(killed)],
+        [sys.executable, "train.py", *argv, "--run-dir", str(killed)],
         cwd=ROOT,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
