@@ -77,6 +77,20 @@ def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     )
 
 
+def run_here(main, capsys, *argv: str) -> subprocess.CompletedProcess:
+    """A CLI's `main(ARGV)` in this process (4 s less than a new interpreter for a DQN run):
+    its exit code and output as run_cli gives them. Cases whose warnings or interpreter
+    matter run as real processes."""
+    from agents.cli import run_main
+
+    try:
+        code = run_main(main, list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess([main.__module__, *argv], code, out, err)
+
+
 def pytest_collection_modifyitems(session, config, items):
     """The slowest files first (`make bench-quick` runs every benchmark; the sweep on Ray): what
     they find shows within the first minutes, and a parallel run (`pytest -n 2`) starts on them."""

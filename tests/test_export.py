@@ -21,7 +21,7 @@ import swingmaze_controller as controller
 import train
 from envs.swing import discrete_state, small_oscillation_omega
 from envs.swing.env import _bin
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, run_cli, run_here
 
 N_SAMPLES = 1000
 SCHEMA = json.loads(controller.SCHEMA_FILE.read_text())
@@ -231,7 +231,7 @@ def test_bad_onnx_files_are_refused(runs, tmp_path):
     assert meta["sha256"] == hashlib.sha256(data).hexdigest()
 
 
-def test_export_cli_errors(runs, tmp_path):
+def test_export_cli_errors(runs, tmp_path, capsys):
     run_dir, _ = runs["dqn-maze-onehot"]
     a_file = tmp_path / "file"
     a_file.write_text("x")
@@ -240,7 +240,8 @@ def test_export_cli_errors(runs, tmp_path):
         ([str(run_dir), "--export", str(a_file)], "not a directory"),
         ([str(run_dir), "--format", "onnx"], "--format goes with --export"),
     ]:
-        result = run_cli("evaluate.py", *args)
+        here = "json" in args  # in this process (a DQN run's load costs 4 s in a new one)
+        result = run_here(evaluate.main, capsys, *args) if here else run_cli("evaluate.py", *args)
         assert result.returncode == 2, result.stderr
         lines = result.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]

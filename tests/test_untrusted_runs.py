@@ -23,10 +23,9 @@ import evaluate
 import swingmaze_controller as controller
 import train
 from agents import safe_load
-from agents.cli import run_main
 from envs.evaluation import world_evaluator
 from safeio.errors import InputError
-from tests.conftest import run_cli
+from tests.conftest import run_cli, run_here
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
 
@@ -107,16 +106,7 @@ def copy_run(runs, tmp_path):
 
 
 def evaluate_here(capsys, *argv: str) -> subprocess.CompletedProcess:
-    """`python evaluate.py ARGV` in this process (4 s less than a new interpreter each): its
-    exit code and output as run_cli gives them. The cases whose warnings or interpreter matter
-    run as real processes."""
-    code = 0
-    try:
-        code = run_main(evaluate.main, list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return subprocess.CompletedProcess(["evaluate.py", *argv], code, out, err)
+    return run_here(evaluate.main, capsys, *argv)
 
 
 def assert_one_error_line(proc, path: Path) -> None:
