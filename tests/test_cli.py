@@ -18,7 +18,7 @@ import yaml
 import evaluate
 import train
 from envs.generators import BUNDLED
-from tests.conftest import ROOT, anchor, run_cli
+from tests.conftest import ROOT, anchor, run_cli, run_here
 
 DESIGN_TAGS = {
     "rollout/ep_rew_mean",
@@ -112,10 +112,12 @@ def test_run_directory_layout_and_last_line(tmp_path):
     assert set(saved["best"]) >= set(json.loads(scored.stdout)) | {"timesteps", "episodes"}
 
 
-def test_default_run_dir_gets_a_suffix_when_taken(tmp_path):
+def test_default_run_dir_gets_a_suffix_when_taken(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # the default run directory is relative to it
     for expected in ("q-s3", "q-s3-1"):
-        proc = run_cli(
-            str(ROOT / "train.py"),
+        proc = run_here(
+            train.main,
+            capsys,
             "--algo",
             "q",
             "--env",
@@ -124,7 +126,6 @@ def test_default_run_dir_gets_a_suffix_when_taken(tmp_path):
             "5",
             "--seed",
             "3",
-            cwd=tmp_path,
         )
         assert proc.returncode == 0, proc.stderr
         assert proc.stdout.strip().endswith(f"checkpoints/maze-regular-3x3/{expected}")
@@ -247,7 +248,7 @@ def test_corrupt_run_gets_one_error_line(tmp_path, damage):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, sig):
+def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, capsys, sig):
     run_dir = tmp_path / "long"
     proc = subprocess.Popen(
         [
@@ -277,7 +278,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, sig):
     deadline = time.time() + 120
     while not (run_dir / "qtable.npz").exists() and time.time() < deadline:
         time.sleep(0.2)
-    time.sleep(1.0)
+    time.sleep(0.3)
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -286,7 +287,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, sig):
     result = json.loads((run_dir / "eval.json").read_text())
     assert result["interrupted"] is True
     assert not [p for p in os.listdir(run_dir) if p.endswith(".tmp")]  # nothing half-written
-    assert run_cli("evaluate.py", str(run_dir), "--json").returncode == 0
+    assert run_here(evaluate.main, capsys, str(run_dir), "--json").returncode == 0
 
 
 def test_training_only_options_do_not_change_evaluation(tmp_path):
