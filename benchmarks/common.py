@@ -12,11 +12,9 @@ from __future__ import annotations
 import json
 import os
 import platform
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
 from safeio import atomic
 
@@ -33,47 +31,6 @@ class Target:
     target: str
     measured: str
     met: bool | None
-
-
-def run_all(fn: Callable[[Any], Any], jobs: Sequence, workers: int, desc: str) -> list:
-    """`[fn(job) for job in jobs]` in `workers` processes (in order), with a progress bar.
-    `fn` must be a module-level function, so the worker processes can import it. With
-    `RAY_ADDRESS` set (a cluster, or `ray start --head` here) each job is a Ray task instead,
-    wherever the cluster has a CPU: the same results (the runs are seeded), another wall clock."""
-    from tqdm import tqdm
-
-    bar = {"total": len(jobs), "desc": desc, "unit": "run", "dynamic_ncols": True}
-    if os.environ.get("RAY_ADDRESS"):
-        return run_on_ray(fn, jobs, bar)
-    if workers <= 1:
-        return [fn(job) for job in tqdm(jobs, **bar)]
-    with ProcessPoolExecutor(workers) as pool:
-        return list(tqdm(pool.map(fn, jobs, chunksize=1), **bar))
-
-
-def run_on_ray(fn: Callable[[Any], Any], jobs: Sequence, bar: dict) -> list:
-    """`[fn(job) for job in jobs]` as Ray tasks on the Ray of `RAY_ADDRESS`, in order. A task
-    whose worker dies is run again (twice at most); one that still fails stops the benchmark,
-    naming the job."""
-    import ray
-    from tqdm import tqdm
-
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False)
-    try:
-        task = ray.remote(num_cpus=1, max_retries=2)(fn)
-        refs = [task.remote(job) for job in jobs]
-        results = []
-        for job, ref in tqdm(list(zip(jobs, refs, strict=True)), **bar):
-            try:
-                results.append(ray.get(ref))
-            except ray.exceptions.RayError as exc:
-                raise SystemExit(f"a Ray task failed after its retries: {job!r}: {exc}") from None
-        return results
-    finally:
-        if started_here:
-            ray.shutdown()
 
 
 def results_path(name: str, quick: bool, suffix: str) -> Path:
@@ -105,8 +62,16 @@ def write_results(
     seconds: float,
     **data,
 ) -> Path:
-    """Write the report and its targets file (atomically); returns the report's path."""
+    """Write the report and its targets file (atomically); returns the report's path. Runs
+    that failed on the way (`engine.FAILED`) are listed in both, with a target not met."""
+    from benchmarks.engine import FAILED
+
     RESULTS.mkdir(parents=True, exist_ok=True)
+    if FAILED:
+        targets = [*targets, Target("runs that failed (the tables leave them out)", "none",
+                                    f"{len(FAILED)} failed", False)]  # fmt: skip
+        markdown += "\n\n## Failed runs\n\n" + "\n".join(f"- `{f}`" for f in FAILED)
+        data["failed_runs"] = list(FAILED)
     record = {
         "name": name,
         "command": command,

@@ -25,10 +25,10 @@ from benchmarks.common import (
     ROOT,
     Target,
     machine_lines,
-    run_all,
     run_command,
     write_results,
 )
+from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 
 ANCHORS = ROOT.parent / "shared" / "anchors" / "prml-csv"
 
@@ -142,7 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--aid-seeds", type=int, default=1, help="seeds per aids setting")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                    help="runs at a time (each trains on one thread)")  # fmt: skip
+    add_engine_flag(p)
     args = p.parse_args(argv)
+    start_engine(args, "benchmarks.deep")
     started = time.perf_counter()
     seeds = {"study": args.seeds, "large": args.large_seeds, "aids": args.aid_seeds}
     limit = dict(LIMIT)
@@ -168,10 +170,12 @@ def main(argv: list[str] | None = None) -> int:
              for name, label, algo, hp in aid_groups for seed in range(seeds["aids"])]  # fmt: skip
     results = iter(run_all(run_job, jobs, args.workers, "dqn/ppo runs"))
 
-    rows = [(name, algo, group, [next(results) for _ in range(seeds[group])])
+    rows = [(name, algo, group, done(next(results) for _ in range(seeds[group])))
             for name, _, algo, group in groups]  # fmt: skip
-    ablation = [(name, label, algo, [next(results) for _ in range(seeds["aids"])])
+    ablation = [(name, label, algo, done(next(results) for _ in range(seeds["aids"])))
                 for name, label, algo, _ in aid_groups]  # fmt: skip
+    rows = [row for row in rows if row[3]]  # (a group whose every run failed: FAILED says so)
+    ablation = [row for row in ablation if row[3]]
     # The preset's row of the ablation: the main table's first seeds of that maze.
     for name in ABLATION_MAZES:
         for algo in ALGOS:

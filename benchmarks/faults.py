@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import RESULTS, ROOT, Target, machine_lines, run_all, write_results
+from benchmarks.common import RESULTS, ROOT, Target, machine_lines, write_results
+from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 
 RUNS = RESULTS / "runs" / "faults"
 LEARNERS = {
@@ -176,7 +177,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1 kill and 1 interrupt")
     parser.add_argument("--workers", type=int, default=2, help="trials run at once")
+    add_engine_flag(parser)
     args = parser.parse_args(argv)
+    start_engine(args, "benchmarks.faults")
     started = time.perf_counter()
     RUNS.mkdir(parents=True, exist_ok=True)
     names = ["q (Python loop)"] if args.quick else list(LEARNERS)
@@ -191,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
         delay = rng.uniform(0.0, (0.6 if after_checkpoint else 1.1) * refs[name]["seconds"])
         ref = {k: v for k, v in refs[name].items() if k != "dir"}
         jobs.append((i, name, sig, delay, after_checkpoint, ref))
-    records = run_all(trial, jobs, args.workers, "kills")
+    records = done(run_all(trial, jobs, args.workers, "kills"))
     report(records, refs, time.perf_counter() - started, args.quick)
     for ref in refs.values():
         shutil.rmtree(ref["dir"], ignore_errors=True)

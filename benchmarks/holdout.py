@@ -31,10 +31,10 @@ from benchmarks.common import (
     RESULTS,
     Target,
     machine_lines,
-    run_all,
     run_command,
     write_results,
 )
+from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 from envs.generators import holdout_mazes
 from safeio import atomic
 
@@ -104,7 +104,9 @@ def main(argv: list[str] | None = None) -> int:
                         "runs use none)")  # fmt: skip
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                    help="runs at a time (each trains on one thread)")  # fmt: skip
+    add_engine_flag(p)
     args = p.parse_args(argv)
+    start_engine(args, "benchmarks.holdout")
     started = time.perf_counter()
     seeds = TUNE_SEEDS if args.split == "tune" else REPORT_SEEDS
     algos = args.algos
@@ -127,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
                              str(runs_dir / name / f"{algo}-s{seed}")))  # fmt: skip
     # Deep runs first: the longest, so the two workers finish together.
     jobs.sort(key=lambda j: (j[0] not in DEEP, j[0] != "es"))
-    results = run_all(run_job, jobs, args.workers, f"holdout ({args.split})")
+    results = done(run_all(run_job, jobs, args.workers, f"holdout ({args.split})"))
     by_algo = {a: [r for r in results if r["algo"] == a] for a in algos}
     command = "python -m benchmarks.holdout" + (f" --split {args.split}") + (
         " --quick" if args.quick else ""

@@ -38,7 +38,8 @@ import numpy as np
 import envs
 from agents.monitor import TrainingMonitor, is_optimal
 from agents.training import run_training
-from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results
+from benchmarks.common import RESULTS, Target, machine_lines, write_results
+from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 from benchmarks.tabular import (
     Config,
     Curve,
@@ -288,7 +289,7 @@ def run_fig2_part(plan: Plan, workers: int, out: Path, suffix: str) -> tuple[lis
         if (name, init) not in FIG2_SKIP
     ]
     jobs = [(c, s, plan.fig2_episodes, True) for c in configs for s in range(plan.seeds)]
-    results = run_all(run_seed000, jobs, workers, "Fig. 2")
+    results = done(run_all(run_seed000, jobs, workers, "Fig. 2"))
     groups: dict[tuple[str, str], list[RunResult]] = {}
     for r in results:
         name, init = r.config.split(" | ")
@@ -414,7 +415,7 @@ def falls(series: list[float]) -> bool | None:
 def run_table1_part(plan: Plan, workers: int) -> tuple[list[str], dict]:
     configs = table1_configs()
     jobs = [(c, s, plan.table1_episodes, False) for c in configs for s in range(plan.seeds)]
-    results = run_all(run_seed000, jobs, workers, "Table 1")
+    results = done(run_all(run_seed000, jobs, workers, "Table 1"))
     rows, data = table1_rows(results)
     readings = {}
     lines = ["| reading | threshold | " + " | ".join(f"N_c = {n}" for n in TABLE1_NC)
@@ -527,7 +528,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, help="seeds per setting (default 10; quick 2)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=RESULTS)
+    add_engine_flag(parser)
     args = parser.parse_args(argv)
+    start_engine(args, "benchmarks.seed000")
     plan = QUICK if args.quick else FULL
     if args.seeds:
         plan = Plan(args.seeds, plan.fig2_episodes, plan.table1_episodes, plan.inits)

@@ -17,7 +17,6 @@ import hashlib
 import multiprocessing
 import os
 import shutil
-import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -26,38 +25,13 @@ from pathlib import Path
 from agents.monitor import is_optimal
 from agents.run_config import resolve_config
 from agents.training import run_training
-from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results
+from benchmarks.common import RESULTS, Target, machine_lines, write_results
+from benchmarks.engine import reexec_on_loopback, run_all
 from safeio.errors import InputError
 
 WORLD = "maze:random-10x10"
 REPORT_SEEDS = tuple(range(1000, 1010))  # disjoint from the sweep's tuning seeds (500+)
 SHORT = ("immune", "maze:random-10x10", 1000)  # one short run (about a second, Python loop)
-INNER = "SWINGMAZE_ON_LOOPBACK"  # set in the re-run inside the private network namespace
-
-
-def in_private_network() -> bool:
-    """True inside a network namespace whose only interface is loopback (/proc/net/dev lists
-    the current namespace's interfaces; /sys/class/net would show the host's)."""
-    try:
-        lines = Path("/proc/net/dev").read_text().splitlines()[2:]
-    except OSError:
-        return False
-    return [line.split(":")[0].strip() for line in lines] == ["lo"]
-
-
-def reexec_on_loopback() -> None:
-    """Run this script again inside `unshare -n` (loopback only), unless it is there already,
-    a cluster is named, or `unshare` cannot make one."""
-    if os.environ.get("RAY_ADDRESS") or os.environ.get(INNER) or in_private_network():
-        return
-    if shutil.which("unshare") is None or subprocess.run(["unshare", "-n", "true"],
-                                                         capture_output=True).returncode:
-        return
-    inner = " ".join([sys.executable, "-m", "benchmarks.sweeps", *sys.argv[1:]])
-    env = {**os.environ, INNER: "1"}  # never again, whatever the checks above say
-    code = subprocess.call(["unshare", "-n", "sh", "-c", f"ip link set lo up; exec {inner}"],
-                           env=env)  # fmt: skip
-    sys.exit(code)
 
 
 def steps_to_optimal(hp: dict, seed: int, episodes: int | None) -> float:
@@ -163,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny budgets: a smoke test")
     args = parser.parse_args(argv)
-    reexec_on_loopback()
+    reexec_on_loopback("benchmarks.sweeps")
     # Worker processes made after Ray has run in this process must not be forked from it.
     multiprocessing.set_start_method("spawn", force=True)
     started = time.perf_counter()

@@ -32,7 +32,8 @@ import numpy as np
 from agents import ALGOS
 from agents.monitor import TrainingMonitor
 from agents.training import TrainingHooks
-from benchmarks.common import RESULTS, Target, machine_lines, run_all, run_command, write_results
+from benchmarks.common import RESULTS, Target, machine_lines, run_command, write_results
+from benchmarks.engine import add_engine_flag, run_all, start_engine
 from envs.swing import evaluate_swing_policy, reference_amplitude
 from safeio import atomic
 
@@ -227,11 +228,18 @@ def save(fig, path: Path) -> None:
     atomic.write_bytes(path, buffer.getvalue())
 
 
+def without_failures(pairs) -> dict:
+    """(job key, result) pairs as a dict, less the runs that failed (engine.FAILED names them)."""
+    return {key: result for key, result in pairs if result is not None}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny budgets: a smoke test")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    add_engine_flag(parser)
     args = parser.parse_args(argv)
+    start_engine(args, "benchmarks.swing_learning")
     quick = args.quick
     episodes, deep_steps = (3, 100) if quick else (100, 24000)  # 24000: 20 episodes of 60 s
     sweep_episodes, sweep_seeds = (2, 1) if quick else (50, 2)
@@ -248,15 +256,13 @@ def main(argv: list[str] | None = None) -> int:
         ]
     best = best_tables({s: w for s, w in WORLDS.items()} if not quick else {})
     jobs = learner_jobs(episodes, deep_steps, quick, extra)
-    learned = dict(
+    learned = without_failures(
         zip([(s, a, seed) for s, a, seed, _ in jobs],
-            run_all(run, [j[-1] for j in jobs], args.workers, "learners"), strict=True)
-    )  # fmt: skip
+            run_all(run, [j[-1] for j in jobs], args.workers, "learners"), strict=True))
     sjobs = sweep_jobs(sweep_episodes, sweep_seeds, extra)
-    swept = dict(
+    swept = without_failures(
         zip([j[:4] for j in sjobs], run_all(run, [j[-1] for j in sjobs], args.workers, "sweeps"),
-            strict=True)
-    )  # fmt: skip
+            strict=True))
 
     lines = [
         "# Seed 002: learning to pump the swing",

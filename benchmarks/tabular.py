@@ -33,7 +33,8 @@ from agents.base import Budget
 from agents.monitor import TrainingMonitor, is_optimal
 from agents.run_config import RunConfig, resolve_config
 from agents.training import TrainingHooks, run_training
-from benchmarks.common import RESULTS, Target, machine_lines, run_all, write_results
+from benchmarks.common import RESULTS, Target, machine_lines, write_results
+from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 from envs.evaluation import FiniteEvaluator, finite_world, optimum
 
 # The bundled mazes of seed 001's study (its regular and random families).
@@ -282,7 +283,7 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
         for c in configs
         for seed in range(seeds)
     ]
-    results = run_all(run_one, jobs, workers, "episodes to optimal")
+    results = done(run_all(run_one, jobs, workers, "episodes to optimal"))
     SEED001.update(seed001_rows(results, specs))
     solved = sum(r.solved_at is not None for r in results)
     final = sum(r.final_optimal for r in results)
@@ -385,7 +386,9 @@ def main(argv: list[str] | None = None) -> int:
         "--only", nargs="+", choices=PARTS, default=list(PARTS),
         help="run these parts; the report keeps the others from its last run",
     )  # fmt: skip
+    add_engine_flag(parser)
     args = parser.parse_args(argv)
+    start_engine(args, "benchmarks.tabular")
     plan = QUICK if args.quick else FULL
     from envs.maze import bundled_mazes
 
