@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "4", "--seeds", "2",
+SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "4", "--seeds", "3",
          "--episodes", "100", "--concurrent", "1", "--pruner", "none", "--cpus", "2",
          "--name", "faults"]  # fmt: skip
 
@@ -38,11 +38,18 @@ def on_loopback(address: str) -> bool:
     return host.removeprefix("::ffff:").startswith("127.") or host == "::1"
 
 
+def mid_trial(trial: Path) -> bool:
+    """The trial has written events and its last seed (of 3) has not begun: killed now, it
+    has a whole seed's run ahead (a kill near its end could miss its worker)."""
+    seeds = list(trial.glob("seed-*"))
+    return 0 < len(seeds) < 3 and any(trial.glob("seed-*/events.out.tfevents.*"))
+
+
 def running_trial_worker(trials: Path, complete) -> list[int]:
     """The process id of the Ray worker running an unfinished trial: its TensorBoard writer
     names its process in the event file's name (events.out.tfevents.<time>.<host>.<pid>.0)."""
     for trial in trials.glob("trial-*"):
-        if not complete(trial):
+        if mid_trial(trial) and not complete(trial):
             for events in trial.glob("seed-*/events.out.tfevents.*"):
                 return [int(events.name.split(".")[-2])]
     return []
@@ -53,7 +60,7 @@ def wait_for(condition, timeout: float, what: str) -> None:
     while not condition():
         if time.time() > deadline:
             raise SystemExit(f"timed out waiting for {what}")
-        time.sleep(0.2)
+        time.sleep(0.05)
 
 
 def main(workdir: Path) -> int:
@@ -65,10 +72,9 @@ def main(workdir: Path) -> int:
         lines = result.read_text().splitlines() if result.exists() else []
         return bool(lines) and json.loads(lines[-1]).get("complete", False)
 
-    def evaluating() -> bool:  # a trial has evaluated and is still running
+    def evaluating() -> bool:  # a trial has evaluated, its last seed is to come
         seen["sockets"].update(listening())
-        return any(any(t.glob("seed-*/events.out.tfevents.*")) and not complete(t)
-                   for t in trials.glob("trial-*"))  # fmt: skip
+        return any(mid_trial(t) and not complete(t) for t in trials.glob("trial-*"))
 
     def completed(n: int):
         def check() -> bool:
