@@ -18,11 +18,13 @@ the mean return.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import platform
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -140,6 +142,7 @@ def run_one(job: tuple[Config, str, int, int | None, bool]) -> RunResult:
     )
 
 
+@functools.cache
 def optimal_moves(spec: str) -> float:
     """Mean optimal path length (moves) over the world's starts."""
     return float(np.mean(optimum(finite_world(envs.make(spec)))["optimal_steps"]))
@@ -261,6 +264,36 @@ def per_move_table(results: list[RunResult], configs: list[Config], specs: list[
     return "\n".join(rows)
 
 
+def rliable_table(results: list[RunResult], configs: list[Config], specs: list[str],
+                  budget: Callable[[str], int]) -> str:
+    """Per learner over every world: the median and IQM of episodes to optimal per optimal
+    move, with 95% stratified bootstrap intervals (rliable; tasks: the worlds, runs: the
+    seeds). An unsolved run counts as its whole budget, so its learner's values are bounds."""
+    from benchmarks.stats import intervals
+
+    scores, unsolved = {}, {}
+    for c in configs:
+        per_world = [sorted(by(results, c.name, s), key=lambda r: r.seed) for s in specs]
+        n = min(len(runs) for runs in per_world)  # (fewer where a run failed)
+        scores[c.name] = np.array(
+            [[(r.solved_at or budget(s)) / optimal_moves(s) for r in runs[:n]]
+             for s, runs in zip(specs, per_world, strict=True)]
+        ).T  # fmt: skip
+        unsolved[c.name] = sum(r.solved_at is None for runs in per_world for r in runs[:n])
+    estimates = intervals(scores)
+
+    def cell(value: float, ci: list[float]) -> str:
+        return f"{value:.2f} [{ci[0]:.2f}–{ci[1]:.2f}]"
+
+    rows = ["| learner | median | IQM | unsolved runs (counted as their budget) |",
+            "|---|---|---|---|"]  # fmt: skip
+    for c in configs:
+        e = estimates[c.name]
+        rows.append(f"| {c.name} | {cell(e['median'], e['median_ci'])} | "
+                    f"{cell(e['iqm'], e['iqm_ci'])} | {unsolved[c.name] or ''} |")  # fmt: skip
+    return "\n".join(rows)
+
+
 def seconds_table(results: list[RunResult], configs: list[Config]) -> str:
     rows = ["| learner | runs | env steps | seconds | µs per step |", "|---|---|---|---|---|"]
     for c in configs:
@@ -284,6 +317,10 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
         for seed in range(seeds)
     ]
     results = done(run_all(run_one, jobs, workers, "episodes to optimal"))
+
+    def budget(spec: str) -> int:
+        return plan.compound_budget if spec == "compound" else plan.maze_budget
+
     SEED001.update(seed001_rows(results, specs))
     solved = sum(r.solved_at is not None for r in results)
     final = sum(r.final_optimal for r in results)
@@ -326,6 +363,12 @@ def run_main_part(plan: Plan, specs: list[str], seeds: int, workers: int) -> lis
         + ", ".join(f"{k}: {v}" for k, v in REFERENCE.items())
         + ".",
         per_move_table(results, LEARNERS + RULES, specs),
+        "### Across the worlds, with 95% intervals (rliable)",
+        f"Episodes to optimal per move of the optimal path, over {len(specs)} worlds x the "
+        "seeds: the median and the interquartile mean (IQM, the mean of the middle half) of "
+        "the runs, each with its 95% stratified bootstrap interval (Agarwal et al. 2021; "
+        "2,000 resamples, seeds resampled within each world). Lower is better.",
+        rliable_table(results, LEARNERS + RULES, specs, budget),
         "### Cost of the runs",
         f"{len(jobs)} runs; seconds and env steps summed over runs (each episode's scoring "
         "included).",
