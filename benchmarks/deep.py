@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from agents.run_config import load_preset
 from benchmarks.common import (
     RESULTS,
@@ -235,6 +237,49 @@ def targets(rows, limit) -> list[Target]:
     return out
 
 
+def rliable_lines(rows) -> list[str]:
+    """Per learner over every maze of the main table: the median and IQM of the final policy's
+    optimality ratio and of env steps per optimal move, with 95% stratified bootstrap intervals
+    (rliable; tasks: the mazes, runs: the seeds). A run that never reached the optimum counts
+    the steps it ran, so its learner's steps are bounds."""
+    from benchmarks.stats import intervals
+
+    ratio, steps, unsolved = {}, {}, {}
+    for algo in ALGOS:
+        mazes = [runs for _, a, _, runs in rows if a == algo]
+        if not mazes:
+            continue
+        n = min(len(runs) for runs in mazes)  # (fewer where a run failed)
+        ratio[algo] = np.array([[r["optimality_ratio"] for r in runs[:n]] for runs in mazes]).T
+        steps[algo] = np.array([[r["timesteps"] / r["optimal_steps"] for r in runs[:n]]
+                                for runs in mazes]).T  # fmt: skip
+        unsolved[algo] = sum(not optimal(r) for runs in mazes for r in runs[:n])
+    if not ratio:
+        return []
+    by_ratio, by_steps = intervals(ratio), intervals(steps)
+
+    def cell(e: dict, key: str, fmt: str) -> str:
+        low, high = e[f"{key}_ci"]
+        return f"{e[key]:{fmt}} [{low:{fmt}}–{high:{fmt}}]"
+
+    lines = [
+        "## Across the mazes, with 95% intervals (rliable)", "",
+        f"Over the {next(iter(ratio.values())).shape[1]} mazes of the table above x their "
+        "seeds: the median and the interquartile mean (IQM, "
+        "the mean of the middle half) of the runs, each with its 95% stratified bootstrap "
+        "interval (Agarwal et al. 2021; 2,000 resamples, seeds resampled within each maze).", "",
+        "| learner | final optimality ratio: median | IQM | env steps per optimal move: median "
+        "| IQM | runs not optimal (steps counted as run) |",
+        "|---|---|---|---|---|---|",
+    ]  # fmt: skip
+    for algo in ratio:
+        r, s = by_ratio[algo], by_steps[algo]
+        lines.append(f"| {algo} | {cell(r, 'median', '.3f')} | {cell(r, 'iqm', '.3f')} | "
+                     f"{cell(s, 'median', ',.0f')} | {cell(s, 'iqm', ',.0f')} | "
+                     f"{unsolved[algo] or ''} |")  # fmt: skip
+    return [*lines, ""]
+
+
 def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
     lines = [
         "# DQN and PPO on the study's mazes",
@@ -261,8 +306,8 @@ def report(rows, ablation, seeds, limit, workers: int, command: str) -> str:
         study = STUDY.get(name, ("-", "-"))
         lines.append(f"| {name} | {algo} | {s['optimal']} | {s['steps']} | {s['seconds']} "
                      f"| {s['moves']} | {s['optimum']} | {study[0]} | {study[1]} |")  # fmt: skip
+    lines += ["", *rliable_lines(rows)]
     lines += [
-        "",
         "## Exploration aids",
         "",
         "Each aid of the preset switched the other way, one at a time (the preset's row is the "
