@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
                 aid_groups.append((name, label, algo, hp))
     if args.quick:
         groups = [g for g in groups if g[0] in ("regular-3x3", "perfect-15x15")]
-        aid_groups = aid_groups[:2]
+        aid_groups = aid_groups[:1]
     jobs = [(algo, spec, seed, limit[group], (), str(runs_dir / f"{name}-{algo}-s{seed}"))
             for name, spec, algo, group in groups for seed in range(seeds[group])]  # fmt: skip
     jobs += [(algo, f"maze:{name}", seed, limit["aids"], tuple(hp),

@@ -3,10 +3,11 @@ loopback up: Ray binds to 127.0.0.1 there). Prints one JSON object of what it sa
 
     python tests/ray_sweep_check.py WORKDIR
 
-1. `sweep.py` starts 4 trials, one at a time; once the first trial has evaluated, one Ray
-   worker is killed with SIGKILL (the trial must be retried, and the report must say so).
-2. Once a trial has completed, the sweep gets SIGINT (Ctrl-C): it must stop, exit 130 and name
-   the `--resume` command.
+1. `sweep.py` starts 3 trials of 3 seeds, one at a time; once a trial has evaluated with its
+   last seed still ahead, its Ray worker is killed with SIGKILL (the trial must be retried,
+   and the report must say so).
+2. Once two trials have completed, the sweep gets SIGINT (Ctrl-C): it must stop, exit 130 and
+   name the `--resume` command.
 3. `sweep.py --resume` must complete the sweep.
 Throughout, every listening socket must be on loopback.
 """
@@ -22,7 +23,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "4", "--seeds", "3",
+SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "3", "--seeds", "3",
          "--episodes", "100", "--concurrent", "1", "--pruner", "none", "--cpus", "2",
          "--name", "faults"]  # fmt: skip
 
