@@ -43,7 +43,9 @@ format: $(STAMP)
 	$(BIN)/ruff format .
 
 # Each benchmark writes benchmarks/results/<name>.md + .json; report.py gathers them into
-# benchmarks/RESULTS.md. bench-quick does the same on tiny budgets (RESULTS-quick.md, ignored).
+# benchmarks/RESULTS.md. Their runs are Ray tasks (benchmarks/engine.py: a local Ray, or the
+# cluster of RAY_ADDRESS). bench-quick does the same on tiny budgets with plain processes
+# (RESULTS-quick.md, ignored).
 BENCHMARKS := holdout stats tabular seed000 deep swing_learning evolution speed swing_speed hostile faults sweeps
 
 bench: $(STAMP)
