@@ -53,7 +53,7 @@ class Plan:
 
 
 FULL = Plan(100_000, 5, 3000, 5000, 3, 60.0, True)
-QUICK = Plan(20_000, 3, 400, 1000, 1, 20.0, False)
+QUICK = Plan(5_000, 2, 200, 500, 1, 5.0, False)  # a smoke test: the numbers mean little
 
 
 def quiet_logger():
