@@ -205,8 +205,13 @@ class Hypermutation(Explorer):
         self.n_clones = self.clone_count()
 
     def clone_count(self) -> int:
-        """N_c = sum_{i=1..n} round(beta * N / i) (clonal selection, de Castro & Von Zuben)."""
-        beta = self.beta(self.episode)
+        """N_c of the current episode."""
+        return self.clones_at(self.episode)
+
+    def clones_at(self, episode: int) -> int:
+        """N_c = sum_{i=1..n} round(beta * N / i) (clonal selection, de Castro & Von Zuben)
+        with beta of `episode`."""
+        beta = self.beta(episode)
         return sum(round_half_up(beta * self.n_actions / i) for i in range(1, self.n_selected + 1))
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:

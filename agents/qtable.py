@@ -15,6 +15,22 @@ QTABLE_FILE = "qtable.npz"
 BEST_QTABLE_FILE = "best_qtable.npz"  # the best evaluated table of the run
 
 
+class GreedyTable:
+    """The greedy policy of a Q-table: `policy(obs) = Q[obs].argmax(-1)` (the first best
+    action where several tie), for one observation or a batch.
+
+    `tabulated = True` declares that a batch of every state costs no more than the table itself,
+    so the evaluator scores it on its action table at any size (envs/evaluation.py)."""
+
+    tabulated = True
+
+    def __init__(self, q: np.ndarray):
+        self.q = q
+
+    def __call__(self, obs):
+        return self.q[np.asarray(obs, dtype=np.int64)].argmax(axis=-1)
+
+
 def new_qtable(n_states: int, n_actions: int, q_init: float) -> np.ndarray:
     value = float(q_init)
     if not np.isfinite(value):

@@ -21,14 +21,20 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
-import numpy as np
 
 from agents import checkpoint, td_kernels
 from agents.args import setting
 from agents.base import Budget, Learner
 from agents.exploration import EXPLORE, ExplorationArgs, make_explorer
 from agents.monitor import TrainingMonitor
-from agents.qtable import BEST_QTABLE_FILE, QTABLE_FILE, load_qtable, new_qtable, save_qtable
+from agents.qtable import (
+    BEST_QTABLE_FILE,
+    QTABLE_FILE,
+    GreedyTable,
+    load_qtable,
+    new_qtable,
+    save_qtable,
+)
 from envs.validate import Rule
 from safeio.errors import InputError
 
@@ -86,9 +92,8 @@ class QTableAgent(Learner):
         """Every Q(s, a) of a new table (a hook)."""
         return 0.0
 
-    def policy(self):
-        q = self.Q
-        return lambda obs: q[np.asarray(obs, dtype=np.int64)].argmax(axis=-1)
+    def policy(self) -> GreedyTable:
+        return GreedyTable(self.Q)
 
     def save(self, run_dir: Path, monitor_state: dict | None = None) -> None:
         extra = {}

@@ -14,11 +14,12 @@ ones the kernel reproduces exactly:
   could change the dynamics) with GridWorld's own `reset` and `step`: its transitions are the
   `FiniteModel` arrays, its starts the model's starts, or the exploring starts with
   `random_start=True`, and its step cap `max_episode_steps`;
-- the learner declares a `kernel` of KERNELS: `q` (also `immune` with a non-hypermutation
-  rule), `sarsa` or `bqsa` (either backward base), with their own update rules;
-- the exploration rule is `greedy` or `egreedy` (any epsilon schedule).
+- the learner declares a `kernel` of KERNELS: `q` (also `immune`, which is q with
+  hypermutation), `sarsa` or `bqsa` (either backward base), with their own update rules;
+- the exploration rule is `greedy`, `egreedy` (any epsilon schedule) or `hypermutation` with
+  `clone_selection=farthest` (any clone schedule): the rules a large maze needs.
 
-Anything else (Boltzmann, SA, hypermutation, a replaced explorer, wrapped envs, subclasses
+Anything else (Boltzmann, SA, roulette clones, a replaced explorer, wrapped envs, subclasses
 that override a hook) runs the Python loop. numba missing: the Python loop too.
 
 Why the tables are identical: numba's `np.random.Generator` calls the same bit generator
@@ -46,7 +47,7 @@ from envs.jit import njit, numba
 
 # forward update rules and exploration rules, as the kernel knows them
 Q_LEARNING, SARSA = 0, 1
-GREEDY, EGREEDY = 0, 1
+GREEDY, EGREEDY, HYPERMUTATION = 0, 1, 2
 BATCH_EPISODES = 4096  # most episodes per kernel call (the size of its output arrays)
 # A call ends with the episode that reaches this many steps: Ctrl-C (which Python sees only
 # between calls) then stops training within a fraction of a second, as in the Python loop.
@@ -54,11 +55,9 @@ BATCH_STEPS = 1 << 20
 
 
 @njit
-def _act(q, s, explore, eps, rng):
-    """The exploration rule's `select` on Q(s, .): `EpsilonGreedy` / `argmax_random_tie`."""
+def _greedy(q, s, rng):
+    """`argmax_random_tie` on Q(s, .): the best action, a uniform draw among ties."""
     n = q.shape[1]
-    if explore == EGREEDY and rng.random() < eps:
-        return rng.integers(0, n)
     best = q[s, 0]
     for a in range(1, n):
         if q[s, a] > best:
@@ -81,6 +80,25 @@ def _act(q, s, explore, eps, rng):
 
 
 @njit
+def _act(q, s, explore, rate, rng):
+    """The exploration rule's `select` on Q(s, .), with this episode's `rate`: epsilon for
+    `EpsilonGreedy`, N_c for `Hypermutation` (farthest clone), unused for `Greedy`."""
+    n = q.shape[1]
+    if explore == EGREEDY and rng.random() < rate:
+        return rng.integers(0, n)
+    a_r = _greedy(q, s, rng)
+    if explore != HYPERMUTATION:
+        return a_r
+    a, fit = a_r, 0.0
+    for _ in range(int(rate)):  # N_c clones, uniform over A(s) as `uniform_action`
+        a_g = int(rng.random() * n)
+        gap = abs(q[s, a_g] - q[s, a_r])
+        if gap > fit:
+            a, fit = a_g, gap
+    return a
+
+
+@njit
 def _row_max(q, s):
     best = q[s, 0]
     for a in range(1, q.shape[1]):
@@ -96,7 +114,7 @@ def run_episodes(
     reward,
     terminated,
     starts,
-    epsilons,
+    rates,
     rng,
     env_rng,
     returns,
@@ -120,7 +138,8 @@ def run_episodes(
     draws `starts[env_rng.integers(n)]`) and the step cap `cap`. The update rule: `forward`
     (Q_LEARNING or SARSA) with step size `alpha` and discount `gamma`; `backward`: then BQSA's
     pass over the episode, Q-learning in reverse with `alpha_b` and `gamma_b`. Exploration:
-    `explore` (GREEDY or EGREEDY), episode k's epsilon `epsilons[ep0 + k]`. The batch: at most
+    `explore` (GREEDY, EGREEDY or HYPERMUTATION), episode k's rate `rates[ep0 + k]` (its
+    epsilon, or its clone count N_c). The batch: at most
     `max_episodes` episodes, ending with the episode that reaches `max_steps` steps; the first
     episode starts in `s0` (-1: drawn). Writes each episode's return and length into `returns`
     and `lengths`; returns (episodes, steps, last state, last action, last episode's length).
@@ -138,8 +157,8 @@ def run_episodes(
             s = s0
         else:  # GridWorld.reset: starts[integers(n)], or choice(explore_starts)
             s = starts[env_rng.integers(0, starts.shape[0])]
-        eps = epsilons[ep0 + k] if explore == EGREEDY else 0.0
-        a = _act(q, s, explore, eps, rng)
+        rate = rates[ep0 + k]
+        a = _act(q, s, explore, rate, rng)
         ep_return = 0.0
         length = 0
         while True:
@@ -166,9 +185,9 @@ def run_episodes(
             if q_rule:  # QLearning.step_update
                 target = r if term else r + gamma * _row_max(q, s_next)
                 q[s, a] += alpha * (target - q[s, a])
-                a_next = _act(q, s_next, explore, eps, rng)
+                a_next = _act(q, s_next, explore, rate, rng)
             else:  # SARSA.step_update
-                a_next = _act(q, s_next, explore, eps, rng)
+                a_next = _act(q, s_next, explore, rate, rng)
                 target = r if term else r + gamma * q[s_next, a_next]
                 q[s, a] += alpha * (target - q[s, a])
             last_a = a
@@ -209,12 +228,14 @@ def rule_parameters(kernel: str, args) -> dict[str, int | float | bool]:
 
 
 def _explore_kind(explorer) -> int | None:
-    from agents.exploration import EpsilonGreedy, Explorer, Greedy
+    from agents.exploration import EpsilonGreedy, Explorer, Greedy, Hypermutation
 
     if type(explorer) in (Greedy, Explorer):
         return GREEDY
     if type(explorer) is EpsilonGreedy:
         return EGREEDY
+    if type(explorer) is Hypermutation and not explorer.roulette:
+        return HYPERMUTATION
     return None
 
 
@@ -248,12 +269,15 @@ def _remaining(budget, episodes: int, timesteps: int) -> tuple[int, int]:
     return eps, steps
 
 
-class _Epsilons:
-    """epsilon(episode) for episodes 0..n-1, extended by doubling: one schedule call per
-    episode, as the Python loop makes (the schedule's own code, so the same floats)."""
+class _Rates:
+    """The rule's rate for episodes 0..n-1, extended by doubling: epsilon(episode), or N_c
+    (`Hypermutation.clones_at`), one call per episode as the Python loop makes (the rule's own
+    code, so the same numbers)."""
 
     def __init__(self, explorer, explore: int):
-        self.schedule = explorer.epsilon if explore == EGREEDY else (lambda episode: 0.0)
+        self.schedule = {EGREEDY: getattr(explorer, "epsilon", None),
+                         HYPERMUTATION: getattr(explorer, "clones_at", None)}.get(
+            explore, lambda episode: 0.0)  # fmt: skip
         self.values = np.zeros(0)
 
     def upto(self, n: int) -> np.ndarray:
@@ -281,7 +305,7 @@ def learn(learner, budget, monitor) -> bool:
     )
     returns = np.zeros(BATCH_EPISODES)
     lengths = np.zeros(BATCH_EPISODES, dtype=np.int64)
-    epsilons = _Epsilons(explorer, explore)
+    rates = _Rates(explorer, explore)
     batchable = getattr(monitor, "batches_episodes", False)
     s0 = -1
     if not budget.exhausted(monitor.episodes, monitor.timesteps):
@@ -299,7 +323,7 @@ def learn(learner, budget, monitor) -> bool:
         max_steps = int(max(1, min(max_steps, BATCH_STEPS)))
         max_eps = int(max(1, min(max_eps, max_steps, BATCH_EPISODES)))
         ep0 = explorer.episode
-        table = epsilons.upto(ep0 + max_eps)
+        table = rates.upto(ep0 + max_eps)
         n, steps, last_s, last_a, last_len = run_episodes(
             learner.Q,
             next_state,

@@ -6,7 +6,8 @@ observations gives an array of actions): `Q[s].argmax(-1)` and SB3's `predict` b
 metrics are those of the rollout, the episode the environment itself would run from each start
 until a goal or the step cap (`max_episode_steps`), all starts at once, through the model's
 `step`. `FiniteEvaluator` gets the same numbers, bit for bit, from the policy's action table
-on worlds of at most `TABLE_STATES` states (`follow`, `greedy_paths`; how: envs/FINITE.md).
+on worlds of at most `TABLE_STATES` states, and on any world for a policy that declares
+`tabulated = True` (a Q-table's greedy policy) (`follow`, `greedy_paths`; how: envs/FINITE.md).
 
 `world_evaluator(env)` and `world_optimum(env)` serve every world family: each world class
 declares `evaluator_entry_point` and `optimum_entry_point` (envs/grid_world.py's `GridWorld`
@@ -193,11 +194,12 @@ class FiniteEvaluator:
     """DESIGN.md's maze metrics of policies on one finite world (`env` or the world itself),
     averaged over all starts, with the optimum computed once (`opt`, if the caller has it).
 
-    Worlds of at most `TABLE_STATES` states are scored on the policy's action table
-    (`policy_table`, `follow`); larger ones by `rollout`. The numbers are the rollout's either
-    way. `returns=False` (the tabular benchmark, which scores after every episode) leaves out
-    `mean_return`: with many starts, paths that never arrive then cost no more than the sweeps
-    of `greedy_paths`, instead of being followed to the step cap.
+    Worlds of at most `TABLE_STATES` states, and policies that declare `tabulated = True` (a
+    Q-table's: a batch of every state costs no more than the table) on any world, are scored on
+    the policy's action table (`policy_table`, `follow`); the others by `rollout`. The numbers
+    are the rollout's either way. `returns=False` (the tabular benchmark, which scores after
+    every episode) leaves out `mean_return`: with many starts, paths that never arrive then
+    cost no more than the sweeps of `greedy_paths`, instead of being followed to the step cap.
     """
 
     def __init__(self, env, opt: dict | None = None, returns: bool = True):
@@ -213,7 +215,7 @@ class FiniteEvaluator:
         """Steps, return, cost and success from each start, as `rollout` gives them (no return
         where `returns` is off; with many starts, cost only where the path arrives)."""
         world, model, cap = self.world, self.model, self.world.max_episode_steps
-        if model.n_states > TABLE_STATES:
+        if model.n_states > TABLE_STATES and not getattr(policy, "tabulated", False):
             return rollout(world, policy, self.starts)
         actions = policy_table(world, policy)
         if len(self.starts) * MANY_STARTS < model.n_states:

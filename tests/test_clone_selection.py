@@ -93,8 +93,8 @@ def test_default_is_farthest_and_other_values_are_input_errors():
         ALGOS["immune"](envs.make("maze:regular-3x3"), {"clone_selection": "nearest"}, 0)
 
 
-@pytest.mark.parametrize("selection", ["farthest", "roulette"])
-def test_hypermutation_stays_off_the_compiled_path(selection):
+@pytest.mark.parametrize("selection, compiled", [("farthest", True), ("roulette", False)])
+def test_only_farthest_clones_run_compiled(selection, compiled):
     env = envs.make("maze:regular-3x3")
     learner = ALGOS["q"](env, {"explore": "hypermutation", "clone_selection": selection}, 0)
-    assert not supported(learner)  # agents/td_kernels.py compiles no hypermutation
+    assert supported(learner) == compiled  # agents/td_kernels.py compiles `farthest` only

@@ -15,7 +15,10 @@ from agents import ALGOS, td_kernels
 from agents.base import Budget
 from agents.exploration import EpsilonGreedy
 from agents.monitor import TrainingMonitor
+from agents.qtable import GreedyTable
+from envs import evaluation
 from envs.evaluation import (
+    TABLE_STATES,
     FiniteEvaluator,
     finite_world,
     follow,
@@ -24,6 +27,7 @@ from envs.evaluation import (
     rollout,
     world_evaluator,
 )
+from envs.generators import marked_csv, perfect_maze
 
 numba = pytest.importorskip("numba")
 
@@ -140,6 +144,19 @@ CASES = {
         {"random_start": True},
     ),
     "immune with egreedy (= q)": ("immune", "maze:random-7x7", {"explore": "egreedy"}, {}),
+    "immune (hypermutation, N_c annealed)": ("immune", "maze:random-10x10", {}, {}),
+    "immune N_c 2..0, q_init 1, exploring starts": (
+        "immune",
+        "maze:perfect-11x11",
+        {"clone_beta": 0.6, "clone_n": 2, "clone_beta_decay": 0.97, "q_init": 1.0},
+        {"random_start": True},
+    ),
+    "q hypermutation, constant N_c 3": (
+        "q",
+        "maze:regular-7x7",
+        {"explore": "hypermutation", "clone_beta": 0.75, "clone_beta_schedule": "constant"},
+        {},
+    ),
 }
 
 
@@ -202,7 +219,7 @@ class NotEGreedy(EpsilonGreedy):
     [
         ({"explore": "boltzmann"}, False),
         ({"explore": "sa"}, False),
-        ({"explore": "hypermutation"}, False),
+        ({"explore": "hypermutation", "clone_selection": "roulette"}, False),
         ({}, True),  # a Gymnasium wrapper around the world
         ({"subclass": True}, False),
     ],
@@ -219,9 +236,9 @@ def test_unsupported_settings_fall_back_to_python(hp, wrap):
     assert not td_kernels.supported(learner) and not learner.used_fast_path
 
 
-def test_immune_default_is_python_and_q_default_is_fast():
+def test_immune_and_q_defaults_are_fast():
     env = envs.make("maze:regular-5x5")
-    assert not td_kernels.supported(ALGOS["immune"](env, {}, 0))
+    assert td_kernels.supported(ALGOS["immune"](env, {}, 0))
     assert td_kernels.supported(ALGOS["q"](env, {}, 0))
     learner = ALGOS["q"](env, {}, 0)
     learner.fast_path = False
@@ -277,6 +294,29 @@ def test_evaluator_is_the_rollout_bit_for_bit(spec):
         )
         for key in ("steps", "return", "cost", "reached"):
             assert np.array_equal(table_run[key], run[key]), key
+
+
+def test_a_q_tables_policy_is_scored_on_its_table_beyond_the_size_limit(tmp_path, monkeypatch):
+    """A world past TABLE_STATES: a Q-table's greedy policy (`tabulated`) is scored on its action
+    table, not stepped, with the rollout's numbers bit for bit; a plain callable is stepped."""
+    free = perfect_maze(91, 91, seed=4, extra_openings=40)
+    (tmp_path / "big.csv").write_text(marked_csv(free, starts=[(0, 0), (90, 0)], goals=[(90, 90)]))
+    env = envs.make(f"maze:{tmp_path / 'big.csv'}")
+    world = finite_world(env)
+    assert world.model.n_states > TABLE_STATES
+    opt = optimum(world)
+    evaluator = FiniteEvaluator(world, opt)
+    q_opt = ALGOS["vi"](env, {}, 0).solve()
+    rng = np.random.default_rng(1)
+    stepped = []
+    real_rollout = evaluation.rollout
+    monkeypatch.setattr(evaluation, "rollout", lambda *a: stepped.append(1) or real_rollout(*a))
+    for q in (q_opt, q_opt + 1e-3 * rng.normal(size=q_opt.shape), rng.normal(size=q_opt.shape)):
+        want, _ = old_metrics(world, lambda s, q=q: q[np.asarray(s)].argmax(-1), opt)
+        stepped.clear()
+        assert evaluator(GreedyTable(q)) == want and not stepped
+        assert evaluator(lambda s, q=q: q[np.asarray(s)].argmax(-1)) == want and stepped
+    assert want["success_rate"] < 1.0  # the random table fails somewhere: loops are scored too
 
 
 def test_world_evaluator_is_the_table_evaluator():
