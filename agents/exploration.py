@@ -26,6 +26,7 @@ from agents.schedules import KINDS, checked_decay, schedule_from
 from envs.validate import Rule
 
 CLONE_SELECTIONS = ("farthest", "roulette")
+TIES = ("random", "first")  # how the greedy action is picked among equally valued ones
 
 # Past exp(-MAX_EXP) ~ 1e-304 a weight is taken as exactly 0; clipping there first keeps
 # (Q - max Q) / T finite however small T is.
@@ -38,6 +39,12 @@ def argmax_random_tie(q_row: np.ndarray, rng: np.random.Generator) -> int:
     best_value = max(row)
     best = [a for a, v in enumerate(row) if v == best_value]
     return best[0] if len(best) == 1 else best[int(rng.integers(len(best)))]
+
+
+def first_best(q_row: np.ndarray) -> int:
+    """The first of the best-valued actions: the greedy policy's own choice (`GreedyTable`)."""
+    row = q_row.tolist()
+    return row.index(max(row))
 
 
 def uniform_action(n_actions: int, rng: np.random.Generator) -> int:
@@ -67,9 +74,15 @@ class Explorer:
         self.args = args
         self.n_actions = n_actions
         self.episode = 0
+        self.first_tie = args.ties == "first"
+
+    def greedy(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
+        """The best-valued action; among ties a uniform draw (`ties=random`) or the first, as
+        the learned policy picks it (`ties=first`, no draw)."""
+        return first_best(q_row) if self.first_tie else argmax_random_tie(q_row, rng)
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
-        return argmax_random_tie(q_row, rng)
+        return self.greedy(q_row, rng)
 
     def end_episode(self) -> None:
         self.episode += 1
@@ -97,7 +110,7 @@ class EpsilonGreedy(Explorer):
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
         if rng.random() < self.epsilon(self.episode):
             return int(rng.integers(len(q_row)))
-        return argmax_random_tie(q_row, rng)
+        return self.greedy(q_row, rng)
 
     def stats(self) -> dict[str, float]:
         return {"train/epsilon": self.epsilon(self.episode)}
@@ -149,7 +162,7 @@ class SimulatedAnnealing(Explorer):
         return boltzmann_weights([0.0, min(gap, 0.0)], self.temperature(self.episode))[1]
 
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
-        a_p = argmax_random_tie(q_row, rng)
+        a_p = self.greedy(q_row, rng)
         a_r = uniform_action(len(q_row), rng)
         if rng.random() < self.acceptance(float(q_row[a_r] - q_row[a_p])):
             return a_r
@@ -217,7 +230,7 @@ class Hypermutation(Explorer):
     def select(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
         if self.roulette:
             return self.select_roulette(q_row, rng)
-        a_r = argmax_random_tie(q_row, rng)
+        a_r = self.greedy(q_row, rng)
         row, n = q_row.tolist(), len(q_row)
         a, fit = a_r, 0.0
         for u in rng.random(self.n_clones).tolist():  # N_c clones, one draw for all
@@ -229,7 +242,7 @@ class Hypermutation(Explorer):
     def select_roulette(self, q_row: np.ndarray, rng: np.random.Generator) -> int:
         """The same N_c clones, then one of them with probability affinity / total affinity
         (one more uniform draw, only when two or more clones have a positive affinity)."""
-        a_r = argmax_random_tie(q_row, rng)
+        a_r = self.greedy(q_row, rng)
         row, n = q_row.tolist(), len(q_row)
         clones, affinities = [], []
         for u in rng.random(self.n_clones).tolist():
@@ -277,6 +290,9 @@ class ExplorationArgs(Args):
     `<name>` to `<name>_end` by `<name>_schedule` and `<name>_decay` (agents/schedules.py)."""
 
     explore: str = setting("egreedy", EXPLORE)  # the rule (EXPLORERS)
+    # the greedy action among equal values: a uniform draw, or the first (as the learned policy
+    # and its export pick it, so training walks the very path that will be scored)
+    ties: str = setting("random", Rule("str", choices=TIES))
     # egreedy: a uniformly random action with probability epsilon
     epsilon: float = setting(0.1, PROBABILITY)  # at the first episode
     epsilon_schedule: str = setting("constant", SCHEDULE)  # how it moves over episodes

@@ -55,13 +55,18 @@ BATCH_STEPS = 1 << 20
 
 
 @njit
-def _greedy(q, s, rng):
-    """`argmax_random_tie` on Q(s, .): the best action, a uniform draw among ties."""
+def _greedy(q, s, rng, first_tie):
+    """`Explorer.greedy` on Q(s, .): the best action; among ties the first (`first_tie`) or a
+    uniform draw (`argmax_random_tie`)."""
     n = q.shape[1]
     best = q[s, 0]
+    best_a = 0
     for a in range(1, n):
         if q[s, a] > best:
             best = q[s, a]
+            best_a = a
+    if first_tie:
+        return best_a
     count = 0
     first = 0
     for a in range(n - 1, -1, -1):
@@ -80,13 +85,13 @@ def _greedy(q, s, rng):
 
 
 @njit
-def _act(q, s, explore, rate, rng):
+def _act(q, s, explore, rate, rng, first_tie):
     """The exploration rule's `select` on Q(s, .), with this episode's `rate`: epsilon for
     `EpsilonGreedy`, N_c for `Hypermutation` (farthest clone), unused for `Greedy`."""
     n = q.shape[1]
     if explore == EGREEDY and rng.random() < rate:
         return rng.integers(0, n)
-    a_r = _greedy(q, s, rng)
+    a_r = _greedy(q, s, rng, first_tie)
     if explore != HYPERMUTATION:
         return a_r
     a, fit = a_r, 0.0
@@ -126,6 +131,7 @@ def run_episodes(
     alpha_b,
     gamma_b,
     explore,
+    first_tie,
     cap,
     max_episodes,
     max_steps,
@@ -139,7 +145,8 @@ def run_episodes(
     (Q_LEARNING or SARSA) with step size `alpha` and discount `gamma`; `backward`: then BQSA's
     pass over the episode, Q-learning in reverse with `alpha_b` and `gamma_b`. Exploration:
     `explore` (GREEDY, EGREEDY or HYPERMUTATION), episode k's rate `rates[ep0 + k]` (its
-    epsilon, or its clone count N_c). The batch: at most
+    epsilon, or its clone count N_c), ties broken as `Explorer.greedy` (`first_tie`). The
+    batch: at most
     `max_episodes` episodes, ending with the episode that reaches `max_steps` steps; the first
     episode starts in `s0` (-1: drawn). Writes each episode's return and length into `returns`
     and `lengths`; returns (episodes, steps, last state, last action, last episode's length).
@@ -158,7 +165,7 @@ def run_episodes(
         else:  # GridWorld.reset: starts[integers(n)], or choice(explore_starts)
             s = starts[env_rng.integers(0, starts.shape[0])]
         rate = rates[ep0 + k]
-        a = _act(q, s, explore, rate, rng)
+        a = _act(q, s, explore, rate, rng, first_tie)
         ep_return = 0.0
         length = 0
         while True:
@@ -185,9 +192,9 @@ def run_episodes(
             if q_rule:  # QLearning.step_update
                 target = r if term else r + gamma * _row_max(q, s_next)
                 q[s, a] += alpha * (target - q[s, a])
-                a_next = _act(q, s_next, explore, rate, rng)
+                a_next = _act(q, s_next, explore, rate, rng, first_tie)
             else:  # SARSA.step_update
-                a_next = _act(q, s_next, explore, rate, rng)
+                a_next = _act(q, s_next, explore, rate, rng, first_tie)
                 target = r if term else r + gamma * q[s_next, a_next]
                 q[s, a] += alpha * (target - q[s, a])
             last_a = a
@@ -337,6 +344,7 @@ def learn(learner, budget, monitor) -> bool:
             lengths,
             **rule,
             explore=explore,
+            first_tie=explorer.first_tie,
             cap=world.max_episode_steps,
             max_episodes=max_eps,
             max_steps=max_steps,

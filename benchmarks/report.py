@@ -22,6 +22,7 @@ BENCHMARKS = [
     ("holdout", "Held-out mazes", "what a user gets on mazes no preset was tuned on"),
     ("stats", "Multi-seed statistics", "median and IQM with bootstrap intervals, profiles"),
     ("tabular", "Tabular learners", "seed 001's mazes (q, bqsa), every learner and rule"),
+    ("scale", "Big mazes", "time to the optimum, evaluation's share and memory against size"),
     ("seed000", "Seed 000 under each reading", "seed 000's Fig. 2 and Table 1, each reading"),
     ("deep", "DQN and PPO", "seed 001's DQN table, and each exploration aid's effect"),
     ("swing_learning", "Learning to swing", "seed 002's amplitude curves, e / alpha / gamma"),

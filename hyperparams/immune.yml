@@ -26,8 +26,17 @@ default:
 # (e = 0.1 held constant never settles: the ALGORITHMS note in agents/TABULAR.md). The world is
 # deterministic, so alpha = 1 is the exact backup. 50 episodes per start: an open room where
 # every cell is a start needs every start's path learned (500 episodes visit 91 starts ~5 times).
+# Big mazes (issue 21; measured on a tuning set of block mazes 81-161 a side and a 101x101 room,
+# none of them the scale benchmark's): the greedy path becomes optimal after up to 1.2 episodes
+# per free cell (the room; dfs mazes 0.14-0.38), so 2 per cell; the evaluation every 100 steps
+# per free cell keeps scoring and checkpoints under a tenth of the learning time from about 10,000
+# cells up (benchmarks/results/scale.md has the fraction at every size). Ties go
+# to the first best action, as the learned policy picks it: training then walks the very path
+# that is scored (with random ties the scored path can end on a stale, tied wall bump).
 maze:
-  n_episodes: =max(500, 50 * starts)
+  n_episodes: =max(500, 50 * starts, 2 * free_cells)
+  eval_every: =max(500, 100 * free_cells)
+  ties: first
   alpha: 1.0
   q_init: 1.0
 compound:

@@ -3,11 +3,12 @@ loopback up: Ray binds to 127.0.0.1 there). Prints one JSON object of what it sa
 
     python tests/ray_sweep_check.py WORKDIR
 
-1. `sweep.py` starts 3 trials of 3 seeds, one at a time; once a trial has evaluated with its
+1. `sweep.py` starts 4 trials of 3 seeds, one at a time; once a trial has evaluated with its
    last seed still ahead, its Ray worker is killed with SIGKILL (the trial must be retried,
    and the report must say so).
 2. Once two trials have completed, the sweep gets SIGINT (Ctrl-C): it must stop, exit 130 and
-   name the `--resume` command.
+   name the `--resume` command. (A fourth trial keeps the sweep running then: the retried one
+   may run beside the third and end with it.)
 3. `sweep.py --resume` must complete the sweep.
 Throughout, every listening socket must be on loopback.
 """
@@ -23,9 +24,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "3", "--seeds", "3",
+SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "4", "--seeds", "3",
          "--episodes", "100", "--concurrent", "1", "--pruner", "none", "--cpus", "2",
-         "--name", "faults"]  # fmt: skip
+         "--hp", "eval_every=500", "--name", "faults"]  # fmt: skip
+# (eval_every 500, not the maze preset's 100 per free cell: a trial then takes long enough to be
+# caught running by the kill and by the Ctrl-C)
 
 
 def listening() -> list[str]:

@@ -151,6 +151,14 @@ CASES = {
         {"clone_beta": 0.6, "clone_n": 2, "clone_beta_decay": 0.97, "q_init": 1.0},
         {"random_start": True},
     ),
+    "q greedy, first of ties, q_init 1": (
+        "q",
+        "maze:random-10x10",
+        {"explore": "greedy", "ties": "first", "q_init": 1.0, "alpha": 1.0},
+        {},
+    ),
+    "sarsa egreedy, first of ties": ("sarsa", "maze:perfect-11x11", {"ties": "first"}, {}),
+    "immune, first of ties": ("immune", "compound", {"ties": "first", "q_init": 100.0}, {}),
     "q hypermutation, constant N_c 3": (
         "q",
         "maze:regular-7x7",

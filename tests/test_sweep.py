@@ -99,7 +99,7 @@ def test_a_sweep_on_ray_survives_a_killed_worker_and_ctrl_c_and_resumes(tmp_path
     assert seen["resume_exit"] == 0, seen["resume_out"]
     root = tmp_path / "sweeps" / "faults"
     summary = (root / "summary.md").read_text()
-    assert "3 completed" in summary and "Trials whose worker died" in summary, summary
+    assert "4 completed" in summary and "Trials whose worker died" in summary, summary
     best = yaml.safe_load((root / "best.yml").read_text())
     space = read_space("q")
     (entry,) = best.values()
@@ -111,6 +111,6 @@ def test_a_sweep_on_ray_survives_a_killed_worker_and_ctrl_c_and_resumes(tmp_path
     from agents.run_config import read_config
 
     runs = sorted(root.glob("trials/trial-*/seed-*/eval.json"))
-    assert len(runs) >= 9  # 3 trials x 3 seeds
+    assert len(runs) >= 12  # 4 trials x 3 seeds
     config = read_config(runs[0].parent)
     assert config["algo"] == "q" and config["seed"] in (500, 501, 502)

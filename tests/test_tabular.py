@@ -318,10 +318,11 @@ def test_preset_reaches_the_optimum(tmp_path, capsys, learner, maze):
 @pytest.mark.parametrize(
     "algo,extra",
     [
-        ("q", []),
+        # q's maze preset draws nothing (greedy, first of ties, one start): exploring starts do
+        ("q", ["--hp", "env.random_start=true"]),
         ("sarsa", ["--hp", "explore=boltzmann"]),
         ("bqsa", ["--hp", "explore=sa"]),
-        ("bqsa", ["--hp", "backward_base=q"]),
+        ("bqsa", ["--hp", "backward_base=q", "--hp", "env.random_start=true"]),
         ("immune", []),
         ("q", ["--hp", "explore=egreedy", "--hp", "epsilon_schedule=linear", "--hp",
                "epsilon=1.0", "--hp", "epsilon_decay=20"]),
