@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from collections import deque
@@ -89,6 +90,32 @@ def run_here(main, capsys, *argv: str) -> subprocess.CompletedProcess:
         code = exc.code
     out, err = capsys.readouterr()
     return subprocess.CompletedProcess([main.__module__, *argv], code, out, err)
+
+
+def unshare_works() -> bool:
+    """Whether this machine can run a command in a private network namespace (root)."""
+    import shutil
+
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return False
+    probe = subprocess.run(["unshare", "-n", "sh", "-c", "ip link set lo up"],
+                           capture_output=True)  # fmt: skip
+    return probe.returncode == 0
+
+
+needs_loopback_namespace = pytest.mark.skipif(
+    not unshare_works(), reason="needs `unshare -n` (root): Ray on loopback only"
+)
+
+
+def run_on_loopback(check: str, workdir: Path, timeout: int) -> dict:
+    """`python tests/CHECK WORKDIR` in a network namespace with only loopback up (Ray binds to
+    127.0.0.1 there): the one JSON object it prints last."""
+    script = f"ip link set lo up; exec {sys.executable} {ROOT / 'tests' / check} {workdir}"
+    proc = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True,
+                          text=True, timeout=timeout, cwd=ROOT)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def pytest_collection_modifyitems(session, config, items):

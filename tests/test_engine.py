@@ -5,15 +5,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 
 import pytest
 
 from benchmarks import common, engine
-from tests.conftest import ROOT
+from tests.conftest import needs_loopback_namespace, run_on_loopback
 from tests.engine_jobs import job
-from tests.test_sweep import unshare_works
 
 
 @pytest.fixture
@@ -54,15 +51,10 @@ def test_full_runs_default_to_ray_and_quick_ones_to_processes(
     assert engine.start_engine(args, "benchmarks.x") == chosen == engine.ENGINE
 
 
-@pytest.mark.skipif(not unshare_works(), reason="needs `unshare -n` (root): Ray on loopback only")
+@needs_loopback_namespace
 def test_on_ray_a_dead_worker_is_retried_and_a_failed_run_reported(tmp_path):
     """tests/ray_engine_check.py runs the jobs on a local Ray with only loopback up."""
-    check = ROOT / "tests" / "ray_engine_check.py"
-    script = f"ip link set lo up; exec {sys.executable} {check} {tmp_path}"
-    proc = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True,
-                          text=True, timeout=300, cwd=ROOT)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    seen = run_on_loopback("ray_engine_check.py", tmp_path, 300)
     assert seen["results"] == [2, 4, None, None, 10]  # job 2's worker died once: rerun
     assert [f.split(": ")[1][:10] for f in seen["failed"]] == ["('die', 3,", "('raise', "]
     assert seen["sockets"] and seen["off_loopback"] == []  # every Ray socket on 127.0.0.1

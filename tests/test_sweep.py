@@ -4,11 +4,6 @@ and Ctrl-C, and resumes."""
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
-
 import pytest
 import yaml
 
@@ -16,7 +11,7 @@ import sweep
 from agents.cli import run_main
 from agents.search_space import read_space
 from safeio.errors import InputError
-from tests.conftest import ROOT
+from tests.conftest import needs_loopback_namespace, run_on_loopback
 
 
 @pytest.mark.parametrize(
@@ -76,23 +71,10 @@ def test_bad_sweep_flags_are_one_error_line_before_ray_starts(tmp_path, monkeypa
     assert not (tmp_path / "sweeps").exists() or argv[0] == "--resume"
 
 
-def unshare_works() -> bool:
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        return False
-    probe = subprocess.run(["unshare", "-n", "sh", "-c", "ip link set lo up"],
-                           capture_output=True)  # fmt: skip
-    return probe.returncode == 0
-
-
-@pytest.mark.skipif(not unshare_works(), reason="needs `unshare -n` (root): Ray on loopback only")
+@needs_loopback_namespace
 def test_a_sweep_on_ray_survives_a_killed_worker_and_ctrl_c_and_resumes(tmp_path):
     """tests/ray_sweep_check.py drives sweep.py in a network namespace with only loopback up."""
-    check = ROOT / "tests" / "ray_sweep_check.py"
-    script = f"ip link set lo up; exec {sys.executable} {check} {tmp_path}"
-    proc = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True,
-                          text=True, timeout=600, cwd=ROOT)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    seen = run_on_loopback("ray_sweep_check.py", tmp_path, 600)
     assert seen["sockets"] and seen["off_loopback"] == []  # every Ray socket on 127.0.0.1
     assert seen["killed"], "no Ray trial worker was found to kill"
     assert seen["first_exit"] == 130 and "--resume sweeps/faults" in seen["first_out"]
