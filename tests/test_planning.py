@@ -16,6 +16,7 @@ from envs.planning import (
     cheapest_costs,
     evaluate_deterministic_policy,
     policy_iteration,
+    q_from_v,
     shortest_steps,
     value_iteration,
 )
@@ -124,3 +125,51 @@ def test_evaluation_scores_optimal_and_looping_policies():
     stuck = evaluate_finite(world, lambda s: np.zeros_like(s))  # always north: never arrives
     assert stuck["optimality_ratio"] == 0.0 and stuck["success_rate"] == 0.0
     assert stuck["mean_return"] == pytest.approx(100 * STEP)  # the whole step cap
+
+
+def synchronous_value_iteration(model, gamma: float) -> np.ndarray:
+    """Value iteration as the textbook writes it: every state from the last sweep's values,
+    until none changes (the floating-point fixed point)."""
+    v = np.zeros(model.n_states)
+    while True:
+        after = np.where(model.terminated, 0.0, v[model.next_state])
+        v_new = (model.reward + gamma * after).max(axis=1)
+        if np.array_equal(v_new, v):
+            return v
+        v = v_new
+
+
+@pytest.mark.parametrize("spec", ["maze:random-10x10", "maze:perfect-29x29", "compound"])
+@pytest.mark.parametrize("gamma", [0.9, 0.99])
+def test_gauss_seidel_sweeps_reach_the_textbook_fixed_point_bit_for_bit(spec, gamma):
+    import envs
+
+    model = envs.make(spec).unwrapped.model
+    v, q, sweeps = value_iteration(model, gamma)
+    assert np.array_equal(v, synchronous_value_iteration(model, gamma))
+    assert np.array_equal(q, q_from_v(model, v, gamma)) and sweeps >= 1
+
+
+def test_planners_solve_a_path_of_thousands_of_moves_with_their_presets(tmp_path):
+    """A serpentine of 5,000 moves: at gamma 0.99 the goal's signal (0.99^d, 1e-22) is below
+    the resolution of the summed step penalties and the greedy policy is lost far from the goal;
+    the planners' preset for paths past 4,000 moves raises gamma and plans it exactly."""
+    import envs
+    from agents.run_config import resolve_config
+    from agents.training import run_training
+    from envs.generators import marked_csv
+
+    free = regular_maze(99, 101)
+    path = tmp_path / "snake.csv"
+    path.write_text(marked_csv(free, starts=[(0, 0)], goals=[(98, 100)], border=False))
+    moves = bfs_block(free, goal=(98, 100))
+    assert moves > 4000
+    for algo in ("vi", "pi"):
+        config = resolve_config(algo, f"maze:{path}")
+        assert config.hyperparams["gamma"] == 1 - 1 / (4 * moves)
+        result = run_training(config, None)
+        assert result.metrics["optimality_ratio"] == 1.0
+    model = envs.make(f"maze:{path}").unwrapped.model
+    _, q, _ = value_iteration(model, 0.99)
+    start = int(model.starts[0])
+    assert path_length(model, q.argmax(axis=1), start) != moves  # lost at gamma 0.99
