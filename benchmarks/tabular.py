@@ -177,9 +177,12 @@ LEARNERS = [
     Config("bqsa, backward_base=q", "bqsa", {"backward_base": "q"}),
     Config("immune", "immune"),
     # The paper's own loop on every world: Rand(s) starts and a constant N_c (= 1 with the
-    # presets' beta: round(0.25 * 4) on the mazes, round(0.125 * 8) on the compound maze).
-    Config("immune, Rand(s), N_c const", "immune", {"clone_beta_schedule": "constant"},
-           {"random_start": True}),
+    # presets' beta: round(0.25 * 4) on the mazes, round(0.125 * 8) on the compound maze), and
+    # the seed's greedy a_R, random among ties (with the maze presets' `ties: first` it never
+    # settled on 3 of the 12 worlds and on 5 others in 7-9 of 10 runs: its behaviour, mostly
+    # the farthest clone, seldom walks the scored path, so ties on that path stay unbroken).
+    Config("immune, Rand(s), N_c const", "immune",
+           {"clone_beta_schedule": "constant", "ties": "random"}, {"random_start": True}),
     # The first wave's defaults (e = 0.1 and alpha = 0.5 held constant from Q0 = 0), which
     # reach the optimum sooner on some mazes but often do not end on it.
     Config("q, first-wave", "q", preset="first-wave"),
