@@ -179,8 +179,8 @@ LEARNERS = [
     # The paper's own loop on every world: Rand(s) starts and a constant N_c (= 1 with the
     # presets' beta: round(0.25 * 4) on the mazes, round(0.125 * 8) on the compound maze), and
     # the seed's greedy a_R, random among ties (with the maze presets' `ties: first` it never
-    # settled on 3 of the 12 worlds and on 5 others in 7-9 of 10 runs: its behaviour, mostly
-    # the farthest clone, seldom walks the scored path, so ties on that path stay unbroken).
+    # settled on 3 of the 12 worlds and on 5 others in 7-9 of 10 runs; why is not analysed yet:
+    # a guess is that its behaviour, mostly the farthest clone, seldom walks the scored path).
     Config("immune, Rand(s), N_c const", "immune",
            {"clone_beta_schedule": "constant", "ties": "random"}, {"random_start": True}),
     # The first wave's defaults (e = 0.1 and alpha = 0.5 held constant from Q0 = 0), which
