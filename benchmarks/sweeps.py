@@ -31,21 +31,27 @@ from safeio.errors import InputError
 
 WORLD = "maze:random-10x10"
 REPORT_SEEDS = tuple(range(1000, 1010))  # disjoint from the sweep's tuning seeds (500+)
-SHORT = ("immune", "maze:random-10x10", 1000)  # one short run (about a second, Python loop)
+# One short run (about a second, Python loop): immune with the roulette reading, which with
+# N_c <= 1 is the default rule bit for bit but is not compiled (the compiled one takes ms).
+SHORT = ("immune", "maze:random-10x10", 1000, {"clone_selection": "roulette"})
+# Steps to optimal are counted at evaluations: every 500 steps (the maze preset's 100 per free
+# cell would round every run up to a multiple of 7,500 on this 75-cell maze).
+EVAL_EVERY = 500
 
 
 def steps_to_optimal(hp: dict, seed: int, episodes: int | None) -> float:
     """Env steps until the greedy policy is optimal (twice the run's steps if never), for the
     world's preset plus `hp`."""
-    config = resolve_config("q", WORLD, seed=seed, hp=hp, episodes=episodes)
+    config = resolve_config("q", WORLD, seed=seed, hp=hp, episodes=episodes,
+                            eval_every=EVAL_EVERY)
     result = run_training(config.replace(stop_at_optimal=True))
     return float(result.timesteps) if is_optimal(result.metrics or {}) else 2.0 * result.timesteps
 
 
 def short_run(seed: int) -> str:
     """One short in-memory run; the digest of its Q-table (the same whatever runs it)."""
-    algo, world, episodes = SHORT
-    result = run_training(resolve_config(algo, world, seed=seed, episodes=episodes))
+    algo, world, episodes, hp = SHORT
+    result = run_training(resolve_config(algo, world, seed=seed, episodes=episodes, hp=hp))
     return hashlib.sha256(result.learner.Q.tobytes()).hexdigest()[:16]
 
 
@@ -116,7 +122,8 @@ def run_the_sweep(trials: int, seeds: int, episodes: int | None, where: Path) ->
     where.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(where / "sweeps", ignore_errors=True)
     argv = ["--algo", "q", "--env", WORLD, "--trials", str(trials), "--seeds", str(seeds),
-            "--objective", "steps_to_optimal", "--name", "bench", "--cpus", "2"]  # fmt: skip
+            "--objective", "steps_to_optimal", "--name", "bench", "--cpus", "2",
+            "--hp", f"eval_every={EVAL_EVERY}"]  # fmt: skip
     if episodes:
         argv += ["--episodes", str(episodes)]
     cwd = Path.cwd()
