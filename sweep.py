@@ -18,6 +18,7 @@ if __name__ == "__main__":  # Ctrl-C while the libraries load: exit 130, no trac
 import os
 from pathlib import Path
 
+import agents.sweep as sweep_module
 import envs
 from agents import ALGOS
 from agents.cli import Parser, parse_hp, run_script
@@ -134,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"best: {best}" if best else "best: none (no trial completed)")
     print(f"sweep: {sweep.directory}")
     done = sum(t.status == "completed" for t in trials)
-    if done < sweep.trials:  # Ctrl-C stopped it: Tune ends the running trials and returns
+    if sweep_module.INTERRUPTED:  # Ctrl-C stopped it: Tune ends the running trials and returns
         print(f"stopped with {done} of {sweep.trials} trials completed: "
               f"python sweep.py --resume {sweep.directory}")  # fmt: skip
         return 130

@@ -23,6 +23,7 @@ import dataclasses
 import json
 import math
 import shutil
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -305,6 +306,32 @@ def read_trials(sweep: SweepConfig) -> list[TrialRecord]:
     return trials
 
 
+INTERRUPTED = False  # whether the last `run_sweep` was stopped by Ctrl-C (Tune then returns)
+
+
+def _fit_noting_ctrl_c(tuner_) -> bool:
+    """`tuner_.fit()`; True if a Ctrl-C ended it. Tune replaces the SIGINT handler while it
+    runs and, on a Ctrl-C, puts back the one it found: ours, whose return marks the interrupt
+    (a trial pruned by the scheduler is stopped too, but not interrupted)."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        tuner_.fit()
+        return False
+    before = signal.getsignal(signal.SIGINT)
+
+    def put_back(sig, frame):  # a Ctrl-C after Tune's: the caller's own handling
+        signal.signal(signal.SIGINT, before)
+        signal.raise_signal(signal.SIGINT)
+
+    signal.signal(signal.SIGINT, put_back)
+    try:
+        tuner_.fit()
+        return signal.getsignal(signal.SIGINT) is put_back
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
 def run_sweep(sweep: SweepConfig) -> list[TrialRecord]:
     """Run the sweep's trials on the Ray the caller connected to, after those it completed
     already (a resumed sweep); returns every trial. The caller writes the report
@@ -312,8 +339,10 @@ def run_sweep(sweep: SweepConfig) -> list[TrialRecord]:
     started = time.perf_counter()
     sweep = dataclasses.replace(sweep, directory=sweep.directory.resolve())  # (for the workers)
     earlier = [t for t in read_trials(sweep) if t.status == "completed"]
+    global INTERRUPTED
+    INTERRUPTED = False
     if len(earlier) < sweep.trials:
-        tuner(sweep, earlier).fit()
+        INTERRUPTED = _fit_noting_ctrl_c(tuner(sweep, earlier))
     trials = read_trials(sweep)
     for t in trials:  # what a worker's death looks like to the user: named, not hidden
         if t.status == "failed":
