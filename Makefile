@@ -15,7 +15,7 @@ help:
 	@echo "make test    lint + the test suite"
 	@echo "make lint    ruff check"
 	@echo "make format  ruff format + import sort"
-	@echo "make bench   rerun every benchmark and regenerate benchmarks/RESULTS.md (~85 min)"
+	@echo "make bench   rerun every benchmark and regenerate benchmarks/RESULTS.md (~100 min)"
 	@echo "make bench-quick  every benchmark on a tiny budget (a smoke test, part of make test)"
 	@echo "make mazes   regenerate the bundled mazes from their recipes"
 	@echo "make docs    redraw the pictures in docs/"
