@@ -18,7 +18,6 @@ if __name__ == "__main__":  # Ctrl-C while the libraries load: exit 130, no trac
 import os
 from pathlib import Path
 
-import agents.sweep as sweep_module
 import envs
 from agents import ALGOS
 from agents.cli import Parser, parse_hp, run_script
@@ -126,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         what = "continuing" if args.resume else "sweeping"
         print(f"{what} {sweep.algo} on {sweep.env}: {sweep.trials} trials x {len(sweep.seeds)} "
               f"seeds, objective {sweep.objective} -> {sweep.directory}")  # fmt: skip
-        trials = run_sweep(sweep)
+        trials, interrupted = run_sweep(sweep)
     finally:
         ray.shutdown()
     command = "python sweep.py " + " ".join(sys.argv[1:] if argv is None else argv)
@@ -135,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"best: {best}" if best else "best: none (no trial completed)")
     print(f"sweep: {sweep.directory}")
     done = sum(t.status == "completed" for t in trials)
-    if sweep_module.INTERRUPTED:  # Ctrl-C stopped it: Tune ends the running trials and returns
+    if interrupted:  # Ctrl-C stopped it: Tune ends the running trials and returns
         print(f"stopped with {done} of {sweep.trials} trials completed: "
               f"python sweep.py --resume {sweep.directory}")  # fmt: skip
         return 130

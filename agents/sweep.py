@@ -306,9 +306,6 @@ def read_trials(sweep: SweepConfig) -> list[TrialRecord]:
     return trials
 
 
-INTERRUPTED = False  # whether the last `run_sweep` was stopped by Ctrl-C (Tune then returns)
-
-
 def _fit_noting_ctrl_c(tuner_) -> bool:
     """`tuner_.fit()`; True if a Ctrl-C ended it. Tune replaces the SIGINT handler while it
     runs and, on a Ctrl-C, puts back the one it found: ours, whose return marks the interrupt
@@ -332,17 +329,16 @@ def _fit_noting_ctrl_c(tuner_) -> bool:
         signal.signal(signal.SIGINT, before)
 
 
-def run_sweep(sweep: SweepConfig) -> list[TrialRecord]:
+def run_sweep(sweep: SweepConfig) -> tuple[list[TrialRecord], bool]:
     """Run the sweep's trials on the Ray the caller connected to, after those it completed
-    already (a resumed sweep); returns every trial. The caller writes the report
-    (`agents.sweep_report.write_report`)."""
+    already (a resumed sweep); returns every trial, and whether a Ctrl-C stopped the sweep.
+    The caller writes the report (`agents.sweep_report.write_report`)."""
     started = time.perf_counter()
     sweep = dataclasses.replace(sweep, directory=sweep.directory.resolve())  # (for the workers)
     earlier = [t for t in read_trials(sweep) if t.status == "completed"]
-    global INTERRUPTED
-    INTERRUPTED = False
+    interrupted = False
     if len(earlier) < sweep.trials:
-        INTERRUPTED = _fit_noting_ctrl_c(tuner(sweep, earlier))
+        interrupted = _fit_noting_ctrl_c(tuner(sweep, earlier))
     trials = read_trials(sweep)
     for t in trials:  # what a worker's death looks like to the user: named, not hidden
         if t.status == "failed":
@@ -350,4 +346,4 @@ def run_sweep(sweep: SweepConfig) -> list[TrialRecord]:
         elif t.failures:
             print(f"trial {t.trial}: its worker died {t.failures} time(s); rerun, {t.status}")
     print(f"{len(trials)} trials in {time.perf_counter() - started:.0f} s")
-    return trials
+    return trials, interrupted

@@ -7,7 +7,7 @@ metrics are those of the rollout, the episode the environment itself would run f
 until a goal or the step cap (`max_episode_steps`), all starts at once, through the model's
 `step`. `FiniteEvaluator` gets the same numbers, bit for bit, from the policy's action table
 on worlds of at most `TABLE_STATES` states, and on any world for a policy that declares
-`tabulated = True` (a Q-table's greedy policy) (`follow`, `greedy_paths`; how: envs/FINITE.md).
+`tabulated = True`, a Q-table's greedy policy (`follow`, `greedy_paths`; how: envs/FINITE.md).
 
 `world_evaluator(env)` and `world_optimum(env)` serve every world family: each world class
 declares `evaluator_entry_point` and `optimum_entry_point` (envs/grid_world.py's `GridWorld`
