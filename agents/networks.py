@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 import torch
+from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
 from torch import nn
 
 
@@ -33,3 +35,80 @@ class GridCNN(BaseFeaturesExtractor):
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         return self.linear(self.cnn(observations))
+
+
+# --- the one-hot state as a lookup ---------------------------------------------------------------
+# SB3 one-hot encodes a Discrete observation and multiplies it by the first layer's weights: for a
+# 61x61 maze a [batch, 1,982] float matrix built and multiplied for every forward pass, most of a
+# DQN update's time (benchmarks/results/scale.md). The product of a one-hot row and a matrix is
+# the matrix's column: the policies below read that column instead, the same numbers (forward
+# bit for bit; gradients summed in another order) with the same parameters under the same names,
+# so checkpoints and exports do not change.
+
+
+class OneHotLinear(nn.Module):
+    """`linear(one_hot(index))` as a lookup: the `nn.Linear`'s own weight and bias (the same
+    Parameter objects, so an optimizer built on them goes on working), fed a state index."""
+
+    def __init__(self, linear: nn.Linear):
+        super().__init__()
+        self.weight, self.bias = linear.weight, linear.bias
+
+    def forward(self, index: torch.Tensor) -> torch.Tensor:
+        out = nn.functional.embedding(index, self.weight.t())
+        return out if self.bias is None else out + self.bias
+
+
+def state_index(obs: torch.Tensor) -> torch.Tensor:
+    """A batch of Discrete observations ([batch] or the replay buffer's [batch, 1]) as indices."""
+    return obs.long().reshape(-1)
+
+
+def first_linear_as_lookup(head: nn.Sequential | nn.Linear) -> nn.Module:
+    """`head` with the layer that reads the one-hot state replaced by its lookup."""
+    if isinstance(head, nn.Linear):
+        return OneHotLinear(head)
+    head[0] = OneHotLinear(head[0])
+    return head
+
+
+class StateIndexFeatures(BasePolicy):
+    """The features of a Discrete observation are its index, not SB3's one-hot: a base placed
+    after an SB3 policy class, so that the class's own `super().extract_features` calls (PPO's
+    `predict_values` and `get_distribution` make them) land here too."""
+
+    def extract_features(self, obs, features_extractor=None) -> torch.Tensor:
+        return state_index(obs)
+
+
+class IndexQNetwork(QNetwork, StateIndexFeatures):
+    """SB3's Q-network on a Discrete observation, reading the first layer's column."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.q_net = first_linear_as_lookup(self.q_net)
+
+
+class IndexDQNPolicy(DQNPolicy):
+    """`MlpPolicy` of DQN for a Discrete observation, with `IndexQNetwork`s."""
+
+    def make_q_net(self) -> QNetwork:
+        net_args = self._update_features_extractor(self.net_args, features_extractor=None)
+        return IndexQNetwork(**net_args).to(self.device)
+
+
+class IndexActorCriticPolicy(ActorCriticPolicy, StateIndexFeatures):
+    """`MlpPolicy` of PPO for a Discrete observation: on each path (actor, critic) the first
+    linear layer, a hidden one or the output where `net_arch` is empty, reads its column."""
+
+    def _build(self, lr_schedule) -> None:
+        super()._build(lr_schedule)  # SB3's layers, initialization and optimizer
+        mlp = self.mlp_extractor
+        if len(mlp.policy_net) > 0:
+            mlp.policy_net = first_linear_as_lookup(mlp.policy_net)
+        else:
+            self.action_net = first_linear_as_lookup(self.action_net)
+        if len(mlp.value_net) > 0:
+            mlp.value_net = first_linear_as_lookup(mlp.value_net)
+        else:
+            self.value_net = first_linear_as_lookup(self.value_net)

@@ -26,13 +26,14 @@ from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
 from agents import checkpoint
 from agents.base import Budget, Learner
 from agents.monitor import TrainingMonitor
-from agents.networks import GridCNN
+from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import SB3Args
 from envs.evaluation import finite_world
@@ -92,6 +93,7 @@ class MonitorCallback(BaseCallback):
 
 class SB3Learner(Learner):
     sb3_class: ClassVar[type[BaseAlgorithm]]
+    index_policy: ClassVar[type[BasePolicy]]  # MlpPolicy on a state index (see `_policy`)
     args_class = SB3Args
     args: SB3Args
     resumed_at = 0  # the step a resumed run continues from (0: `learn` starts afresh)
@@ -113,7 +115,7 @@ class SB3Learner(Learner):
             sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
         try:
             self.model = self.sb3_class(
-                args.policy,
+                self._policy(sb3_kwargs.get("policy_kwargs")),
                 self.vec_env,
                 seed=seed,
                 verbose=0,
@@ -127,6 +129,13 @@ class SB3Learner(Learner):
                 f"--algo {self.algo}: out of memory building the model (buffer_size, "
                 "n_steps * n_envs or net_arch too large)"
             ) from None
+
+    def _policy(self, policy_kwargs: dict | None):
+        """`--hp policy`; SB3's MLP on the one-hot state of a finite world is `index_policy`,
+        the same network reading its first layer's columns (agents/networks.py)."""
+        one_hot = self.obs_kind == "onehot" and self.args.policy == "MlpPolicy"
+        custom = "features_extractor_class" in (policy_kwargs or {})
+        return self.index_policy if one_hot and not custom else self.args.policy
 
     def _vectorize(self, env: gym.Env, n_envs: int):
         kind = self.args.vec_env
@@ -234,9 +243,11 @@ class DQNLearner(SB3Learner):
     algo = "dqn"
     sb3_class = DQN
     args_class = DQNArgs
+    index_policy = IndexDQNPolicy
 
 
 class PPOLearner(SB3Learner):
     algo = "ppo"
     sb3_class = PPO
     args_class = PPOArgs
+    index_policy = IndexActorCriticPolicy

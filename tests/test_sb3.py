@@ -142,3 +142,48 @@ def test_device_is_reserved(algo):
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: --hp device: reserved")
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ppo"])
+@pytest.mark.parametrize("net_arch", [[], [16]])
+def test_one_hot_policy_reads_columns_with_the_same_numbers(algo, net_arch):
+    """The adapter's policy on the one-hot state (agents/networks.py's lookup) against SB3's own
+    MlpPolicy built with the same seed: same parameters under the same names, the same outputs
+    bit for bit, the same gradients."""
+    import torch
+    from stable_baselines3 import DQN, PPO
+
+    from agents.sb3 import DQNLearner, PPOLearner
+
+    learner_class = DQNLearner if algo == "dqn" else PPOLearner
+    env = envs.make("maze:random-10x10")
+    hp = {"obs": "onehot", "policy_kwargs": {"net_arch": net_arch}, "n_envs": 1}
+    ours = learner_class(env, hp, seed=3).model
+    assert type(ours.policy).__name__.startswith("Index")
+    sb3 = (DQN if algo == "dqn" else PPO)(
+        "MlpPolicy", ours.env, seed=3, device="cpu", policy_kwargs={"net_arch": net_arch}
+    )
+    mine, theirs = ours.policy.state_dict(), sb3.policy.state_dict()
+    assert list(mine) == list(theirs)
+    assert all(torch.equal(mine[k], theirs[k]) for k in mine)
+    states = torch.arange(env.observation_space.n)
+    outputs = []
+    for model in (ours, sb3):
+        model.policy.zero_grad()
+        if algo == "dqn":
+            out = model.q_net(states.reshape(-1, 1))  # the replay buffer's shape
+            (out.square().sum()).backward()
+        else:
+            values, log_prob, entropy = model.policy.evaluate_actions(states, states % 4)
+            probs = model.policy.get_distribution(states).distribution.probs  # SB3's own
+            rollout_values = model.policy.predict_values(states)  # super() calls
+            parts = (values, log_prob, entropy, probs, rollout_values)
+            out = torch.cat([part.flatten() for part in parts])
+            (values.square().sum() + log_prob.sum()).backward()
+        grads = [p.grad.clone() for p in model.policy.parameters() if p.grad is not None]
+        outputs.append((out.detach(), grads))
+    (out_a, grads_a), (out_b, grads_b) = outputs
+    assert torch.equal(out_a, out_b)
+    assert len(grads_a) == len(grads_b) > 0
+    for a, b in zip(grads_a, grads_b, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
