@@ -39,11 +39,12 @@ class GridCNN(BaseFeaturesExtractor):
 
 # --- the one-hot state as a lookup ---------------------------------------------------------------
 # SB3 one-hot encodes a Discrete observation and multiplies it by the first layer's weights: for a
-# 61x61 maze a [batch, 1,982] float matrix built and multiplied for every forward pass, most of a
-# DQN update's time (benchmarks/results/scale.md). The product of a one-hot row and a matrix is
-# the matrix's column: the policies below read that column instead, the same numbers (forward
-# bit for bit; gradients summed in another order) with the same parameters under the same names,
-# so checkpoints and exports do not change.
+# 61x61 maze a [batch, 1,982] float matrix built and multiplied in every forward pass. Profiled
+# (cProfile, 60 s of the DQN preset on the 61x61 block maze of benchmarks/scale.py), building
+# and multiplying it took 22 of the 55 s spent in updates. The product of a one-hot row and a
+# matrix is the matrix's column: the policies below read that column instead, the same numbers
+# (forward bit for bit; gradients summed in another order) with the same parameters under the
+# same names, so checkpoints and exports do not change. That DQN run: 1,375 -> 2,976 steps/s.
 
 
 class OneHotLinear(nn.Module):
