@@ -26,6 +26,7 @@ BENCHMARKS = [
     ("seed000", "Seed 000 under each reading", "seed 000's Fig. 2 and Table 1, each reading"),
     ("deep", "DQN and PPO", "seed 001's DQN table, and each exploration aid's effect"),
     ("swing_learning", "Learning to swing", "seed 002's amplitude curves, e / alpha / gamma"),
+    ("swing_bearings", "The swing's bearings", "which bearings let seated pumping self-start"),
     ("evolution", "Evolved networks", "seed 002's evolutionary nets on the swing"),
     ("speed", "Speed", "env.step, tabular throughput, SB3 overhead, swing real-time factor"),
     ("swing_speed", "Swing simulation speed", "simulated seconds per wall-clock second"),

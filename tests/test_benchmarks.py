@@ -8,6 +8,8 @@ import re
 import subprocess
 import time
 
+import pytest
+
 from benchmarks.report import BENCHMARKS, demoted
 from tests.conftest import ROOT
 
@@ -40,3 +42,25 @@ def test_report_points_relative_links_into_results():
     assert demoted(text, "results/") == (
         "## Title\n![plot](results/curve.png) [doc](https://x.org/a) [up](../README.md)"
     )
+
+
+def test_swing_bearings_reads_half_swings_by_hand():
+    """benchmarks/swing_bearings.py's readings of a list of half swings (time s, amplitude rad),
+    against values worked out by hand."""
+    import math
+
+    from benchmarks.swing_bearings import amplitude_at, end_amplitude, half_time, settling_time
+
+    deg = math.radians
+    growing = [(t, deg(a)) for t, a in [(1, 1.0), (5, 4.0), (12, 9.0), (15, 9.6), (20, 10.0)]]
+    # the mean of the half swings ending in the 10 s up to t: at 20 s those at 12, 15 and 20 s
+    assert amplitude_at(growing, 20) == pytest.approx((9.0 + 9.6 + 10.0) / 3)
+    assert amplitude_at(growing, 5) == pytest.approx((1.0 + 4.0) / 2)
+    assert settling_time(growing, 20) == 12  # first within 10% of 9.53: 9.0 (4.0 is not)
+    decaying = [(t, deg(a)) for t, a in [(1, 30.0), (40, 16.0), (80, 15.0), (120, 9.0)]]
+    assert half_time(decaying) == 80
+    assert half_time(decaying[:2]) is None and half_time([]) is None
+    assert settling_time([], 20) is None
+    over = [(1, deg(60.0)), (2, deg(100.0))]  # then round and round: no turning points
+    assert end_amplitude(over, 30) == "loops"
+    assert end_amplitude(growing, 20) == "9.5"

@@ -99,12 +99,18 @@ DEFAULT_DAMPING = {
     "robot_drag_area": ROBOT_DRAG_AREA,  # m^2
 }
 
+
+def bearing_friction(mu: float) -> dict[str, float]:
+    """The two bearings' dry-friction torques (N m) for a friction coefficient ``mu``."""
+    return {
+        "pivot_friction": mu * BEARING_RADIUS * (SWING_MASS + ROBOT_MASS) * GRAVITY,
+        "hinge_friction": mu * BEARING_RADIUS * (SEAT_MASS + ROBOT_MASS) * GRAVITY,
+    }
+
+
 # A lab rig on ball bearings (mu 0.002): then air drag alone damps the swing (a 30-deg release
 # halves in about 100 s instead of 37 s) and the robot's weak seated pumping can build up.
-LOW_FRICTION_DAMPING = {
-    "pivot_friction": 0.002 * BEARING_RADIUS * (SWING_MASS + ROBOT_MASS) * GRAVITY,
-    "hinge_friction": 0.002 * BEARING_RADIUS * (SEAT_MASS + ROBOT_MASS) * GRAVITY,
-}
+LOW_FRICTION_DAMPING = bearing_friction(0.002)  # benchmarks/swing_bearings.py
 # ``damping="<name>"`` (e.g. ``--hp env.damping=low`` on the command line).
 DAMPING_PRESETS = {"default": {}, "low": LOW_FRICTION_DAMPING}
 
