@@ -1,7 +1,7 @@
 """The swing's bearings: how the reference controllers' amplitude builds up and settles under
 bearings from dry plain bushings (today's default) to ball bearings, over a 10-minute episode.
 
-    python -m benchmarks.swing_bearings            # 600 s episodes, six bearings (about a minute)
+    python -m benchmarks.swing_bearings            # 600 s episodes, six bearings (15-20 s)
     python -m benchmarks.swing_bearings --quick    # 60 s episodes, two bearings (seconds)
 
 Seed 002 says seated (rotational) pumping self-starts (the study's deterministic controller
@@ -9,10 +9,10 @@ reached 13 deg, its Q-table 10 deg on the robot) and standing (parametric) pumpi
 For each bearing this measures, from the env's default start (rest, plus 0.05 deg of noise):
 - the rotational reference controller's amplitude at 30, 60, 120, 300 and 600 s (mean of the
   half swings ending in the 10 s before; `envs.swing.control.settled_amplitude_deg`) and the
-  time it first comes within 10% of its 600-s value;
+  time from which every half swing stays within 10% of its 600-s value;
 - the parametric reference from rest (no push) and from its default 30-deg push;
-- the half-amplitude time of a 30-deg release with the robot seated and still (how fast the
-  bearing and the air drain the swing).
+- the half-amplitude time of a 30-deg release with the robot seated and still (the first half
+  swing of 15 deg or less: how fast the bearings and the air drain the swing).
 Bearings: dry friction torque = mu r W in both bearings (`envs.swing.params.bearing_friction`),
 mu 0.3 (dry plain bushings, `damping=True`), 0.05 and 0.02 (lubricated bushings), 0.002 (ball
 bearings, `damping=low`), 0.002 with half the air drag, and no damping at all. Every episode
@@ -34,6 +34,7 @@ from envs.swing.control import settled_amplitude_deg
 from envs.swing.params import DEFAULT_DAMPING, LOW_FRICTION_DAMPING, bearing_friction
 
 TIMES = (30, 60, 120, 300, 600)
+RELEASE_DEG = 30.0  # the release of the half-amplitude time
 STUDY_DEG = 10.0  # issue 19: the rotational reference under the default bearings, at least
 
 
@@ -84,19 +85,23 @@ def end_amplitude(swings, t: float) -> str:
 
 
 def settling_time(swings, end: float) -> float | None:
-    """First time the amplitude is within 10% of its value at `end` (None if that is 0)."""
+    """From when on every half swing is within 10% of the amplitude at `end` (None if that is
+    0): the time of the first half swing of that last stretch."""
     final = amplitude_at(swings, end)
     if final <= 0:
         return None
-    return next(t for t, a in swings if abs(math.degrees(a) - final) <= 0.1 * final)
+    settled = None
+    for t, a in swings:
+        inside = abs(math.degrees(a) - final) <= 0.1 * final
+        settled = (settled if settled is not None else t) if inside else None
+    return settled
 
 
-def half_time(swings) -> float | None:
-    """When a release's half swing first falls to half the first one's amplitude."""
-    if not swings:
-        return None
-    first = swings[0][1]
-    return next((t for t, a in swings if a <= first / 2), None)
+def half_time(swings, released_deg: float = RELEASE_DEG) -> float | None:
+    """When a release from `released_deg` first swings to half that (envs/SWING.md's
+    half-amplitude time); None if it never does."""
+    half = math.radians(released_deg) / 2
+    return next((t for t, a in swings if a <= half), None)
 
 
 def measure(quick: bool) -> list[dict]:
@@ -112,7 +117,8 @@ def measure(quick: bool) -> list[dict]:
                                                           pump=True), seconds),
             "parametric_pushed": end_amplitude(episode("parametric", damping, seconds, None,
                                                        pump=True), seconds),
-            "release_half_s": half_time(episode("rotational", damping, seconds, 30.0, pump=False)),
+            "release_half_s": half_time(episode("rotational", damping, seconds, RELEASE_DEG,
+                                                pump=False)),
             "curve": [(t, math.degrees(a)) for t, a in rotational],
         })  # fmt: skip
     return rows
@@ -145,8 +151,8 @@ def report(rows: list[dict], quick: bool, seconds: float) -> tuple[str, list[Tar
         "`python -m benchmarks.swing_bearings" + " --quick" * quick + "`: reference controllers "
         "from the env's default start, episodes without the over-the-top cut; amplitudes in deg "
         "(mean half swing over the last 10 s).", "",
-        f"| bearing | {head} | rotational within 10% of its end value | parametric from rest | "
-        "parametric, 30-deg push | 30-deg release halves after |",
+        f"| bearing | {head} | rotational within 10% of its end value from | "
+        "parametric from rest | parametric, 30-deg push | 30-deg release halves after |",
         "|---|" + "---|" * (len(times) + 4),
     ]  # fmt: skip
 

@@ -56,9 +56,11 @@ def test_swing_bearings_reads_half_swings_by_hand():
     # the mean of the half swings ending in the 10 s up to t: at 20 s those at 12, 15 and 20 s
     assert amplitude_at(growing, 20) == pytest.approx((9.0 + 9.6 + 10.0) / 3)
     assert amplitude_at(growing, 5) == pytest.approx((1.0 + 4.0) / 2)
-    assert settling_time(growing, 20) == 12  # first within 10% of 9.53: 9.0 (4.0 is not)
-    decaying = [(t, deg(a)) for t, a in [(1, 30.0), (40, 16.0), (80, 15.0), (120, 9.0)]]
-    assert half_time(decaying) == 80
+    assert settling_time(growing, 20) == 12  # within 10% of 9.53 from 9.0 on (4.0 is not)
+    dipping = [*growing[:3], (16, deg(7.0)), (20, deg(9.0))]  # mean 8.33; 7.0 leaves the band
+    assert settling_time(dipping, 20) == 20
+    decaying = [(t, deg(a)) for t, a in [(1, 29.0), (40, 16.0), (80, 15.0), (120, 9.0)]]
+    assert half_time(decaying) == 80  # the first at or below 15 deg, half the 30-deg release
     assert half_time(decaying[:2]) is None and half_time([]) is None
     assert settling_time([], 20) is None
     over = [(1, deg(60.0)), (2, deg(100.0))]  # then round and round: no turning points

@@ -144,9 +144,15 @@ def test_device_is_reserved(algo):
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
 
 
-@pytest.mark.parametrize("algo", ["dqn", "ppo"])
-@pytest.mark.parametrize("net_arch", [[], [16]])
-def test_one_hot_policy_reads_columns_with_the_same_numbers(algo, net_arch):
+ONE_HOT_CASES = [
+    *[(algo, {"net_arch": arch}) for algo in ("dqn", "ppo") for arch in ([], [16])],
+    ("ppo", {"net_arch": {"pi": [], "vf": [16]}}),  # a lookup on each path, output and hidden
+    ("ppo", {"net_arch": [16], "share_features_extractor": False}),
+]
+
+
+@pytest.mark.parametrize(("algo", "policy_kwargs"), ONE_HOT_CASES)
+def test_one_hot_policy_reads_columns_with_the_same_numbers(algo, policy_kwargs):
     """The adapter's policy on the one-hot state (agents/networks.py's lookup) against SB3's own
     MlpPolicy built with the same seed: same parameters under the same names, the same outputs
     bit for bit, the same gradients."""
@@ -157,11 +163,11 @@ def test_one_hot_policy_reads_columns_with_the_same_numbers(algo, net_arch):
 
     learner_class = DQNLearner if algo == "dqn" else PPOLearner
     env = envs.make("maze:random-10x10")
-    hp = {"obs": "onehot", "policy_kwargs": {"net_arch": net_arch}, "n_envs": 1}
+    hp = {"obs": "onehot", "policy_kwargs": policy_kwargs, "n_envs": 1}
     ours = learner_class(env, hp, seed=3).model
     assert type(ours.policy).__name__.startswith("Index")
     sb3 = (DQN if algo == "dqn" else PPO)(
-        "MlpPolicy", ours.env, seed=3, device="cpu", policy_kwargs={"net_arch": net_arch}
+        "MlpPolicy", ours.env, seed=3, device="cpu", policy_kwargs=policy_kwargs
     )
     mine, theirs = ours.policy.state_dict(), sb3.policy.state_dict()
     assert list(mine) == list(theirs)
