@@ -26,11 +26,9 @@ import argparse
 import math
 import time
 
-import numpy as np
-
 from benchmarks.common import RESULTS, Target, machine_lines, write_results
-from envs.swing import ReferenceController, SwingEnv
-from envs.swing.control import settled_amplitude_deg
+from envs.swing import ReferenceController
+from envs.swing.control import rollout, settled_amplitude_deg
 from envs.swing.params import DEFAULT_DAMPING, LOW_FRICTION_DAMPING, bearing_friction
 
 TIMES = (30, 60, 120, 300, 600)
@@ -60,15 +58,9 @@ def bearings(quick: bool) -> dict[str, bool | dict[str, float]]:
 def episode(mode: str, damping, seconds: float, push: float | None, pump: bool):
     """Half swings (time s, amplitude rad) of one episode: the reference controller of `mode`,
     or (pump False) the robot seated and still."""
-    env = SwingEnv(mode=mode, damping=damping, episode_seconds=seconds, max_angle_deg=None,
-                   initial_push_deg=push)  # fmt: skip
-    controller = ReferenceController(mode)
-    obs, _ = env.reset(seed=0)
-    while True:
-        action = int(np.asarray(controller(obs)).item()) if pump else 0
-        obs, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            return env.world.half_swings()
+    policy = ReferenceController(mode) if pump else (lambda obs: 0)
+    return rollout(policy, mode, seed=0, damping=damping, episode_seconds=seconds,
+                   max_angle_deg=None, initial_push_deg=push)["half_swings"]  # fmt: skip
 
 
 def amplitude_at(swings, t: float) -> float:

@@ -150,7 +150,8 @@ def rollout(
     """One deterministic episode of ``policy`` from the env's default start (``reset(seed)``).
 
     Returns ``amplitude_deg`` (see the module docstring), ``max_amplitude_deg`` (largest half
-    swing), ``episode_return`` (J), ``steps``, ``seconds`` (simulated) and ``over_the_top``.
+    swing), ``episode_return`` (J), ``steps``, ``seconds`` (simulated), ``over_the_top`` and
+    ``half_swings`` (the episode's (time s, amplitude rad) pairs).
     """
     env = SwingEnv(mode=mode, **env_kwargs)
     obs, _ = env.reset(seed=seed)
@@ -179,6 +180,7 @@ def rollout(
         "steps": steps,
         "seconds": world.time,
         "over_the_top": over,
+        "half_swings": swings,
     }
 
 
