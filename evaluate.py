@@ -30,7 +30,14 @@ from agents import ALGOS
 from agents.cli import Parser, print_metrics, run_script
 from agents.run_config import EVAL_FILE, read_config
 from agents.training import build_learner
-from envs.evaluation import finite_world, optimal_costs, toward_goal, world_evaluator, world_optimum
+from envs.evaluation import (
+    declared,
+    finite_world,
+    optimal_costs,
+    toward_goal,
+    world_evaluator,
+    world_optimum,
+)
 from envs.render import grid_rgb
 from safeio import atomic
 from safeio.errors import InputError
@@ -119,8 +126,19 @@ def render_swing(path: Path, spec: str, env_kwargs: dict, policy) -> None:
     atomic.write_bytes(path, episode_gif(env, policy))
 
 
+def render_mazes(path: Path, env, policy) -> None:
+    """The first 16 test mazes of a `mazes:` world with the policy's arrows (None: optimal)."""
+    from envs.maze_family import mosaic
+
+    if path.suffix.lower() != ".png":
+        raise InputError(f"--render {path}: mazes are drawn as a .png")
+    save_png(path, mosaic(env, policy))
+
+
 def render(path: Path, config: dict, env, policy) -> None:
-    if finite_world(env) is None:
+    if declared(env, "family") == "mazes":
+        render_mazes(path, env, policy)
+    elif finite_world(env) is None:
         render_swing(path, config["env"], config.get("env_kwargs") or {}, policy)
     else:
         n = env.observation_space.n
@@ -159,7 +177,9 @@ def cmd_optimum(args) -> int:
         raise InputError("--optimum needs --env ENV")
     env = envs.make(args.env)
     result = world_optimum(env)
-    if args.render and finite_world(env) is None:
+    if args.render and declared(env, "family") == "mazes":
+        render_mazes(args.render, env, None)
+    elif args.render and finite_world(env) is None:
         from envs.swing import ReferenceController
 
         render_swing(args.render, args.env, {}, ReferenceController(env.unwrapped.mode))
@@ -173,8 +193,15 @@ def cmd_optimum(args) -> int:
     else:
         for i, start in enumerate(result["starts"]):
             extra = {k: v[i] for k, v in result.items() if k != "starts"}
-            print(f"start {tuple(start)}: " + ", ".join(f"{k} {v:g}" for k, v in extra.items()))
+            print(
+                f"start {tuple(start)}: " + ", ".join(f"{k} {shown(v)}" for k, v in extra.items())
+            )
     return 0
+
+
+def shown(value) -> str:
+    """A number as `%g`, a cell `[r, c]` as `(r, c)`."""
+    return str(tuple(value)) if isinstance(value, list) else f"{value:g}"
 
 
 def read_curves(run_dir: Path) -> dict[str, list[tuple[float, float]]]:

@@ -43,7 +43,7 @@ import yaml
 from safeio.errors import InputError
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
-KINDS = ("maze", "compound", "swing")
+KINDS = ("maze", "mazes", "compound", "swing")
 PROPERTIES = ("free_cells", "starts", "goals", "optimal_steps", "loops", "rows", "cols")
 OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
        "==": operator.eq, "!=": operator.ne}  # fmt: skip

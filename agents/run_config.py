@@ -45,11 +45,16 @@ class RunConfig:
     # Which preset entry (or --hp) chose each setting, and the world's properties the entries
     # matched on (agents/presets.py).
     preset: dict = field(default_factory=dict)
+    # A world that draws its maze (`mazes:`): its training and test seeds, as it resolved
+    # them (`MazesEnv.split`); empty for every other world.
+    split: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         """The `config.yml` document."""
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["budget"] = {key: getattr(self.budget, key) for key in Budget.KEYS}
+        if not d["split"]:
+            del d["split"]
         return d
 
     @classmethod
@@ -246,6 +251,7 @@ CONFIG_RULES = {
     "max_seconds": Rule("number", 0.0, low_open=True, optional=True),
     "hyperparams": Rule("mapping"),
     "preset": Rule("mapping"),
+    "split": Rule("mapping"),
 }
 BUDGET_RULE = Rule("int", 1, optional=True)
 

@@ -36,6 +36,7 @@ from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import SB3Args
+from agents.value_propagation import ValuePropagation
 from envs.evaluation import finite_world
 from envs.finite_vec_env import FiniteVecEnv
 from envs.grid_world import GridWorld
@@ -111,7 +112,13 @@ class SB3Learner(Learner):
         sb3_kwargs = dict(args.sb3_kwargs)
         if isinstance(sb3_kwargs.get("train_freq"), list):  # YAML's [n, unit]: SB3's tuple
             sb3_kwargs["train_freq"] = tuple(sb3_kwargs["train_freq"])
-        if self.obs_kind == "image":
+        # An image: a maze's `obs=image` encoding, or a world that shows itself as one (`mazes:`).
+        image_world = getattr(env.unwrapped, "image_observation", False)
+        if image_world and args.obs != "image":
+            raise InputError(
+                f"--hp obs={args.obs}: this world's observation is an image; use image"
+            )
+        if self.obs_kind == "image" or image_world:
             sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
         try:
             self.model = self.sb3_class(
@@ -150,8 +157,9 @@ class SB3Learner(Learner):
     def _image_policy_kwargs(self, policy_kwargs: dict | None) -> dict:
         """The CNN over the maze image unless `image_net=mlp` or the user named an extractor."""
         policy_kwargs = dict(policy_kwargs or {})
-        if self.args.image_net == "cnn":
-            policy_kwargs.setdefault("features_extractor_class", GridCNN)
+        extractor = {"cnn": GridCNN, "vprop": ValuePropagation}.get(self.args.image_net)
+        if extractor is not None:
+            policy_kwargs.setdefault("features_extractor_class", extractor)
         return policy_kwargs
 
     def _wrap(self, env: gym.Env) -> gym.Env:

@@ -54,7 +54,7 @@ def positive_int(high: float = math.inf) -> Rule:
 FLAG = Rule("bool")
 NOTHING = Rule("any", choices=(None,))  # only null
 TRAIN_FREQ_UNITS = ("step", "episode")
-IMAGE_NETS = ("cnn", "mlp")
+IMAGE_NETS = ("cnn", "vprop", "mlp")
 VEC_ENVS = ("auto", "finite", "dummy")
 # Arguments the adapter itself passes to SB3; a preset or --hp cannot set them. Those a user
 # might try get a reason instead of "unknown hyperparameter".
@@ -83,7 +83,8 @@ class SB3Args(Args):
     count_bonus: float = setting(0.0, NON_NEGATIVE)  # beta of the bonus beta / sqrt(N(s')); 0 off
     # about 10% faster than the default for small MLPs on these CPUs
     torch_threads: int = setting(1, positive_int(MAX_COPIES))
-    # obs=image: `cnn` (GridCNN, agents/networks.py) or `mlp` (flattened)
+    # obs=image: `cnn` (GridCNN, agents/networks.py), `vprop` (ValuePropagation, a planner with
+    # learned parts) or `mlp` (flattened)
     image_net: str = setting("cnn", Rule("str", choices=IMAGE_NETS))
     # `finite`: FiniteVecEnv (envs/finite_vec_env.py) steps all copies of a grid world at
     # once; `dummy`: SB3's DummyVecEnv over the wrappers (the same transitions, slower);
@@ -181,6 +182,7 @@ OPTIMIZER_KWARGS = {  # Adam's (SB3's default optimizer), less `lr`, which SB3 s
     "betas": Rule("list"),  # two numbers in [0, 1): `check_policy_kwargs`
 }
 GRID_CNN_KWARGS = {"features_dim": positive_int(MAX_LAYER), "channels": positive_int(MAX_LAYER)}
+VPROP_KWARGS = {"iterations": Rule("int", 0, 1 << 16)}
 REPLAY_BUFFER_KWARGS = {"handle_timeout_termination": FLAG}
 
 
@@ -305,11 +307,11 @@ def check_policy_kwargs(name: str, hp: Mapping[str, Any]) -> None:
             f"--hp policy_kwargs.optimizer_kwargs.betas={shown(betas)}: must be two numbers "
             "in [0, 1)"
         )
-    grid_cnn = hp["obs"] == "image" and hp["image_net"] == "cnn"
+    image_net = hp["image_net"] if hp["obs"] == "image" else None
     check_mapping(
         "--hp policy_kwargs.features_extractor_kwargs",
         kwargs.get("features_extractor_kwargs"),
-        GRID_CNN_KWARGS if grid_cnn else {},
+        {"cnn": GRID_CNN_KWARGS, "vprop": VPROP_KWARGS}.get(image_net, {}),
     )
 
 

@@ -105,6 +105,8 @@ def run_training(
     if resume and not isinstance(run_dir, Path):
         raise InputError("resume: needs the run directory")
     env = envs.make(config.env, **config.env_kwargs)
+    if hasattr(env.unwrapped, "split"):  # `mazes:`: the train/test split, as config.yml holds it
+        config = config.replace(split=env.unwrapped.split())
     learner = build_learner(config.algo, config.hyperparams, config.seed, env)
     if evaluator is None:
         evaluator = world_evaluator(envs.make_for_evaluation(config.env, **config.env_kwargs))

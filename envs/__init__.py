@@ -1,7 +1,8 @@
 """swingmaze worlds. `import envs` registers Maze-v0 (and the other worlds) with Gymnasium.
 
 `envs.make(spec, **kwargs)` builds a world from the `--env` spec string of the CLIs:
-`maze:<name-or-path>`, `compound[:<layout>]`, `swing:rotational|parametric|combined`.
+`maze:<name-or-path>`, `mazes:<family>-<rows>x<cols>` (a new maze each episode),
+`compound[:<layout>]`, `swing:rotational|parametric|combined`.
 """
 
 from __future__ import annotations
@@ -15,11 +16,17 @@ from gymnasium.envs.registration import EnvSpec, load_env_creator
 from envs.options import check_world_options
 from safeio.errors import InputError
 
-ENV_IDS = {"maze": "Maze-v0", "compound": "CompoundMaze-v0", "swing": "Swing-v0"}
+ENV_IDS = {
+    "maze": "Maze-v0",
+    "mazes": "Mazes-v0",
+    "compound": "CompoundMaze-v0",
+    "swing": "Swing-v0",
+}
 SWING_MODES = ("rotational", "parametric", "combined")
 DEFAULT_ENV = "maze:random-10x10"
 
 gym.register("Maze-v0", entry_point="envs.maze:MazeEnv")
+gym.register("Mazes-v0", entry_point="envs.maze_family:MazesEnv")
 gym.register("CompoundMaze-v0", entry_point="envs.compound:CompoundMazeEnv")
 gym.register("Swing-v0", entry_point="envs.swing:SwingEnv")
 
@@ -33,6 +40,10 @@ def parse_spec(spec: str) -> tuple[str, dict]:
         if not arg:
             raise InputError(f"--env {spec!r}: name a maze, e.g. maze:random-10x10")
         return ENV_IDS[kind], {"maze": arg}
+    if kind == "mazes":
+        if not arg:
+            raise InputError(f"--env {spec!r}: name a family and size, e.g. mazes:perfect-11x11")
+        return ENV_IDS[kind], {"mazes": arg}
     if kind == "compound":
         # `compound` is the bundled 22x17 layout; `compound:<name-or-path>` another one.
         return ENV_IDS[kind], {"layout": arg} if arg else {}
@@ -85,8 +96,9 @@ def make_for_evaluation(spec: str, **kwargs) -> gym.Env:
 
 def world_properties(spec: str) -> dict[str, int]:
     """What presets match on (`agents.presets`): a finite world's size, starts, goals, longest
-    shortest path and loops (`GridWorld.properties`); empty for the swing."""
-    if spec.partition(":")[0] not in FINITE_KINDS:
+    shortest path and loops (`GridWorld.properties`); a maze family's rows and cols; empty for
+    the swing."""
+    if spec.partition(":")[0] not in (*FINITE_KINDS, "mazes"):
         return {}
     return make(spec).unwrapped.properties()
 

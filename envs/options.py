@@ -42,6 +42,18 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
         "wall_following": FLAG,
         **GRID_OPTIONS,
     },
+    "Mazes-v0": {
+        "mazes": Rule("str"),
+        "train_seeds": Rule("any", optional=True),  # N or [lo, hi]: envs/maze_family.py
+        "test_seeds": Rule("any", optional=True),
+        "placement": Rule("str", choices=("random", "corners")),
+        "min_train_size": Rule("int", 2, 255, optional=True),
+        "view": Rule("int", 1, 255, optional=True),
+        "step_reward": Rule("number", optional=True),
+        "goal_reward": NUMBER,
+        "max_episode_steps": STEP_CAP,
+        "render_mode": Rule("str", choices=("ansi", "rgb_array"), optional=True),
+    },
     "Swing-v0": {
         "mode": Rule("str", choices=("rotational", "parametric", "combined")),
         "observation": Rule("str", choices=("box", "discrete")),

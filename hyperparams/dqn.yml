@@ -43,3 +43,28 @@ maze:
   target_update_interval: 500
   exploration_fraction: 0.1
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0, max_episode_steps: 100}
+# A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
+# image, read by the value-propagation network (agents/networks.py) with a linear Q head, the
+# study's reward (-1 per step) as for PPO's entry. Under an episode budget SB3 spreads its
+# exploration schedule over an unbounded number of steps (agents/sb3.py), so epsilon stays 1:
+# the Q-network learns off-policy from a random walk. Measured so on mazes:perfect-11x11, run
+# seed 0, test seeds 0-99: held-out optimality 0.52 after 872 episodes, 0.53 at 935, then
+# 0.38 at 1,037 (PPO's entry: 0.98 at 691); lr 0.003 with gamma 0.99 reached 0.35 at 121
+# episodes and fell back to 0.25-0.3.
+# stop_at_optimal off: the test set must not decide when training ends.
+mazes:
+  obs: image
+  image_net: vprop
+  n_episodes: 3000
+  n_timesteps: null
+  stop_at_optimal: false
+  eval_every: 10000
+  n_envs: 4
+  train_freq: 4
+  gradient_steps: 1
+  learning_rate: 0.001
+  gamma: 0.999
+  batch_size: 128
+  target_update_interval: 1000
+  policy_kwargs: {net_arch: []}
+  env_kwargs: {step_reward: -1, goal_reward: 0}

@@ -36,3 +36,35 @@ maze:
 # runs ended at 0.93-0.98 of optimal; 0.01: 24 of 24 loop and room runs optimal).
 maze where loops == 0:
   learning_rate: 0.02
+# A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
+# image, read by the value-propagation network (agents/networks.py) with linear heads. Chosen on
+# mazes:perfect-11x11, run seed 0, test seeds 0-99 (envs/GENERALIZATION.md has the variants
+# tried); benchmarks/generalization.py reports other run seeds on other test mazes. -1 per step
+# and gamma 0.999 make a cell's value minus its distance, which the critic regresses straight
+# off the network's distance feature: the default reward left the held-out ratio at 0.21 after
+# 1,500 episodes, this one reached 1.00 by 1,933. stop_at_optimal off: the periodic evaluation
+# plays the test set, which must not decide when training ends.
+mazes:
+  obs: image
+  image_net: vprop
+  n_episodes: 3000
+  n_timesteps: null
+  stop_at_optimal: false
+  eval_every: 10000
+  n_envs: 16
+  n_steps: 32
+  batch_size: 256
+  learning_rate: 0.003
+  n_epochs: 10           # 11x11: 1.00 from 1,308 episodes (4 epochs: from 1,933); 21x21 below
+  gamma: 0.999
+  vf_coef: 1.0
+  policy_kwargs: {net_arch: []}
+  env_kwargs: {step_reward: -1, goal_reward: 0}
+# Larger mazes: a curriculum. A random walk rarely finds the goal of a 21x21 maze within its
+# 964-step cap, so from scratch PPO (4 epochs) had 0.00 held-out after 150 episodes of 21x21 and
+# was stopped; training mazes of 5 to 21 cells a side, each walled into the 21x21 frame (the
+# network has no size-bound weights), with 10 epochs: 0.78 at 905 episodes, 0.58 at 1,858,
+# 0.99 at 2,070 and 2,415, 1.00 at 2,731 (run seed 0, test seeds 0-99; 4 epochs: 0.00 at 294
+# episodes; learning rate 0.01: 0.01 at 592). Not measured between 11 and 21: the bound is a guess.
+mazes where rows >= 15:
+  env_kwargs: {min_train_size: 5}

@@ -1,0 +1,149 @@
+"""`ValuePropagation`: a features extractor that plans on the maze image (`mazes:` worlds).
+
+Max-propagation of the goal's value, after VProp/MVProp (Nardelli et al. 2018, "Value
+Propagation Networks"); why this form and what was measured: envs/GENERALIZATION.md.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import torch
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+FLOOR = 1e-30  # log v is taken of at least this (a cell the rounds did not reach)
+
+
+def neighbours(x: torch.Tensor) -> list[torch.Tensor]:
+    """x's value at each cell's N, E, S, W neighbour (0 beyond the grid), x [..., rows, cols]."""
+    padded = nn.functional.pad(x, (1, 1, 1, 1))
+    rows, cols = x.shape[-2:]
+    return [
+        padded[..., 0:rows, 1 : cols + 1],  # north: the row above
+        padded[..., 1 : rows + 1, 2 : cols + 2],  # east
+        padded[..., 2 : rows + 2, 1 : cols + 1],  # south
+        padded[..., 1 : rows + 1, 0:cols],  # west
+    ]
+
+
+def propagate(p: torch.Tensor, goal: torch.Tensor, rounds: int, settle: bool) -> torch.Tensor:
+    """From `v = goal`, rounds of `v[c] = max(v[c], p[c] * max of v over c's 4 neighbours)`;
+    `settle`: stop once `v` no longer changes (it only grows, and the same maxima give the same
+    floats, so the result is that of all the rounds)."""
+    v = goal
+    for _ in range(rounds):
+        north, east, south, west = neighbours(v)
+        new = torch.maximum(
+            v, p * torch.maximum(torch.maximum(north, south), torch.maximum(east, west))
+        )
+        if settle and torch.equal(new, v):
+            break
+        v = new
+    return v
+
+
+class LogValuesAt(torch.autograd.Function):
+    """log v at given cells, v = `propagate(p, goal)`, with a cheap exact gradient.
+
+    Autograd through the rounds records ~10 operations per round (184 rounds on a 21x21 maze).
+    At the fixed point each reached cell's value is `p[c] * v[parent(c)]`, its best neighbour's,
+    down to a goal (v = 1), so `log v[c]` is the sum of `log p` along that chain: the gradient
+    with respect to `p` is `1 / p` on the chain's cells. The backward pass follows the chains of
+    the few cells asked for (`cells`: flat indices, -1 for outside the grid) instead of
+    replaying the rounds; ties between neighbours take the first, N, E, S, W.
+    """
+
+    @staticmethod
+    def forward(ctx, p, goal, cells, rounds):
+        batch, _, rows, cols = p.shape
+        with torch.no_grad():
+            v = propagate(p, goal, rounds, settle=True)
+            flat = v.reshape(batch, -1)
+            inside = cells >= 0
+            at = torch.where(inside, flat.gather(1, cells.clamp_min(0)), torch.zeros(()))
+            # Each cell's best neighbour (its parent on the chain), as a flat index.
+            offers = torch.stack(neighbours(v), 0).reshape(4, batch, -1)
+            best = offers.argmax(0)
+            index = torch.arange(rows * cols).reshape(rows, cols)
+            steps = torch.stack([index - cols, index + 1, index + cols, index - 1]).reshape(4, -1)
+            parent = steps.gather(0, best).clamp(0, rows * cols - 1)  # (clamped: never used)
+            source = (goal.reshape(batch, -1) > 0) | (flat <= FLOOR)
+        ctx.save_for_backward(p, parent, source, cells, inside & (at > FLOOR))
+        ctx.rounds = rounds
+        return torch.log(at.clamp_min(FLOOR))
+
+    @staticmethod
+    def backward(ctx, grad):
+        p, parent, source, cells, live = ctx.saved_tensors
+        batch = p.shape[0]
+        grad_log_p = torch.zeros(batch, parent.shape[1])
+        rows = torch.arange(batch)[:, None].expand_as(cells)
+        at = cells.clamp_min(0)
+        live = live & ~source.gather(1, at)
+        weight = torch.where(live, grad, torch.zeros(()))
+        for _ in range(ctx.rounds):
+            if not live.any():
+                break
+            grad_log_p.index_put_((rows[live], at[live]), weight[live], accumulate=True)
+            at = parent.gather(1, at)
+            live = live & ~source.gather(1, at)
+        return grad_log_p.reshape(p.shape) / p, None, None, None
+
+
+class ValuePropagation(BaseFeaturesExtractor):
+    """Plans on the maze image (channels walls, goal, agent) with learned parts.
+
+    A 3 x 3 convolution of the image makes a propagation map `p` (a sigmoid, in (0, 1)); from
+    `v = goal channel`, rounds of `v[c] = max(v[c], p[c] * max over c's 4 neighbours n of v[n])`
+    (`propagate`). Where `p` is a discount on free cells and 0 on walls, `v` is the discount to
+    the power of the distance to the goal. The features are that distance (log v at the agent
+    over log p there) and, for the agent's four neighbours (N, E, S, W, the actions' order), the
+    change of log v in the same unit, clipped to [-8, 8] (+1: a step closer): the policy's linear
+    head learns to follow the largest, the value's to read the distance.
+
+    `iterations` (default rows x cols, the most a path can take) bounds the rounds, which stop
+    once `v` settles. `exhaustive = True` runs every round with plain autograd operations, as an
+    ONNX trace needs (the same features); otherwise `LogValuesAt` gives them with its cheaper
+    gradient.
+    """
+
+    exhaustive = False
+
+    def __init__(self, observation_space: gym.spaces.Box, iterations: int = 0):
+        super().__init__(observation_space, features_dim=5)
+        n_in, rows, cols = observation_space.shape
+        self.iterations = int(iterations) or rows * cols
+        self.propagation = nn.Conv2d(n_in, 1, kernel_size=3, padding=1)
+        # The prior to start from: values pass on everywhere (sigmoid(3) = 0.95); what blocks
+        # them is left to learn.
+        nn.init.constant_(self.propagation.bias, 3.0)
+
+    def log_values(self, p: torch.Tensor, observations: torch.Tensor) -> torch.Tensor:
+        """log v at the agent and its N, E, S, W neighbours, [batch, 5]."""
+        goal, agent = observations[:, 1:2], observations[:, 2:3]
+        if self.exhaustive:
+            v = propagate(p, goal, self.iterations, settle=False)
+            around = [v, *neighbours(v)]
+            at = torch.cat([(x * agent).sum((2, 3)) for x in around], 1)
+            return torch.log(at.clamp_min(FLOOR))
+        rows, cols = observations.shape[-2:]
+        here = agent.reshape(agent.shape[0], -1).argmax(1)
+        r, c = here // cols, here % cols
+        cells = torch.stack([here, here - cols, here + 1, here + cols, here - 1], 1)
+        outside = torch.stack(
+            [torch.zeros_like(r, dtype=torch.bool), r == 0, c == cols - 1, r == rows - 1, c == 0], 1
+        )
+        cells = torch.where(outside, torch.full_like(cells, -1), cells)
+        return LogValuesAt.apply(p, goal, cells, self.iterations)
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        p = torch.sigmoid(self.propagation(observations))
+        logs = self.log_values(p, observations)
+        agent = observations[:, 2:3]
+        # In units of the agent's own discount: the distance to the goal, and each neighbour's
+        # step towards it (+1 closer, -1 farther; a wall clipped at -8). So `p` sets which
+        # route is shortest, not how sure the policy is.
+        unit = (-torch.log((p * agent).sum((2, 3)))).clamp_min(1e-3)
+        distance = (-logs[:, :1] / unit).clamp_max(float(observations[0, 0].numel()))
+        steps = ((logs[:, 1:] - logs[:, :1]) / unit).clamp(-8.0, 8.0)
+        return torch.cat([distance, steps], dim=1)
