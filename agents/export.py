@@ -7,7 +7,9 @@ Writes what `swingmaze_controller.load` reads (its docstring and README describe
 - DQN, PPO and evolved nets (`--format onnx`, their default): `policy.onnx`, the deterministic
   policy as one graph from the world's raw observation to the action (SB3's export guide: wrap
   the policy, opset 17), with `policy.json` beside it describing the world, the observation and
-  the actions. A Q-table may be exported as ONNX too (a lookup graph).
+  the actions. A Q-table may be exported as ONNX too (a lookup graph). An image world's policy
+  (`mazes:`) takes the image [batch, channels, rows, cols]; a value-propagation extractor is
+  traced with all its rounds (`exhaustive`), which gives the eager result.
 
 Every file is built in memory first and then written atomically, so a failed export leaves
 nothing half-written.
@@ -15,6 +17,7 @@ nothing half-written.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
@@ -30,6 +33,7 @@ import torch
 import envs
 from agents.base import Learner
 from agents.tabular import QTableAgent
+from agents.value_propagation import ValuePropagation
 from envs.evaluation import declared, finite_world
 from envs.render import grid_ansi
 from safeio import atomic
@@ -47,6 +51,8 @@ FORMATS = ("json", "onnx")
 ONNX_FILE = "policy.onnx"
 CSV_FILE = "qtable.csv"
 OPSET = 17
+# An image world's channels (envs/maze_family.py: WALL, GOAL, AGENT), unless it declares its own.
+IMAGE_CHANNELS = ("wall", "goal", "agent")
 
 
 def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt: str | None):
@@ -122,6 +128,8 @@ def world_description(config: dict, env: gym.Env) -> dict:
 def observation_description(env: gym.Env, encoding: str | None) -> dict:
     space = env.observation_space
     world = env.unwrapped
+    if getattr(world, "image_observation", False):
+        return image_description(world, space)
     if isinstance(space, gym.spaces.Box):
         names = ["angle", "angular_velocity", *world.posture_names]
         return {
@@ -160,6 +168,35 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
     return obs
 
 
+def image_description(world, space: gym.spaces.Box) -> dict:
+    """An image world's observation (`mazes:`): float32 [channels, rows, cols], 0 or 1."""
+    channels = list(getattr(world, "image_channels", IMAGE_CHANNELS))
+    shape = [int(n) for n in space.shape]
+    if len(shape) != 3 or shape[0] != len(channels):
+        raise InputError(
+            f"--export: an image observation of shape {shape}; expected [{len(channels)}, rows, "
+            f"cols] ({', '.join(channels)})"
+        )
+    view = getattr(world, "view", None)
+    seen = (
+        f"a {view} x {view} window centred on the agent (outside the grid reads as wall)"
+        if view
+        else "the whole maze"
+    )
+    return {
+        "type": "image",
+        "shape": shape,
+        "channels": channels,
+        "view": view,
+        "low": float(np.min(space.low)),
+        "high": float(np.max(space.high)),
+        "description": (
+            f"float32 [channel, row, col] image of {seen}, as the world's step returns it: each "
+            f"channel ({', '.join(channels)}) is 1 where its object is, else 0"
+        ),
+    }
+
+
 def qtable_csv(meta: dict) -> str:
     buffer = io.StringIO()
     out = csv.writer(buffer, lineterminator="\n")
@@ -175,7 +212,8 @@ def qtable_csv(meta: dict) -> str:
 
 # --- networks as ONNX ----------------------------------------------------------------------------
 def policy_module(learner: Learner, env: gym.Env):
-    """A torch module from raw observations (float32, [batch, obs_size]) to int64 actions."""
+    """A torch module from raw observations (float32, [batch, obs_size], an image world's
+    [batch, channels, rows, cols]) to int64 actions."""
     if isinstance(learner, QTableAgent):
         greedy = np.asarray(learner.policy()(np.arange(learner.n_states)), dtype=np.int64)
         return _Lookup(torch.as_tensor(greedy))
@@ -208,7 +246,8 @@ class _Lookup(torch.nn.Module):
 
 class _SB3Policy(torch.nn.Module):
     """SB3's deterministic policy after the maze encoding: a lookup of the encoded state (for
-    one-hot, SB3 encodes the index itself)."""
+    one-hot, SB3 encodes the index itself). Other worlds (the swing's vector, an image world's
+    image) go to SB3's policy as they are."""
 
     def __init__(self, policy, table: torch.Tensor | None, discrete: bool):
         super().__init__()
@@ -229,10 +268,10 @@ def onnx_graph(module, env: gym.Env, meta: dict) -> bytes:
     import onnx
 
     space = env.observation_space
-    obs_size = 1 if isinstance(space, gym.spaces.Discrete) else int(space.shape[0])
-    example = torch.zeros((2, obs_size), dtype=torch.float32)
+    shape = (1,) if isinstance(space, gym.spaces.Discrete) else tuple(space.shape)
+    example = torch.zeros((2, *shape), dtype=torch.float32)  # the batch axis is dynamic
     buffer = io.BytesIO()
-    with warnings.catch_warnings(), torch.no_grad():
+    with warnings.catch_warnings(), torch.no_grad(), exhaustive(module):
         # The TorchScript exporter: the dynamo one needs onnxscript, which we do not ship.
         warnings.simplefilter("ignore")
         torch.onnx.export(
@@ -250,3 +289,27 @@ def onnx_graph(module, env: gym.Env, meta: dict) -> bytes:
     entry.key, entry.value = ONNX_METADATA_KEY, json.dumps(meta)
     onnx.checker.check_model(graph)
     return graph.SerializeToString()
+
+
+@contextlib.contextmanager
+def exhaustive(module: torch.nn.Module):
+    """Every ValuePropagation in `module` runs all its rounds while this lasts, then as before.
+
+    Its eager loop stops once the values stop changing, a test on the data: a trace would fix
+    the example's number of rounds into the graph. All the rounds give the same values."""
+    saved = []
+    for part in module.modules():
+        if isinstance(part, ValuePropagation):
+            saved.append((part, part.__dict__.get("exhaustive", _UNSET)))
+            part.exhaustive = True
+    try:
+        yield
+    finally:
+        for part, value in saved:
+            if value is _UNSET:
+                del part.exhaustive  # back to the class's value
+            else:
+                part.exhaustive = value
+
+
+_UNSET = object()

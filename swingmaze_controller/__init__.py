@@ -11,12 +11,15 @@ the robot's code. `evaluate.py RUN_DIR --export DIR` writes what it loads:
   definition, the action names; for tabular learners also the Q-table and the greedy action per
   state (`kind: "table"`); for networks the name and SHA-256 of the ONNX file (`kind: "onnx"`).
   `policy.schema.json` beside this file is its JSON Schema.
-- `policy.onnx` (DQN, PPO, evolved nets): input `obs` (float32, shape [batch, obs_size]), output
-  `action` (int64, [batch]); the observation preprocessing (one-hot, coordinates or image of a
-  maze state) is inside the graph, so it takes the observation exactly as the world gives it.
+- `policy.onnx` (DQN, PPO, evolved nets): input `obs` (float32, shape [batch, obs_size], or
+  [batch, C, H, W] for an image observation), output `action` (int64, [batch]); the observation
+  preprocessing (one-hot, coordinates or image of a maze state) is inside the graph, so it takes
+  the observation exactly as the world gives it.
 
 Observations are what the world's `step` returns: a maze's state index; the swing's Box vector
-(angle rad, angular velocity rad/s, actuator positions 0-1). A table trained on the swing's
+(angle rad, angular velocity rad/s, actuator positions 0-1); a maze family's image (`mazes:`,
+`observation.type: "image"`: float32 [3, rows, cols], or [3, k, k] with the world's `view=k`,
+channels wall, goal, agent as `observation.channels` lists them). A table trained on the swing's
 discrete states also accepts the raw (angle, angular velocity, ...) vector and discretizes it
 with the thresholds stored in the file, the same rule as `envs/swing/env.py` (tests check they
 agree).
@@ -25,6 +28,8 @@ agree).
 
 - discrete worlds: a state index (a scalar), or a batch of them (shape [batch] or [batch, 1]);
 - Box worlds (networks): a vector of exactly `obs_size` values, or a batch [batch, obs_size];
+- image worlds (networks): one image of exactly `observation.shape` [C, H, W], or a batch of
+  them [batch, C, H, W];
 - swing tables: a state index, a raw vector of at least 2 values (angle, angular velocity, then
   any others, ignored), or a batch of raw vectors [batch, >= 2] (or of state indices [batch, 1]).
 
@@ -74,6 +79,9 @@ MAX_ONNX_BYTES = 2**30
 MAX_JSON_DEPTH = 32
 # The ONNX input is float32, which holds every whole number only up to 2^24.
 MAX_ONNX_STATES = 2**24
+# The largest image a world gives is a 255 x 255 maze family's 3 x 255 x 255 (195,075 values);
+# 2^20 values (4 MiB of float32 per image) leaves room and bounds what a hostile file asks for.
+MAX_IMAGE_VALUES = 2**20
 
 
 class ControllerError(ValueError):
@@ -172,8 +180,20 @@ def check_header(meta: Any, where: Path) -> None:
         shape = obs.get("shape")
         if not (isinstance(shape, list) and len(shape) == 1 and _is_int(shape[0])) or shape[0] < 1:
             raise ControllerError(f"{where}: observation.shape must be [size], size >= 1")
+    elif obs.get("type") == "image":
+        shape = obs.get("shape")
+        sizes = shape if isinstance(shape, list) else []
+        if len(sizes) != 3 or not all(_is_int(n) and n >= 1 for n in sizes):
+            raise ControllerError(
+                f"{where}: observation.shape must be [channels, rows, cols], each >= 1"
+            )
+        if math.prod(shape) > MAX_IMAGE_VALUES:
+            raise ControllerError(
+                f"{where}: an image of {math.prod(shape)} values {shape}, over the limit "
+                f"{MAX_IMAGE_VALUES}"
+            )
     else:
-        raise ControllerError(f"{where}: observation.type must be discrete or box")
+        raise ControllerError(f"{where}: observation.type must be discrete, box or image")
     if not meta["actions"] or not all(isinstance(a, str) for a in meta["actions"]):
         raise ControllerError(f"{where}: actions must be a non-empty list of names")
 
@@ -402,13 +422,23 @@ class OnnxPolicy(Policy):
         if ONNX_INPUT not in inputs or ONNX_OUTPUT not in outputs:
             raise ControllerError(f"{path}: needs input {ONNX_INPUT!r} and output {ONNX_OUTPUT!r}")
         self.discrete = self.observation["type"] == "discrete"
+        shape = inputs[ONNX_INPUT].shape
+        image = self.observation["type"] == "image"
+        self.image = tuple(self.observation["shape"]) if image else None  # [C, H, W]
+        if self.image is not None:  # the graph's input must be [batch, C, H, W]
+            if len(shape) != 4 or tuple(shape[1:]) != self.image:
+                shown = ", ".join(map(str, self.image))
+                raise ControllerError(
+                    f"{path}: the graph takes input of shape {list(shape)}; the metadata's "
+                    f"images need [batch, {shown}]"
+                )
+            return
         self.obs_size = 1 if self.discrete else self.observation["shape"][0]
         if self.discrete and self.observation["n"] > MAX_ONNX_STATES:
             raise ControllerError(
                 f"{path}: {self.observation['n']} states; the float32 input holds state indices "
                 f"exactly only up to {MAX_ONNX_STATES}"
             )
-        shape = inputs[ONNX_INPUT].shape
         if len(shape) != 2 or shape[-1] != self.obs_size:
             raise ControllerError(
                 f"{path}: the graph takes {shape[-1] if shape else shape} values per "
@@ -416,8 +446,15 @@ class OnnxPolicy(Policy):
             )
 
     def _batch(self, observation) -> tuple[np.ndarray, bool]:
-        """The validated float32 input [batch, obs_size] and whether it was one observation."""
+        """The validated float32 input ([batch, obs_size], or [batch, C, H, W] for an image)
+        and whether it was one observation."""
         obs = _numbers(observation)
+        if self.image is not None:
+            image = self.image
+            if obs.shape != image and (obs.ndim != 4 or obs.shape[1:] != image):
+                shown = ", ".join(map(str, image))
+                raise _shape_error(obs, f"an image [{shown}] or a batch of them [batch, {shown}]")
+            return _float32(obs, (-1, *image)), obs.ndim == 3
         if self.discrete:
             if obs.ndim == 0 or obs.ndim == 1 or (obs.ndim == 2 and obs.shape[1] == 1):
                 states = state_indices(obs.reshape(-1), self.observation["n"])
@@ -426,13 +463,7 @@ class OnnxPolicy(Policy):
         size = self.obs_size
         if obs.ndim not in (1, 2) or obs.shape[-1] != size:
             raise _shape_error(obs, f"a vector of {size} values or a batch of them [batch, {size}]")
-        _check_finite(obs)
-        with np.errstate(over="ignore"):  # (an overflow is reported below)
-            batch = obs.reshape(-1, size).astype(np.float32)
-        overflow = ~np.isfinite(batch).reshape(obs.shape)
-        if overflow.any():
-            raise ControllerError(f"observation value {_first(obs, overflow)} overflows float32")
-        return batch, obs.ndim == 1
+        return _float32(obs, (-1, size)), obs.ndim == 1
 
     def act(self, observation):
         batch, single = self._batch(observation)
@@ -454,6 +485,17 @@ class OnnxPolicy(Policy):
             )
         actions = actions.astype(np.int64)
         return int(actions[0]) if single else actions
+
+
+def _float32(obs: np.ndarray, shape: tuple) -> np.ndarray:
+    """Finite numbers `obs` as the float32 batch of `shape`; NaN, inf and overflow refused."""
+    _check_finite(obs)
+    with np.errstate(over="ignore"):  # (an overflow is reported below)
+        batch = obs.reshape(shape).astype(np.float32)
+    overflow = ~np.isfinite(batch).reshape(obs.shape)
+    if overflow.any():
+        raise ControllerError(f"observation value {_first(obs, overflow)} overflows float32")
+    return batch
 
 
 def _session(data: bytes, path: Path):

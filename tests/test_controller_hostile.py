@@ -473,6 +473,8 @@ def test_hostile_onnx_metadata_is_refused(exports, tmp_path):
         ({"type": "discrete", "n": 2**24 + 1}, "exactly only up to 16777216"),
         ({"type": "box", "shape": [0], "quantities": []}, r"size >= 1"),
         ({"type": "box", "shape": [True], "quantities": []}, r"must be \[size\]"),
+        # An image's metadata on a graph of state indices ([batch, 1]).
+        ({"type": "image", "shape": [3, 5, 5]}, r"graph takes input of shape \['batch', 1\]"),
     ]:
         path.write_text(json.dumps({**original, "observation": observation}))
         with pytest.raises(controller.ControllerError, match=message):

@@ -261,3 +261,151 @@ def test_controller_needs_neither_torch_nor_sb3(runs):
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
     )
     assert result.returncode == 0, result.stderr
+
+
+# --- image worlds (mazes:) --------------------------------------------------------------------
+# Tiny runs on a new maze per episode: the default value-propagation net (traced with all its
+# rounds), the CNN, the CNN on a 5 x 5 view, and DQN's Q-network on value propagation. (A
+# learning rate of 1e-5 keeps the CNN near its varied initial policy: at the default one update
+# already makes it answer one action everywhere, which would make the comparison weak.)
+MAZES_BASE = ["--env", "mazes:perfect-7x7", "--seed", "0", "--hp", "n_envs=2", "n_steps=128",
+              "batch_size=64"]  # fmt: skip
+MAZES_RUNS = {
+    "ppo-mazes-vprop": ["--algo", "ppo", "--timesteps", "256", *MAZES_BASE],
+    "ppo-mazes-cnn": ["--algo", "ppo", "--timesteps", "256", *MAZES_BASE, "image_net=cnn",
+                      "learning_rate=0.00001"],
+    "ppo-mazes-view": ["--algo", "ppo", "--timesteps", "256", *MAZES_BASE, "image_net=cnn",
+                       "learning_rate=0.00001", "env.view=5"],
+    "dqn-mazes-vprop": ["--algo", "dqn", "--env", "mazes:perfect-7x7", "--seed", "0",
+                        "--timesteps", "200", "--hp", "learning_starts=50"],
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def image_runs(tmp_path_factory):
+    """Each image-world run trained once and exported (ONNX, the default for networks)."""
+    root = tmp_path_factory.mktemp("export-mazes")
+    made = {}
+    for name, args in MAZES_RUNS.items():
+        run_dir, export_dir = root / name, root / f"{name}-export"
+        assert train.main([*args, "--eval-every", "100000", "--run-dir", str(run_dir)]) == 0
+        assert evaluate.main([str(run_dir), "--export", str(export_dir)]) == 0
+        made[name] = (run_dir, export_dir)
+    return made
+
+
+def maze_images(env) -> tuple[np.ndarray, np.ndarray]:
+    """The first 10 test mazes' start images, and their images at every free cell."""
+    world = env.unwrapped
+    mazes = world.test_mazes()[:10]
+    starts = np.stack([world.observe(m, m.model.starts[0]) for m in mazes])
+    every = np.stack([world.observe(m, s) for m in mazes for s in range(len(m.model.cells))])
+    return starts, every
+
+
+@pytest.mark.parametrize("name", list(MAZES_RUNS))
+def test_image_controller_acts_as_the_trained_policy(image_runs, name):
+    run_dir, export_dir = image_runs[name]
+    _, env, learner = evaluate.load_run(run_dir)
+    policy = controller.load(export_dir)
+    starts, every = maze_images(env)
+    assert every.shape[1:] == env.observation_space.shape
+    expected = learner.policy()(starts)  # SB3's deterministic predict on the raw image
+    # One image gives one int, as a control loop wants it; a batch gives the same actions.
+    got = [policy.act(obs) for obs in starts]
+    assert all(type(a) is int for a in got)
+    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(policy.act(starts), expected)
+    expected_every = learner.policy()(every)
+    np.testing.assert_array_equal(policy.act(every), expected_every)
+    assert len(np.unique(expected_every)) > 1  # a policy that varies, or the check is weak
+
+
+def test_image_export_files_are_valid(image_runs):
+    for name, (_, export_dir) in image_runs.items():
+        meta = json.loads((export_dir / "policy.json").read_text())
+        jsonschema.validate(meta, SCHEMA)
+        side = 5 if "view" in name else 7
+        obs = meta["observation"]
+        assert obs["type"] == "image" and obs["shape"] == [3, side, side]
+        assert obs["channels"] == ["wall", "goal", "agent"]
+        assert obs["view"] == (5 if "view" in name else None)
+        assert meta["world"]["env"] == "mazes:perfect-7x7" and meta["world"]["family"] == "mazes"
+        assert meta["world"]["env_kwargs"].get("view") == (5 if "view" in name else None)
+        assert meta["actions"] == ["NORTH", "EAST", "SOUTH", "WEST"]
+        graph = onnx.load(export_dir / "policy.onnx")
+        onnx.checker.check_model(graph)
+        dims = graph.graph.input[0].type.tensor_type.shape.dim
+        assert [d.dim_param or d.dim_value for d in dims] == ["batch", 3, side, side]
+        bare = controller.load(export_dir / "policy.onnx")  # the embedded metadata
+        assert bare.observation == obs
+
+
+def test_export_traces_every_round_and_restores_the_extractor(image_runs):
+    from agents import export
+    from agents.value_propagation import ValuePropagation
+
+    _, env, learner = evaluate.load_run(image_runs["ppo-mazes-vprop"][0])
+    module = export.policy_module(learner, env)
+    parts = [m for m in module.modules() if isinstance(m, ValuePropagation)]
+    assert parts
+    with export.exhaustive(module):
+        assert all(m.exhaustive for m in parts)
+    assert not any(m.exhaustive or "exhaustive" in m.__dict__ for m in parts)
+    export.onnx_graph(module, env, {})
+    assert not any(m.exhaustive for m in parts)  # the learner's own policy: as it was
+
+
+IMAGE_BAD = [  # the 7 x 7 maze's [3, 7, 7] image
+    (np.zeros((7, 7, 3)), r"shape \[7, 7, 3\]: expected an image \[3, 7, 7\]"),
+    (np.zeros((3, 7, 6)), "shape"),
+    (np.zeros((1, 1, 3, 7, 7)), "shape"),
+    (np.zeros(147), "shape"),  # the image flattened: not silently reshaped
+    (np.zeros((2, 147)), "shape"),
+    (0.0, "shape"),
+    ([], "shape"),
+    (np.full((3, 7, 7), math.nan), r"nan \(at index \[0, 0, 0\]\) is NaN or infinite"),
+    (np.where(np.arange(2 * 147).reshape(2, 3, 7, 7) == 200, math.inf, 0.0),
+     r"inf \(at index \[1, 1, 0, 4\]\) is NaN or infinite"),
+    (np.full((3, 7, 7), 1e39), "overflows float32"),
+    (np.zeros((3, 7, 7), dtype=bool), "booleans"),
+    (np.full((3, 7, 7), "0"), "strings"),
+    (None, "not real numbers"),
+]  # fmt: skip
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("observation, message", IMAGE_BAD)
+def test_bad_image_observations_are_refused(image_runs, observation, message):
+    policy = controller.load(image_runs["ppo-mazes-vprop"][1])
+    with pytest.raises(controller.ControllerError, match=message):
+        policy.act(observation)
+
+
+def test_an_empty_image_batch_gives_no_actions(image_runs):
+    policy = controller.load(image_runs["ppo-mazes-cnn"][1])
+    got = policy.act(np.zeros((0, 3, 7, 7), dtype=np.float32))
+    assert got.shape == (0,) and got.dtype == np.int64
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize(
+    "observation, message",
+    [
+        ({"type": "image", "shape": [3, 7]}, r"observation.shape must be \[channels, rows, cols\]"),
+        ({"type": "image", "shape": [3, 0, 7]}, "each >= 1"),
+        ({"type": "image", "shape": [3, True, 7]}, "each >= 1"),
+        ({"type": "image", "shape": [3, 7.0, 7]}, "each >= 1"),
+        ({"type": "image", "shape": "3x7x7"}, "each >= 1"),
+        ({"type": "image", "shape": [3, 1024, 1024]}, "over the limit 1048576"),
+        ({"type": "image", "shape": [3, 5, 5]}, r"graph takes input of shape \['batch', 3, 7, 7\]"),
+        ({"type": "image", "shape": [1, 7, 7]}, "metadata's images need"),
+        ({"type": "box", "shape": [147], "quantities": []}, "takes 7 values"),
+        ({"type": "picture", "shape": [3, 7, 7]}, "discrete, box or image"),
+    ],
+)  # fmt: skip
+def test_bad_image_metadata_is_refused(image_runs, tmp_path, observation, message):
+    export_dir = _copy(image_runs["ppo-mazes-vprop"][1], tmp_path / "copy")
+    _edit(export_dir / "policy.json", observation=observation)
+    with pytest.raises(controller.ControllerError, match=message):
+        controller.load(export_dir)
