@@ -40,10 +40,15 @@ maze where loops == 0:
 # image, read by the value-propagation network (agents/networks.py) with linear heads. Chosen on
 # mazes:perfect-11x11, run seed 0, test seeds 0-99 (envs/GENERALIZATION.md has the variants
 # tried); benchmarks/generalization.py reports other run seeds on other test mazes. -1 per step
-# and gamma 0.999 make a cell's value minus its distance, which the critic regresses straight
-# off the network's distance feature: the default reward left the held-out ratio at 0.21 after
-# 1,500 episodes, this one reached 1.00 by 1,933. stop_at_optimal off: the periodic evaluation
-# plays the test set, which must not decide when training ends.
+# and no discount (gamma 1) make a cell's value minus its distance, which the critic's linear
+# head regresses straight off the network's distance feature: the default reward left the
+# held-out ratio at 0.21 after 1,500 episodes, -1 per step with gamma 0.999 reached 1.00 by
+# 1,933 but did not stay there (in a first benchmark run, since retired with its split: 1.00 at
+# 717 episodes, 0.76 at 1,658, 0.95 at 2,000; another seed 0.04 after 634); with gamma 1 the
+# tuning seeds 0, 4, 5, 6 all ended at 1.00 after
+# 2,000 episodes (1.00 first at 828, 1,358, 1,260, 750): with a discount the value is not linear
+# in the distance, and fitting it bends the distances the policy follows. stop_at_optimal off:
+# the periodic evaluation plays the test set, which must not decide when training ends.
 mazes:
   obs: image
   image_net: vprop
@@ -56,7 +61,7 @@ mazes:
   batch_size: 256
   learning_rate: 0.003
   n_epochs: 10           # 11x11: 1.00 from 1,308 episodes (4 epochs: from 1,933); 21x21 below
-  gamma: 0.999
+  gamma: 1.0
   vf_coef: 1.0
   policy_kwargs: {net_arch: []}
   env_kwargs: {step_reward: -1, goal_reward: 0}
@@ -65,6 +70,8 @@ mazes:
 # was stopped; training mazes of 5 to 21 cells a side, each walled into the 21x21 frame (the
 # network has no size-bound weights), with 10 epochs: 0.78 at 905 episodes, 0.58 at 1,858,
 # 0.99 at 2,070 and 2,415, 1.00 at 2,731 (run seed 0, test seeds 0-99; 4 epochs: 0.00 at 294
-# episodes; learning rate 0.01: 0.01 at 592). Not measured between 11 and 21: the bound is a guess.
+# episodes; learning rate 0.01: 0.01 at 592); with gamma 1 (above): seed 4 0.99 at 1,808 and
+# 0.71 at 2,153, seed 0 still 0.00 at 389 (both stopped). Not measured between 11 and 21: the
+# bound is a guess.
 mazes where rows >= 15:
   env_kwargs: {min_train_size: 5}

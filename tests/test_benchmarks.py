@@ -66,3 +66,34 @@ def test_swing_bearings_reads_half_swings_by_hand():
     over = [(1, deg(60.0)), (2, deg(100.0))]  # then round and round: no turning points
     assert end_amplitude(over, 30) == "loops"
     assert end_amplitude(growing, 20) == "9.5"
+
+
+def test_generalization_report_reads_final_policies_and_curves():
+    """The DVAE table takes each run's final policy and the median over seeds; the curve
+    table the last evaluation at or before each mark."""
+    from benchmarks.generalization import at_episodes, report
+
+    def run(seed, size, final, curve, name=None, algo="ppo", extra=()):
+        return {"name": name or f"ppo-{size}-s{seed}", "algo": algo, "size": size, "seed": seed,
+                "episodes": 2000 if size == "11x11" else 3000, "extra": list(extra),
+                "command": f"python train.py --algo {algo} --seed {seed}", "seconds": 60.0 * seed,
+                "final": {"optimality_ratio": final, "success_rate": final,
+                          "percent_of_optimal": 100 * final},
+                "curve": curve, "train_pool": None}  # fmt: skip
+
+    runs = [
+        run(1, "11x11", 1.0, [(0, 0.0), (900, 0.5), (1900, 1.0)]),
+        run(2, "11x11", 0.99, [(0, 0.0), (1100, 0.8)]),
+        run(3, "11x11", 0.9, [(0, 0.0), (2000, 0.9)]),
+        run(1, "21x21", 0.5, [(0, 0.0), (3000, 0.5)]),
+        run(1, "11x11", 0.3, [(0, 0.1)], name="pool-10"),
+        run(1, "11x11", 0.2, [(0, 0.1)], name="dqn-preset-11x11-s1", algo="dqn"),
+    ]
+    assert at_episodes(runs[0], 1000) == 0.5 and at_episodes(runs[0], 1899) == 0.5
+    assert at_episodes(runs[1], 2000) == 0.8 and at_episodes(runs[0], -1) is None
+    markdown, targets = report(runs, quick=False, seconds=60)
+    assert "| 11x11 | 99.35% at 2,453 | 2,000 | 0.990 (1.000, 0.990, 0.900) |" in markdown
+    first = targets[0]
+    assert first.measured.startswith("99.00%") and first.met is False  # 99.0 < 99.5
+    assert targets[1].met is True  # 3 minutes at most
+    assert "| 10 | - | 0.300 |" in markdown and "--algo dqn --seed 1" in markdown

@@ -20,12 +20,12 @@ from hypothesis import strategies as st
 
 import evaluate
 import swingmaze_controller as controller
-import train
 from agents.export import dump_json
 from envs.compound import ACTION_NAMES
 from envs.grid import MAX_CELLS
 from envs.swing import discrete_state, small_oscillation_omega
 from envs.swing.env import _bin
+from tests.test_export import train_and_export
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
 
@@ -50,14 +50,7 @@ HYPOTHESIS = settings(
 @pytest.fixture(scope="module")
 def exports(tmp_path_factory):
     """name -> (run directory, export directory)."""
-    root = tmp_path_factory.mktemp("hostile")
-    made = {}
-    for name, args in RUNS.items():
-        run_dir, export_dir = root / name, root / f"{name}-export"
-        assert train.main([*args, "--eval-every", "100000", "--run-dir", str(run_dir)]) == 0
-        assert evaluate.main([str(run_dir), "--export", str(export_dir)]) == 0
-        made[name] = (run_dir, export_dir)
-    return made
+    return train_and_export(tmp_path_factory.mktemp("hostile"), RUNS)
 
 
 @pytest.fixture(scope="module")

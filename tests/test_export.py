@@ -55,17 +55,22 @@ RUNS = {
 }  # fmt: skip
 
 
+def train_and_export(root: Path, runs: dict[str, list[str]]) -> dict[str, tuple[Path, Path]]:
+    """Each run of `runs` (name -> train.py arguments) trained once into `root` and exported
+    in its default format: name -> (run directory, export directory)."""
+    made = {}
+    for name, args in runs.items():
+        run_dir, export_dir = root / name, root / f"{name}-export"
+        assert train.main([*args, "--eval-every", "100000", "--run-dir", str(run_dir)]) == 0
+        assert evaluate.main([str(run_dir), "--export", str(export_dir)]) == 0
+        made[name] = (run_dir, export_dir)
+    return made
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Each run trained once and exported in its default format."""
-    root = tmp_path_factory.mktemp("export")
-    made = {}
-    for name, args in RUNS.items():
-        run_dir = root / name
-        assert train.main([*args, "--eval-every", "100000", "--run-dir", str(run_dir)]) == 0
-        assert evaluate.main([str(run_dir), "--export", str(root / f"{name}-export")]) == 0
-        made[name] = (run_dir, root / f"{name}-export")
-    return made
+    return train_and_export(tmp_path_factory.mktemp("export"), RUNS)
 
 
 def sample_observations(env, rng: np.random.Generator) -> np.ndarray:
@@ -284,14 +289,7 @@ MAZES_RUNS = {
 @pytest.fixture(scope="module")
 def image_runs(tmp_path_factory):
     """Each image-world run trained once and exported (ONNX, the default for networks)."""
-    root = tmp_path_factory.mktemp("export-mazes")
-    made = {}
-    for name, args in MAZES_RUNS.items():
-        run_dir, export_dir = root / name, root / f"{name}-export"
-        assert train.main([*args, "--eval-every", "100000", "--run-dir", str(run_dir)]) == 0
-        assert evaluate.main([str(run_dir), "--export", str(export_dir)]) == 0
-        made[name] = (run_dir, export_dir)
-    return made
+    return train_and_export(tmp_path_factory.mktemp("export-mazes"), MAZES_RUNS)
 
 
 def maze_images(env) -> tuple[np.ndarray, np.ndarray]:
