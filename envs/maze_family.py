@@ -213,7 +213,10 @@ class MazesEnv(gym.Env):
         self.cap = max_episode_steps
         self._cache: dict[int, DrawnMaze] = {}
         self._test: list[DrawnMaze] | None = None
-        self.test_layouts = {self._layout(s)[0].tobytes() for s in range(t_lo, t_hi)}
+        # The test layouts, generated once: for the training draws' check, and kept until
+        # `maze` builds each test maze from its own.
+        self._test_layouts = {seed: self._layout(seed) for seed in range(t_lo, t_hi)}
+        self.test_layouts = {free.tobytes() for free, _, _ in self._test_layouts.values()}
         shape = (3, view, view) if view else (3, self.rows, self.cols)
         self.observation_space = spaces.Box(0.0, 1.0, shape=shape, dtype=np.float32)
         self.action_space = spaces.Discrete(4)
@@ -244,7 +247,8 @@ class MazesEnv(gym.Env):
         """The maze of `seed` as a finite world."""
         if seed in self._cache:
             return self._cache[seed]
-        free, start, goal = self._layout(seed)
+        layout = self._test_layouts.pop(seed, None)
+        free, start, goal = layout if layout is not None else self._layout(seed)
         source = f"mazes:{self.mazes} seed {seed}"
         world = DrawnMaze(free, start, goal, source, self.rewards, self.cap)
         lo, hi = self.train_seeds
