@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import io
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -36,7 +36,7 @@ from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import SB3Args
-from agents.value_propagation import ValuePropagation
+from agents.value_propagation import ValuePropagation, ValuePropagationPolicy
 from envs.evaluation import finite_world
 from envs.finite_vec_env import FiniteVecEnv
 from envs.grid_world import GridWorld
@@ -73,6 +73,35 @@ class PPOArgs(SB3Args):
     sb3_class: ClassVar[type[BaseAlgorithm]] = PPO
 
 
+class BudgetProgress:
+    """SB3's progress (1 -> 0, what its schedules read: DQN's epsilon, PPO's clip range) as the
+    share of *our* budget left, episodes or steps, whichever is nearer its end.
+
+    SB3 counts progress in steps of `total_timesteps`. An episode budget has no step total:
+    `learn` passes SB3 10**12 steps and MonitorCallback stops the run, so by SB3's own count
+    epsilon would stay at `exploration_initial_eps` for the whole run (measured on the mazes:
+    DQN preset before this: a random walk throughout). `budget_left` is set by `learn`."""
+
+    budget_left: Callable[[], float] | None = None
+
+    def _update_current_progress_remaining(self, num_timesteps: int, total_timesteps: int):
+        if self.budget_left is None:
+            super()._update_current_progress_remaining(num_timesteps, total_timesteps)
+        else:
+            self._current_progress_remaining = self.budget_left()
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "budget_left"]  # a closure over the monitor
+
+
+class BudgetDQN(BudgetProgress, DQN):
+    """SB3's DQN, its progress read from our budget (`BudgetProgress`)."""
+
+
+class BudgetPPO(BudgetProgress, PPO):
+    """SB3's PPO, its progress read from our budget (`BudgetProgress`)."""
+
+
 class MonitorCallback(BaseCallback):
     """Feeds SB3's episodes and step count to the TrainingMonitor; stops when it says so."""
 
@@ -95,6 +124,8 @@ class MonitorCallback(BaseCallback):
 class SB3Learner(Learner):
     sb3_class: ClassVar[type[BaseAlgorithm]]
     index_policy: ClassVar[type[BasePolicy]]  # MlpPolicy on a state index (see `_policy`)
+    # The policy over ValuePropagation's features (`image_net=vprop`); None: SB3's own.
+    vprop_policy: ClassVar[type[BasePolicy] | None] = None
     args_class = SB3Args
     args: SB3Args
     resumed_at = 0  # the step a resumed run continues from (0: `learn` starts afresh)
@@ -139,10 +170,13 @@ class SB3Learner(Learner):
 
     def _policy(self, policy_kwargs: dict | None):
         """`--hp policy`; SB3's MLP on the one-hot state of a finite world is `index_policy`,
-        the same network reading its first layer's columns (agents/networks.py)."""
+        the same network reading its first layer's columns (agents/networks.py), and over
+        ValuePropagation's features `vprop_policy` where the learner has one."""
+        extractor = (policy_kwargs or {}).get("features_extractor_class")
+        if extractor is ValuePropagation and self.vprop_policy is not None:
+            return self.vprop_policy
         one_hot = self.obs_kind == "onehot" and self.args.policy == "MlpPolicy"
-        custom = "features_extractor_class" in (policy_kwargs or {})
-        return self.index_policy if one_hot and not custom else self.args.policy
+        return self.index_policy if one_hot and extractor is None else self.args.policy
 
     def _vectorize(self, env: gym.Env, n_envs: int):
         kind = self.args.vec_env
@@ -175,6 +209,13 @@ class SB3Learner(Learner):
         self.model.set_logger(monitor.logger)
         total = budget.timesteps if budget.timesteps is not None else 10**12
         done, self.resumed_at = self.resumed_at, 0  # resumed: SB3 continues its counter
+
+        def budget_left() -> float:
+            used = [monitor.episodes / budget.episodes] if budget.episodes else []
+            used += [self.model.num_timesteps / budget.timesteps] if budget.timesteps else []
+            return 1.0 - min(max(used, default=0.0), 1.0)
+
+        self.model.budget_left = budget_left
         self.model.learn(
             total_timesteps=max(total - done, 0),
             callback=MonitorCallback(monitor),
@@ -249,13 +290,14 @@ class SB3Learner(Learner):
 
 class DQNLearner(SB3Learner):
     algo = "dqn"
-    sb3_class = DQN
+    sb3_class = BudgetDQN
     args_class = DQNArgs
     index_policy = IndexDQNPolicy
 
 
 class PPOLearner(SB3Learner):
     algo = "ppo"
-    sb3_class = PPO
+    sb3_class = BudgetPPO
     args_class = PPOArgs
     index_policy = IndexActorCriticPolicy
+    vprop_policy = ValuePropagationPolicy

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import gymnasium as gym
 import torch
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from torch import nn
 
 FLOOR = 1e-30  # log v is taken of at least this (a cell the rounds did not reach)
@@ -147,3 +148,39 @@ class ValuePropagation(BaseFeaturesExtractor):
         distance = (-logs[:, :1] / unit).clamp_max(float(observations[0, 0].numel()))
         steps = ((logs[:, 1:] - logs[:, :1]) / unit).clamp(-8.0, 8.0)
         return torch.cat([distance, steps], dim=1)
+
+
+class SplitHeads(nn.Module):
+    """PPO's `mlp_extractor` over `ValuePropagation`'s features: the policy's layers read only
+    the four step features, the value's only the distance (each through `net_arch`, as SB3's
+    `MlpExtractor` builds them; `[]`: the linear heads read them directly).
+
+    Why (envs/GENERALIZATION.md): with one shared input, a run whose distance feature sat at its
+    clamp (121 on an 11x11 maze) while the propagation map was still young put weight on it in
+    the policy head (0.109 x 121 = +13 on one action's logit): a one-hot softmax, whose gradient
+    is about 0, and the run stalled at 0.03 held-out. The distance says nothing about which way
+    to go, and the steps nothing about how far the goal is, so each head reads only its own.
+    """
+
+    def __init__(self, net_arch, activation_fn: type[nn.Module], device="auto"):
+        super().__init__()
+        actor = MlpExtractor(4, net_arch, activation_fn, device)
+        critic = MlpExtractor(1, net_arch, activation_fn, device)
+        self.policy_net, self.latent_dim_pi = actor.policy_net, actor.latent_dim_pi
+        self.value_net, self.latent_dim_vf = critic.value_net, critic.latent_dim_vf
+
+    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.forward_actor(features), self.forward_critic(features)
+
+    def forward_actor(self, features: torch.Tensor) -> torch.Tensor:
+        return self.policy_net(features[:, 1:])
+
+    def forward_critic(self, features: torch.Tensor) -> torch.Tensor:
+        return self.value_net(features[:, :1])
+
+
+class ValuePropagationPolicy(ActorCriticPolicy):
+    """SB3's `ActorCriticPolicy` with `SplitHeads` (PPO with `image_net=vprop`)."""
+
+    def _build_mlp_extractor(self) -> None:
+        self.mlp_extractor = SplitHeads(self.net_arch, self.activation_fn, self.device)

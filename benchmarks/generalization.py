@@ -6,11 +6,12 @@ overfitting study.
     python -m benchmarks.generalization --quick    # tiny budgets (a smoke test)
 
 Every run is `train.py --algo ALGO --env mazes:perfect-RxC` with the presets as a user gets
-them, plus only `--episodes N` (the table's budget) and the report split: run seeds 7-9 and the
-test mazes of seeds 20,000-20,099 (`--hp env.test_seeds=[20000, 20100]`), neither used while
-choosing the presets (run seeds 0 and 4-6, test seeds 0-99: envs/GENERALIZATION.md; a first
-split, run seeds 1-3 on test seeds 10,000-10,099, was retired after a run of it showed the
-discount's instability, which the presets then changed). The number reported
+them, plus only `--episodes N` (the table's budget) and the report split: run seeds 10-12 and
+the test mazes of seeds 30,000-30,099 (`--hp env.test_seeds=[30000, 30100]`), neither used
+while choosing the presets (run seeds 0 and 4-7, test seeds 0-99: envs/GENERALIZATION.md).
+Two earlier splits were retired once the presets changed after their runs had been seen: run
+seeds 1-3 on test seeds 10,000-10,099 (the discount's instability; gamma then changed) and run
+seeds 7-9 on test seeds 20,000-20,099 (a stalled seed; PPO's heads then split). The number reported
 for a run is its *final* policy's, at the end of its N episodes, on all 100 held-out mazes.
 The overfitting study trains on a fixed pool of 10 / 100 / 1,000 mazes or on all of them, and
 scores each final policy on its own training mazes (up to 100 of them) and on the held-out ones.
@@ -31,8 +32,8 @@ from pathlib import Path
 from benchmarks.common import RESULTS, Target, machine_lines, run_command, write_results
 from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 
-REPORT_TEST_SEEDS = [20000, 20100]
-SEEDS = (7, 8, 9)
+REPORT_TEST_SEEDS = [30000, 30100]
+SEEDS = (10, 11, 12)
 # DeepMaze (Andersen et al. 2018, the DVAE paper): PPO-D, performance in % of optimal at N
 # training episodes, as quoted by issue 18.
 DVAE = {"11x11": (99.35, 2453), "21x21": (96.41, 2904)}
@@ -148,7 +149,8 @@ def report(runs: list[dict], quick: bool, seconds: float) -> tuple[str, list[Tar
     lines = [
         "# Mazes never seen", "",
         f"`{command}`: `train.py --algo ppo --env mazes:perfect-RxC --episodes N` with the "
-        "presets, run seeds 7-9, scored on the 100 held-out mazes of seeds 20,000-20,099 "
+        f"presets, run seeds {SEEDS[0]}-{SEEDS[-1]}, scored on the 100 held-out mazes of "
+        f"seeds {REPORT_TEST_SEEDS[0]:,}-{REPORT_TEST_SEEDS[1] - 1:,} "
         "(neither used in choosing the presets). Each number is a run's final policy, at the "
         "end of its N training episodes; optimality = mean over mazes of optimal / policy "
         "steps (0 for a failure), % of optimal = 100 x all optimal steps / all steps taken "
@@ -202,7 +204,7 @@ def report(runs: list[dict], quick: bool, seconds: float) -> tuple[str, list[Tar
                   "| " + " | ".join(f"{n:,} episodes" for n in marks) + " |",
                   "|" + "---|" * len(marks), "| " + " | ".join(cells) + " |", ""]  # fmt: skip
     lines += [
-        "## Other learners and networks (11x11, seed 7)",
+        f"## Other learners and networks (11x11, seed {SEEDS[0]})",
         "",
         "| run | episodes | held-out optimality | % of optimal | minutes |",
         "|---|---|---|---|---|",
@@ -214,7 +216,7 @@ def report(runs: list[dict], quick: bool, seconds: float) -> tuple[str, list[Tar
         lines.append(f"| `{r['command'].removeprefix('python train.py ')}` | "
                      f"{r['episodes']:,} | {final['optimality_ratio']:.3f} | "
                      f"{final['percent_of_optimal']:.2f}% | {r['seconds'] / 60:.1f} |")  # fmt: skip
-    lines += ["", "## Overfitting: a fixed pool of training mazes (11x11, seed 7)", "",
+    lines += ["", f"## Overfitting: a fixed pool of training mazes (11x11, seed {SEEDS[0]})", "",
               "| training mazes | own mazes, optimality | held-out, optimality "
               "| held-out % of optimal |",
               "|---|---|---|---|"]  # fmt: skip

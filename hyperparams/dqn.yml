@@ -44,13 +44,15 @@ maze:
   exploration_fraction: 0.1
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0, max_episode_steps: 100}
 # A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
-# image, read by the value-propagation network (agents/networks.py) with a linear Q head, the
-# study's reward (-1 per step) as for PPO's entry. Under an episode budget SB3 spreads its
-# exploration schedule over an unbounded number of steps (agents/sb3.py), so epsilon stays 1:
-# the Q-network learns off-policy from a random walk. Measured so on mazes:perfect-11x11, run
-# seed 0, test seeds 0-99: held-out optimality 0.52 after 872 episodes, 0.53 at 935, then
-# 0.38 at 1,037 (PPO's entry: 0.98 at 691); lr 0.003 with gamma 0.99 reached 0.35 at 121
-# episodes and fell back to 0.25-0.3.
+# image, read by the value-propagation network (agents/value_propagation.py) with a linear Q
+# head, the study's reward (-1 per step) as for PPO's entry. Chosen while SB3 still spread its
+# exploration schedule over an unbounded number of steps under an episode budget, so that
+# epsilon stayed 1 and the Q-network learned off-policy from a random walk: on
+# mazes:perfect-11x11, run seed 0, test seeds 0-99, held-out optimality 0.52 after 872
+# episodes, 0.53 at 935, then 0.38 at 1,037 (PPO's entry: 0.98 at 691); lr 0.003 with gamma
+# 0.99 reached 0.35 at 121 episodes and fell back to 0.25-0.3. Epsilon now falls over
+# exploration_fraction (0.1) of the episode budget (agents/sb3.py `BudgetProgress`); the
+# settings were not tuned again since (benchmarks/generalization.py reports what they give).
 # stop_at_optimal off: the test set must not decide when training ends.
 mazes:
   obs: image

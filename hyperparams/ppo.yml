@@ -37,7 +37,8 @@ maze:
 maze where loops == 0:
   learning_rate: 0.02
 # A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
-# image, read by the value-propagation network (agents/networks.py) with linear heads. Chosen on
+# image, read by the value-propagation network (agents/value_propagation.py) with linear heads,
+# the policy's on the four step features, the value's on the distance. Chosen on
 # mazes:perfect-11x11, run seed 0, test seeds 0-99 (envs/GENERALIZATION.md has the variants
 # tried); benchmarks/generalization.py reports other run seeds on other test mazes. -1 per step
 # and no discount (gamma 1) make a cell's value minus its distance, which the critic's linear
@@ -47,7 +48,9 @@ maze where loops == 0:
 # 717 episodes, 0.76 at 1,658, 0.95 at 2,000; another seed 0.04 after 634); with gamma 1 the
 # tuning seeds 0, 4, 5, 6 all ended at 1.00 after
 # 2,000 episodes (1.00 first at 828, 1,358, 1,260, 750): with a discount the value is not linear
-# in the distance, and fitting it bends the distances the policy follows. stop_at_optimal off:
+# in the distance, and fitting it bends the distances the policy follows. A stalled seed (7,
+# 0.03 throughout: the policy head leaning on the clamped distance feature) split the heads;
+# with the split, seeds 0, 4, 5, 6, 7 all end at 1.00 after 2,000 episodes. stop_at_optimal off:
 # the periodic evaluation plays the test set, which must not decide when training ends.
 mazes:
   obs: image

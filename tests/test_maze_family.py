@@ -298,3 +298,29 @@ def test_a_curriculum_draws_smaller_mazes_into_the_full_frame():
                for m in env.unwrapped.test_mazes())  # fmt: skip
     with pytest.raises(InputError, match="larger than the mazes"):
         envs.make("mazes:perfect-15x15", min_train_size=17)
+
+
+def test_ppo_over_value_propagation_reads_steps_for_actions_and_distance_for_value():
+    """PPO's heads over ValuePropagation: the action logits move with the step features only,
+    the value with the distance only (agents/value_propagation.py `SplitHeads`); DQN's Q-values
+    need both, so its network reads all five."""
+    from agents.sb3 import DQNLearner, PPOLearner
+
+    env = envs.make("mazes:perfect-7x7", test_seeds=[0, 2])
+    hp = {"obs": "image", "image_net": "vprop", "policy_kwargs": {"net_arch": []}}
+    policy = PPOLearner(env, hp, 0).model.policy
+    torch.manual_seed(0)
+    features = torch.rand(6, 5) * 4
+    far = features.clone()
+    far[:, 0] += 100.0  # the distance alone changes
+    turned = features.clone()
+    turned[:, 1:] = features[:, [2, 3, 4, 1]]  # the steps alone change
+    heads = policy.mlp_extractor
+    with torch.no_grad():
+        logits = [policy.action_net(heads.forward_actor(f)) for f in (features, far, turned)]
+        values = [policy.value_net(heads.forward_critic(f)) for f in (features, far, turned)]
+    assert torch.equal(logits[0], logits[1]) and not torch.equal(logits[0], logits[2])
+    assert torch.equal(values[0], values[2]) and not torch.equal(values[0], values[1])
+    assert policy.action_net.in_features == 4 and policy.value_net.in_features == 1
+    q_net = DQNLearner(env, hp, 0).model.q_net.q_net
+    assert q_net[0].in_features == 5

@@ -193,3 +193,24 @@ def test_one_hot_policy_reads_columns_with_the_same_numbers(algo, policy_kwargs)
     assert len(grads_a) == len(grads_b) > 0
     for a, b in zip(grads_a, grads_b, strict=True):
         torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+
+
+def test_dqn_epsilon_follows_an_episode_budget(tmp_path):
+    """Under `--episodes N` SB3 has no step total; epsilon still falls from 1 to its final
+    value over `exploration_fraction` of the N episodes (agents/sb3.py `BudgetProgress`)."""
+    import csv
+
+    run_dir = tmp_path / "run"
+    argv = ["--algo", "dqn", "--env", "maze:regular-5x5", "--episodes", "40", "--seed", "0"]
+    argv += ["--hp", "exploration_fraction=0.5", "exploration_final_eps=0.02", "n_envs=1"]
+    argv += ["--hp", "env.max_episode_steps=30", "--eval-every", "50", "--run-dir", str(run_dir)]
+    assert train.main(argv) == 0
+    rows = list(csv.DictReader((run_dir / "progress.csv").open()))
+    rate = [(int(r["time/episodes"]), float(r["rollout/exploration_rate"]))
+            for r in rows if r.get("rollout/exploration_rate")]  # fmt: skip
+    # SB3's linear schedule on the share of episodes done: 1 - 0.98 * (done / 40) / 0.5; a row
+    # and its episode count are recorded a few steps apart, so within one episode's change.
+    for episodes, epsilon in rate:
+        expected = max(1 - 0.98 * episodes / 20, 0.02)
+        assert abs(epsilon - expected) <= 0.98 / 20 + 1e-9
+    assert rate[0][1] > 0.5 and rate[-1][1] == pytest.approx(0.02)

@@ -284,9 +284,9 @@ def test_image_cnn_kwargs_are_checked(capsys, tmp_path):
 
 @pytest.mark.parametrize("algo", ["dqn", "ppo"])
 def test_every_sb3_argument_has_a_rule(algo):
-    learner = ALGOS[algo]
-    signature = set(inspect.signature(learner.sb3_class.__init__).parameters) - RESERVED
-    assert signature == set(ARGS[learner.sb3_class.__name__])
+    sb3_class = ALGOS[algo].args_class.sb3_class  # SB3's own class
+    signature = set(inspect.signature(sb3_class.__init__).parameters) - RESERVED
+    assert signature == set(ARGS[sb3_class.__name__])
 
 
 SB3_GOOD = [
