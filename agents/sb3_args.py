@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, pass_through, setting
+from agents.value_propagation import COSTS
 from envs.observations import ENCODINGS
 from envs.validate import Rule, check, is_int, shown
 from safeio.errors import InputError
@@ -182,7 +183,11 @@ OPTIMIZER_KWARGS = {  # Adam's (SB3's default optimizer), less `lr`, which SB3 s
     "betas": Rule("list"),  # two numbers in [0, 1): `check_policy_kwargs`
 }
 GRID_CNN_KWARGS = {"features_dim": positive_int(MAX_LAYER), "channels": positive_int(MAX_LAYER)}
-VPROP_KWARGS = {"iterations": Rule("int", 0, 1 << 16)}
+VPROP_KWARGS = {
+    "iterations": Rule("int", 0, 1 << 16),
+    "map_sees_agent": FLAG,
+    "cost": Rule("str", choices=tuple(COSTS)),
+}
 REPLAY_BUFFER_KWARGS = {"handle_timeout_termination": FLAG}
 
 

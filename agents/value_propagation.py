@@ -13,6 +13,10 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtr
 from torch import nn
 
 FLOOR = 1e-30  # log v is taken of at least this (a cell the rounds did not reach)
+# How the convolution's output z makes p, with the bias that starts p at 0.95 everywhere:
+# `sigmoid`: p = sigmoid(z); `exp`: a cell's cost -log p = exp(z), so that a step of z
+# multiplies the cost of a wall as it does that of a free cell (envs/GENERALIZATION.md).
+COSTS = {"sigmoid": 3.0, "exp": -2.97}
 
 
 def neighbours(x: torch.Tensor) -> list[torch.Tensor]:
@@ -44,41 +48,46 @@ def propagate(p: torch.Tensor, goal: torch.Tensor, rounds: int, settle: bool) ->
 
 
 class LogValuesAt(torch.autograd.Function):
-    """log v at given cells, v = `propagate(p, goal)`, with a cheap exact gradient.
+    """log v at given cells, v = `propagate(exp(log_p), goal)`, with a cheap exact gradient.
+
+    `log_p` and `goal` hold one map per distinct maze; `which[i]` is the map of row i of
+    `cells`. (The input is log p, not p: the gradient is taken with respect to it, so a cell
+    whose p rounds to 0, a wall of a large cost, divides nothing by 0.)
 
     Autograd through the rounds records ~10 operations per round (184 rounds on a 21x21 maze).
     At the fixed point each reached cell's value is `p[c] * v[parent(c)]`, its best neighbour's,
     down to a goal (v = 1), so `log v[c]` is the sum of `log p` along that chain: the gradient
-    with respect to `p` is `1 / p` on the chain's cells. The backward pass follows the chains of
+    with respect to `log p` is 1 on the chain's cells. The backward pass follows the chains of
     the few cells asked for (`cells`: flat indices, -1 for outside the grid) instead of
     replaying the rounds; ties between neighbours take the first, N, E, S, W.
     """
 
     @staticmethod
-    def forward(ctx, p, goal, cells, rounds):
-        batch, _, rows, cols = p.shape
+    def forward(ctx, log_p, goal, which, cells, rounds):
+        maps, _, rows, cols = log_p.shape
         with torch.no_grad():
-            v = propagate(p, goal, rounds, settle=True)
-            flat = v.reshape(batch, -1)
+            v = propagate(log_p.exp(), goal, rounds, settle=True)
+            flat = v.reshape(maps, -1)
             inside = cells >= 0
-            at = torch.where(inside, flat.gather(1, cells.clamp_min(0)), torch.zeros(()))
+            at = torch.where(inside, flat[which].gather(1, cells.clamp_min(0)), torch.zeros(()))
             # Each cell's best neighbour (its parent on the chain), as a flat index.
-            offers = torch.stack(neighbours(v), 0).reshape(4, batch, -1)
+            offers = torch.stack(neighbours(v), 0).reshape(4, maps, -1)
             best = offers.argmax(0)
             index = torch.arange(rows * cols).reshape(rows, cols)
             steps = torch.stack([index - cols, index + 1, index + cols, index - 1]).reshape(4, -1)
             parent = steps.gather(0, best).clamp(0, rows * cols - 1)  # (clamped: never used)
-            source = (goal.reshape(batch, -1) > 0) | (flat <= FLOOR)
-        ctx.save_for_backward(p, parent, source, cells, inside & (at > FLOOR))
+            source = (goal.reshape(maps, -1) > 0) | (flat <= FLOOR)
+        ctx.save_for_backward(parent, source, which, cells, inside & (at > FLOOR))
+        ctx.shape = log_p.shape
         ctx.rounds = rounds
         return torch.log(at.clamp_min(FLOOR))
 
     @staticmethod
     def backward(ctx, grad):
-        p, parent, source, cells, live = ctx.saved_tensors
-        batch = p.shape[0]
-        grad_log_p = torch.zeros(batch, parent.shape[1])
-        rows = torch.arange(batch)[:, None].expand_as(cells)
+        parent, source, which, cells, live = ctx.saved_tensors
+        grad_log_p = torch.zeros(ctx.shape[0], parent.shape[1])
+        parent, source = parent[which], source[which]  # each row's own map
+        rows = which[:, None].expand_as(cells)
         at = cells.clamp_min(0)
         live = live & ~source.gather(1, at)
         weight = torch.where(live, grad, torch.zeros(()))
@@ -88,13 +97,13 @@ class LogValuesAt(torch.autograd.Function):
             grad_log_p.index_put_((rows[live], at[live]), weight[live], accumulate=True)
             at = parent.gather(1, at)
             live = live & ~source.gather(1, at)
-        return grad_log_p.reshape(p.shape) / p, None, None, None
+        return grad_log_p.reshape(ctx.shape), None, None, None, None
 
 
 class ValuePropagation(BaseFeaturesExtractor):
     """Plans on the maze image (channels walls, goal, agent) with learned parts.
 
-    A 3 x 3 convolution of the image makes a propagation map `p` (a sigmoid, in (0, 1)); from
+    A 3 x 3 convolution of the image makes a propagation map `p` in (0, 1) (`cost`: how); from
     `v = goal channel`, rounds of `v[c] = max(v[c], p[c] * max over c's 4 neighbours n of v[n])`
     (`propagate`). Where `p` is a discount on free cells and 0 on walls, `v` is the discount to
     the power of the distance to the goal. The features are that distance (log v at the agent
@@ -103,31 +112,62 @@ class ValuePropagation(BaseFeaturesExtractor):
     head learns to follow the largest, the value's to read the distance.
 
     `iterations` (default rows x cols, the most a path can take) bounds the rounds, which stop
-    once `v` settles. `exhaustive = True` runs every round with plain autograd operations, as an
-    ONNX trace needs (the same features); otherwise `LogValuesAt` gives them with its cheaper
-    gradient.
+    once `v` settles. `map_sees_agent=False`: the convolution reads only the walls and the goal,
+    so every observation of one maze has the same map and the rounds run once per distinct maze
+    in the batch (a rollout on one fixed maze: once), not once per observation.
+    `exhaustive = True` runs every round with plain autograd operations, as an ONNX trace needs
+    (the same features); otherwise `LogValuesAt` gives them with its cheaper gradient.
     """
 
     exhaustive = False
 
-    def __init__(self, observation_space: gym.spaces.Box, iterations: int = 0):
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        iterations: int = 0,
+        map_sees_agent: bool = True,
+        cost: str = "sigmoid",
+    ):
         super().__init__(observation_space, features_dim=5)
+        if cost not in COSTS:
+            raise ValueError(f"cost={cost!r}: one of {', '.join(COSTS)}")
         n_in, rows, cols = observation_space.shape
         self.iterations = int(iterations) or rows * cols
-        self.propagation = nn.Conv2d(n_in, 1, kernel_size=3, padding=1)
-        # The prior to start from: values pass on everywhere (sigmoid(3) = 0.95); what blocks
-        # them is left to learn.
-        nn.init.constant_(self.propagation.bias, 3.0)
+        self.map_sees_agent, self.cost = bool(map_sees_agent), cost
+        n_map = n_in if self.map_sees_agent else n_in - 1  # the channels before the agent's
+        self.propagation = nn.Conv2d(n_map, 1, kernel_size=3, padding=1)
+        # The prior to start from: values pass on everywhere (p = 0.95); what blocks them is
+        # left to learn.
+        nn.init.constant_(self.propagation.bias, COSTS[cost])
 
-    def log_values(self, p: torch.Tensor, observations: torch.Tensor) -> torch.Tensor:
+    def maps(self, observations: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """The propagation maps `p` and their logs, the goal channels the rounds start from,
+        and each observation's index into them: one map per observation, or, when the map does
+        not see the agent, one per distinct maze of the batch."""
+        batch = observations.shape[0]
+        if self.map_sees_agent:
+            mazes, which = observations, torch.arange(batch)
+        elif self.exhaustive:  # (no `unique` in the traced graph)
+            mazes, which = observations[:, :-1], torch.arange(batch)
+        else:
+            mazes, which = torch.unique(observations[:, :-1], dim=0, return_inverse=True)
+        z = self.propagation(mazes)
+        # log p itself, finite, not log(p), which is -inf where p rounds to 0 and 0 where p
+        # rounds to 1 in float32 (a cost of e^10 nats: v is 0 past such a cell anyway).
+        if self.cost == "sigmoid":
+            log_p = nn.functional.logsigmoid(z)
+        else:
+            log_p = -torch.exp(z.clamp_max(10.0))
+        return log_p.exp(), log_p, mazes[:, 1:2], which
+
+    def log_values(self, p, log_p, goal, which, agent: torch.Tensor) -> torch.Tensor:
         """log v at the agent and its N, E, S, W neighbours, [batch, 5]."""
-        goal, agent = observations[:, 1:2], observations[:, 2:3]
-        if self.exhaustive:
+        if self.exhaustive:  # one map per observation (`which` is every row in order)
             v = propagate(p, goal, self.iterations, settle=False)
             around = [v, *neighbours(v)]
             at = torch.cat([(x * agent).sum((2, 3)) for x in around], 1)
             return torch.log(at.clamp_min(FLOOR))
-        rows, cols = observations.shape[-2:]
+        rows, cols = agent.shape[-2:]
         here = agent.reshape(agent.shape[0], -1).argmax(1)
         r, c = here // cols, here % cols
         cells = torch.stack([here, here - cols, here + 1, here + cols, here - 1], 1)
@@ -135,16 +175,16 @@ class ValuePropagation(BaseFeaturesExtractor):
             [torch.zeros_like(r, dtype=torch.bool), r == 0, c == cols - 1, r == rows - 1, c == 0], 1
         )
         cells = torch.where(outside, torch.full_like(cells, -1), cells)
-        return LogValuesAt.apply(p, goal, cells, self.iterations)
+        return LogValuesAt.apply(log_p, goal, which, cells, self.iterations)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        p = torch.sigmoid(self.propagation(observations))
-        logs = self.log_values(p, observations)
+        p, log_p, goal, which = self.maps(observations)
         agent = observations[:, 2:3]
+        logs = self.log_values(p, log_p, goal, which, agent)
         # In units of the agent's own discount: the distance to the goal, and each neighbour's
         # step towards it (+1 closer, -1 farther; a wall clipped at -8). So `p` sets which
         # route is shortest, not how sure the policy is.
-        unit = (-torch.log((p * agent).sum((2, 3)))).clamp_min(1e-3)
+        unit = (-(log_p[which] * agent).sum((2, 3))).clamp_min(1e-3)
         distance = (-logs[:, :1] / unit).clamp_max(float(observations[0, 0].numel()))
         steps = ((logs[:, 1:] - logs[:, :1]) / unit).clamp(-8.0, 8.0)
         return torch.cat([distance, steps], dim=1)

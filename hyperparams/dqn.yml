@@ -50,9 +50,12 @@ maze:
 # epsilon stayed 1 and the Q-network learned off-policy from a random walk: on
 # mazes:perfect-11x11, run seed 0, test seeds 0-99, held-out optimality 0.52 after 872
 # episodes, 0.53 at 935, then 0.38 at 1,037 (PPO's entry: 0.98 at 691); lr 0.003 with gamma
-# 0.99 reached 0.35 at 121 episodes and fell back to 0.25-0.3. Epsilon now falls over
-# exploration_fraction (0.1) of the episode budget (agents/sb3.py `BudgetProgress`); the
-# settings were not tuned again since (benchmarks/generalization.py reports what they give).
+# 0.99 reached 0.35 at 121 episodes and fell back to 0.25-0.3. Since epsilon follows an episode
+# budget (agents/sb3.py `BudgetProgress`), a random behaviour policy has to be asked for: with
+# SB3's default fall to 0.05 over the first 10% of episodes the greedy policy's loops ran each
+# episode to the step cap and the held-out ratio stayed at 0.01-0.12 for 711 episodes (run seed
+# 10 of a benchmark run, since stopped and its split retired; the setting below is not chosen
+# on it, it is the one the measurement above was made with).
 # stop_at_optimal off: the test set must not decide when training ends.
 mazes:
   obs: image
@@ -68,5 +71,7 @@ mazes:
   gamma: 0.999
   batch_size: 128
   target_update_interval: 1000
+  exploration_initial_eps: 1.0
+  exploration_final_eps: 1.0
   policy_kwargs: {net_arch: []}
   env_kwargs: {step_reward: -1, goal_reward: 0}

@@ -251,13 +251,16 @@ def test_bad_maze_family_input_is_one_error_line(argv, message, capsys, tmp_path
     assert not (tmp_path / "run").exists()
 
 
-def test_value_propagation_gradient_is_autograd_through_the_rounds():
+@pytest.mark.parametrize("map_sees_agent", [True, False])
+def test_value_propagation_gradient_is_autograd_through_the_rounds(map_sees_agent):
     """`LogValuesAt`'s backward (following each cell's chain of best neighbours) against
-    autograd through every round (`exhaustive`): the same features, the same gradients."""
+    autograd through every round (`exhaustive`): the same features, the same gradients. With
+    `map_sees_agent=False` the rounds run once per distinct maze (6 here, for 90 images)
+    instead of once per image: the same numbers again."""
     env = envs.make("mazes:perfect-15x15", test_seeds=[0, 6])
     world = env.unwrapped
     torch.manual_seed(0)
-    net = ValuePropagation(env.observation_space)
+    net = ValuePropagation(env.observation_space, map_sees_agent=map_sees_agent)
     with torch.no_grad():  # walls that half block: long chains and some through walls
         net.propagation.weight.mul_(3.0)
         net.propagation.weight[0, 0, 1, 1] -= 4.0
