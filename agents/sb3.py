@@ -216,11 +216,20 @@ class SB3Learner(Learner):
             return 1.0 - min(max(used, default=0.0), 1.0)
 
         self.model.budget_left = budget_left
-        self.model.learn(
-            total_timesteps=max(total - done, 0),
-            callback=MonitorCallback(monitor),
-            reset_num_timesteps=done == 0,
-        )
+        try:
+            self.model.learn(
+                total_timesteps=max(total - done, 0),
+                callback=MonitorCallback(monitor),
+                reset_num_timesteps=done == 0,
+            )
+        except ValueError as exc:  # torch's check of the action distribution's parameters
+            if "invalid values" not in str(exc):
+                raise
+            raise InputError(
+                f"--algo {self.algo}: training diverged at step {self.model.num_timesteps:,} "
+                "(NaN in the policy's outputs); the last checkpoint is kept (--resume), or "
+                "try a lower learning_rate"
+            ) from None
 
     def policy(self):
         model, world, kind = self.model, self.world, self.obs_kind

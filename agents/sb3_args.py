@@ -38,7 +38,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, pass_through, setting
-from agents.value_propagation import COSTS
 from envs.observations import ENCODINGS
 from envs.validate import Rule, check, is_int, shown
 from safeio.errors import InputError
@@ -186,7 +185,6 @@ GRID_CNN_KWARGS = {"features_dim": positive_int(MAX_LAYER), "channels": positive
 VPROP_KWARGS = {
     "iterations": Rule("int", 0, 1 << 16),
     "map_sees_agent": FLAG,
-    "cost": Rule("str", choices=tuple(COSTS)),
 }
 REPLAY_BUFFER_KWARGS = {"handle_timeout_termination": FLAG}
 

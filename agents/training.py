@@ -153,6 +153,9 @@ def _learn(
         if not (monitor.stop or monitor.budget.exhausted(monitor.episodes, monitor.timesteps)):
             learner.learn(monitor.budget, monitor)
         monitor.close()
+    except InputError:  # (a run that diverged: the last checkpoint stays)
+        monitor.abort()
+        raise
     except KeyboardInterrupt:
         # Keep the last checkpoint (written atomically at the last evaluation): the learner's
         # in-memory state may be mid-update.

@@ -13,10 +13,6 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtr
 from torch import nn
 
 FLOOR = 1e-30  # log v is taken of at least this (a cell the rounds did not reach)
-# How the convolution's output z makes p, with the bias that starts p at 0.95 everywhere:
-# `sigmoid`: p = sigmoid(z); `exp`: a cell's cost -log p = exp(z), so that a step of z
-# multiplies the cost of a wall as it does that of a free cell (envs/GENERALIZATION.md).
-COSTS = {"sigmoid": 3.0, "exp": -2.97}
 
 
 def neighbours(x: torch.Tensor) -> list[torch.Tensor]:
@@ -103,7 +99,7 @@ class LogValuesAt(torch.autograd.Function):
 class ValuePropagation(BaseFeaturesExtractor):
     """Plans on the maze image (channels walls, goal, agent) with learned parts.
 
-    A 3 x 3 convolution of the image makes a propagation map `p` in (0, 1) (`cost`: how); from
+    A 3 x 3 convolution of the image makes a propagation map `p` (a sigmoid, in (0, 1)); from
     `v = goal channel`, rounds of `v[c] = max(v[c], p[c] * max over c's 4 neighbours n of v[n])`
     (`propagate`). Where `p` is a discount on free cells and 0 on walls, `v` is the discount to
     the power of the distance to the goal. The features are that distance (log v at the agent
@@ -126,19 +122,16 @@ class ValuePropagation(BaseFeaturesExtractor):
         observation_space: gym.spaces.Box,
         iterations: int = 0,
         map_sees_agent: bool = True,
-        cost: str = "sigmoid",
     ):
         super().__init__(observation_space, features_dim=5)
-        if cost not in COSTS:
-            raise ValueError(f"cost={cost!r}: one of {', '.join(COSTS)}")
         n_in, rows, cols = observation_space.shape
         self.iterations = int(iterations) or rows * cols
-        self.map_sees_agent, self.cost = bool(map_sees_agent), cost
+        self.map_sees_agent = bool(map_sees_agent)
         n_map = n_in if self.map_sees_agent else n_in - 1  # the channels before the agent's
         self.propagation = nn.Conv2d(n_map, 1, kernel_size=3, padding=1)
-        # The prior to start from: values pass on everywhere (p = 0.95); what blocks them is
-        # left to learn.
-        nn.init.constant_(self.propagation.bias, COSTS[cost])
+        # The prior to start from: values pass on everywhere (sigmoid(3) = 0.95); what blocks
+        # them is left to learn.
+        nn.init.constant_(self.propagation.bias, 3.0)
 
     def maps(self, observations: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """The propagation maps `p` and their logs, the goal channels the rounds start from,
@@ -151,13 +144,8 @@ class ValuePropagation(BaseFeaturesExtractor):
             mazes, which = observations[:, :-1], torch.arange(batch)
         else:
             mazes, which = torch.unique(observations[:, :-1], dim=0, return_inverse=True)
-        z = self.propagation(mazes)
-        # log p itself, finite, not log(p), which is -inf where p rounds to 0 and 0 where p
-        # rounds to 1 in float32 (a cost of e^10 nats: v is 0 past such a cell anyway).
-        if self.cost == "sigmoid":
-            log_p = nn.functional.logsigmoid(z)
-        else:
-            log_p = -torch.exp(z.clamp_max(10.0))
+        # log p itself, finite, not log(p), which is -inf where p rounds to 0 in float32.
+        log_p = nn.functional.logsigmoid(self.propagation(mazes))
         return log_p.exp(), log_p, mazes[:, 1:2], which
 
     def log_values(self, p, log_p, goal, which, agent: torch.Tensor) -> torch.Tensor:

@@ -214,3 +214,22 @@ def test_dqn_epsilon_follows_an_episode_budget(tmp_path):
         expected = max(1 - 0.98 * episodes / 20, 0.02)
         assert abs(epsilon - expected) <= 0.98 / 20 + 1e-9
     assert rate[0][1] > 0.5 and rate[-1][1] == pytest.approx(0.02)
+
+
+def test_a_run_that_diverges_stops_with_an_error_line(tmp_path):
+    """NaN weights (as a diverging update leaves them) make torch refuse PPO's action
+    distribution: the run stops with an InputError naming the step, not a traceback."""
+    import torch
+
+    from agents.training import TrainingHooks, run_training
+    from safeio.errors import InputError
+
+    class Poison(TrainingHooks):
+        def on_start(self, learner, config, run_dir, resumed_at) -> None:
+            with torch.no_grad():
+                learner.model.policy.action_net.weight.fill_(float("nan"))
+
+    argv = ["--algo", "ppo", "--env", "maze:regular-3x3", "--timesteps", "512"]
+    config = train.resolve(train.build_parser().parse_args(argv))
+    with pytest.raises(InputError, match=r"--algo ppo: training diverged at step \d+ \(NaN"):
+        run_training(config, tmp_path, hooks=[Poison()])
