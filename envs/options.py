@@ -101,10 +101,19 @@ DAMPING_KEYS = ("pivot_friction", "hinge_friction", "rod_drag_width", "robot_dra
 
 
 def check_damping(value: Any, prefix: str = "") -> None:
-    """true, false, a preset's name (checked by the swing) or a mapping of some of
-    the swing's damping coefficients (`DAMPING_KEYS`), each a finite number >= 0."""
+    """true, false, a preset's name (envs/swing/params.py `DAMPING_PRESETS`) or a mapping of
+    some of the swing's damping coefficients (`DAMPING_KEYS`), each a finite number >= 0."""
+    from envs.swing.params import DAMPING_PRESETS  # (constants only: no physics imported)
+
     where = f"{prefix}damping"
-    if isinstance(value, bool | str):
+    if isinstance(value, bool):
+        return
+    if isinstance(value, str):
+        if value not in DAMPING_PRESETS:
+            raise InputError(
+                f"{where}={shown(value)}: must be true, false, one of "
+                f"{', '.join(DAMPING_PRESETS)} or a mapping of damping coefficients"
+            )
         return
     if not isinstance(value, Mapping):
         raise InputError(
