@@ -490,7 +490,7 @@ def test_named_damping():
         swing.LOW_FRICTION_DAMPING["pivot_friction"]
     )
     assert SwingWorld(damping="default").damping == swing.DEFAULT_DAMPING
-    with pytest.raises(ValueError, match="damping must be one of"):
+    with pytest.raises(ValueError, match="damping=sticky: must be true, false, one of default"):
         SwingEnv(damping="sticky")
 
 
