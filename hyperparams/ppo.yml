@@ -36,6 +36,28 @@ maze:
 # runs ended at 0.93-0.98 of optimal; 0.01: 24 of 24 loop and room runs optimal).
 maze where loops == 0:
   learning_rate: 0.02
+# Large mazes: the image through the value-propagation network (agents/value_propagation.py), as
+# for the maze families below, its map read from the walls and the goal only (one map per
+# maze, so the rounds run once per batch, not once per image), with the same PPO settings as
+# `mazes:`, exploring starts, and training episodes capped at 200 steps so that they end. The
+# one-hot linear policy of `maze:` settled on a 244-move route of the 61x61 block maze of
+# benchmarks/scale.py (0.885 of optimal). Chosen on two 61x61 block mazes that no benchmark
+# uses (perfect_maze(61, 61, seed=5061 and 6061, extra_openings=61), 212 and 216 moves, run
+# seed 0): optimal at 80,016 steps and 182 s, and at 100,016 steps and 224 s. The bound is a
+# guess between the held-out family's largest maze (perfect 31x31) and these; not measured in
+# between, nor above.
+maze where free_cells >= 1000:
+  obs: image
+  image_net: vprop
+  gamma: 1.0
+  n_epochs: 10
+  n_envs: 16
+  n_steps: 32
+  batch_size: 256
+  learning_rate: 0.003
+  vf_coef: 1.0
+  policy_kwargs: {net_arch: [], features_extractor_kwargs: {map_sees_agent: false}}
+  env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0, max_episode_steps: 200}
 # A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
 # image, read by the value-propagation network (agents/value_propagation.py) with linear heads,
 # the policy's on the four step features, the value's on the distance. Chosen on
