@@ -95,24 +95,24 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
             check_grid(options["grid"], prefix)
 
 
-# The swing's damping coefficients (the keys of envs/swing/params.py's DEFAULT_DAMPING; a test
-# checks they agree): named here so the swing's options are checked without importing the swing.
+# The swing's damping coefficients and presets (the keys of envs/swing/params.py's
+# DEFAULT_DAMPING and DAMPING_PRESETS; a test checks they agree): named here so the swing's
+# options are checked without importing the swing.
 DAMPING_KEYS = ("pivot_friction", "hinge_friction", "rod_drag_width", "robot_drag_area")
+DAMPING_PRESET_NAMES = ("default", "low")
 
 
 def check_damping(value: Any, prefix: str = "") -> None:
-    """true, false, a preset's name (envs/swing/params.py `DAMPING_PRESETS`) or a mapping of
-    some of the swing's damping coefficients (`DAMPING_KEYS`), each a finite number >= 0."""
-    from envs.swing.params import DAMPING_PRESETS  # (constants only: no physics imported)
-
+    """true, false, a preset's name (`DAMPING_PRESET_NAMES`) or a mapping of some of the
+    swing's damping coefficients (`DAMPING_KEYS`), each a finite number >= 0."""
     where = f"{prefix}damping"
     if isinstance(value, bool):
         return
     if isinstance(value, str):
-        if value not in DAMPING_PRESETS:
+        if value not in DAMPING_PRESET_NAMES:
             raise InputError(
                 f"{where}={shown(value)}: must be true, false, one of "
-                f"{', '.join(DAMPING_PRESETS)} or a mapping of damping coefficients"
+                f"{', '.join(DAMPING_PRESET_NAMES)} or a mapping of damping coefficients"
             )
         return
     if not isinstance(value, Mapping):

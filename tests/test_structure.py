@@ -109,7 +109,9 @@ def test_no_source_file_over_600_lines():
 
 
 def test_the_swing_option_table_names_the_swings_damping_keys():
-    from envs.options import DAMPING_KEYS
+    from envs.options import DAMPING_KEYS, DAMPING_PRESET_NAMES
     from envs.swing import DEFAULT_DAMPING
+    from envs.swing.params import DAMPING_PRESETS
 
     assert tuple(DEFAULT_DAMPING) == DAMPING_KEYS
+    assert tuple(DAMPING_PRESETS) == DAMPING_PRESET_NAMES
