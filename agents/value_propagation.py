@@ -134,8 +134,8 @@ class ValuePropagation(BaseFeaturesExtractor):
         nn.init.constant_(self.propagation.bias, 3.0)
 
     def maps(self, observations: torch.Tensor) -> tuple[torch.Tensor, ...]:
-        """The propagation maps `p` and their logs, the goal channels the rounds start from,
-        and each observation's index into them: one map per observation, or, when the map does
+        """The propagation maps as log p, the goal channels the rounds start from, and each
+        observation's index into them: one map per observation, or, when the map does
         not see the agent, one per distinct maze of the batch."""
         batch = observations.shape[0]
         if self.map_sees_agent:
@@ -146,12 +146,12 @@ class ValuePropagation(BaseFeaturesExtractor):
             mazes, which = torch.unique(observations[:, :-1], dim=0, return_inverse=True)
         # log p itself, finite, not log(p), which is -inf where p rounds to 0 in float32.
         log_p = nn.functional.logsigmoid(self.propagation(mazes))
-        return log_p.exp(), log_p, mazes[:, 1:2], which
+        return log_p, mazes[:, 1:2], which
 
-    def log_values(self, p, log_p, goal, which, agent: torch.Tensor) -> torch.Tensor:
+    def log_values(self, log_p, goal, which, agent: torch.Tensor) -> torch.Tensor:
         """log v at the agent and its N, E, S, W neighbours, [batch, 5]."""
         if self.exhaustive:  # one map per observation (`which` is every row in order)
-            v = propagate(p, goal, self.iterations, settle=False)
+            v = propagate(log_p.exp(), goal, self.iterations, settle=False)
             around = [v, *neighbours(v)]
             at = torch.cat([(x * agent).sum((2, 3)) for x in around], 1)
             return torch.log(at.clamp_min(FLOOR))
@@ -166,9 +166,9 @@ class ValuePropagation(BaseFeaturesExtractor):
         return LogValuesAt.apply(log_p, goal, which, cells, self.iterations)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        p, log_p, goal, which = self.maps(observations)
+        log_p, goal, which = self.maps(observations)
         agent = observations[:, 2:3]
-        logs = self.log_values(p, log_p, goal, which, agent)
+        logs = self.log_values(log_p, goal, which, agent)
         # In units of the agent's own discount: the distance to the goal, and each neighbour's
         # step towards it (+1 closer, -1 farther; a wall clipped at -8). So `p` sets which
         # route is shortest, not how sure the policy is.
