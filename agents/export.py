@@ -150,6 +150,29 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
     from envs.swing import DISCRETE_STATES, small_oscillation_omega
 
     quantities = ["angle (rad)", "angular_velocity (rad/s)"]
+    if world.observation == "phase":
+        # The robot's posture from the Box observation's posture entries (scaled 0 to 1): the
+        # lean says extended, the lift raised; index = extended + 2 * raised in combined.
+        names = list(world.posture_names)
+        weights = {"rotational": {"lean": 1}, "parametric": {"lift": 1}}.get(
+            world.mode, {"lean": 1, "lift": 2}
+        )
+        obs["discretization"] = {
+            "kind": "phase",
+            "quantities": quantities + [f"{name} (0 to 1)" for name in names],
+            "bins": world.phase_bins,
+            "omega": small_oscillation_omega(),
+            "centres": list(world.phase_centres),
+            "posture": [
+                {"index": 2 + names.index(name), "threshold": 0.5, "weight": weight}
+                for name, weight in weights.items()
+            ],
+        }
+        obs["description"] = (
+            "state index (phase bin * postures + posture); or give the raw [angle, "
+            "angular_velocity, *posture] to discretize"
+        )
+        return obs
     if world.grid is None:
         obs["labels"] = list(DISCRETE_STATES)
         obs["discretization"] = {"kind": "signs", "quantities": quantities}

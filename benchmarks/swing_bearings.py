@@ -1,5 +1,5 @@
 """The swing's bearings: how the reference controllers' amplitude builds up and settles under
-bearings from dry plain bushings (today's default) to ball bearings, over a 10-minute episode.
+bearings from dry plain bushings to ball bearings, over a 10-minute episode.
 
     python -m benchmarks.swing_bearings            # 600 s episodes, six bearings (15-20 s)
     python -m benchmarks.swing_bearings --quick    # 60 s episodes, two bearings (seconds)
@@ -14,8 +14,9 @@ For each bearing this measures, from the env's default start (rest, plus 0.05 de
 - the half-amplitude time of a 30-deg release with the robot seated and still (the first half
   swing of 15 deg or less: how fast the bearings and the air drain the swing).
 Bearings: dry friction torque = mu r W in both bearings (`envs.swing.params.bearing_friction`),
-mu 0.3 (dry plain bushings, `damping=True`), 0.05 and 0.02 (lubricated bushings), 0.002 (ball
-bearings, `damping=low`), 0.002 with half the air drag, and no damping at all. Every episode
+mu 0.03 (lubricated plain bearings, the default, `damping=True`), 0.3 (dry plain bushings,
+`damping=plain`, the first wave's default), 0.05 and 0.02, 0.002 (ball bearings,
+`damping=low`), 0.002 with half the air drag, and no damping at all. Every episode
 runs with `max_angle_deg=None` so that a swing over the top is measured, not cut off. Writes
 `results/swing_bearings.md` and a plot of the rotational amplitudes over time.
 """
@@ -36,14 +37,15 @@ RELEASE_DEG = 30.0  # the release of the half-amplitude time
 STUDY_DEG = 10.0  # issue 19: the rotational reference under the default bearings, at least
 
 
-def bearings(quick: bool) -> dict[str, bool | dict[str, float]]:
+def bearings(quick: bool) -> dict[str, bool | str | dict[str, float]]:
     half_drag = {
         **LOW_FRICTION_DAMPING,
         "rod_drag_width": DEFAULT_DAMPING["rod_drag_width"] / 2,
         "robot_drag_area": DEFAULT_DAMPING["robot_drag_area"] / 2,
     }
     every = {
-        "dry bushings, mu 0.3 (default)": True,
+        "lubricated, mu 0.03 (default)": True,
+        "dry bushings, mu 0.3 (damping=plain)": "plain",
         "lubricated, mu 0.05": bearing_friction(0.05),
         "lubricated, mu 0.02": bearing_friction(0.02),
         "ball bearings, mu 0.002 (damping=low)": dict(LOW_FRICTION_DAMPING),
@@ -51,7 +53,8 @@ def bearings(quick: bool) -> dict[str, bool | dict[str, float]]:
         "no damping": False,
     }
     if quick:
-        return {k: every[k] for k in ("dry bushings, mu 0.3 (default)", "lubricated, mu 0.02")}
+        keys = ("lubricated, mu 0.03 (default)", "dry bushings, mu 0.3 (damping=plain)")
+        return {k: every[k] for k in keys}
     return every
 
 

@@ -1,19 +1,17 @@
 """Seed 002 on the swing: amplitude against episode for each learner beside the reference
-controllers, the best table the study's four states allow, and the study's e / alpha / gamma
-sweeps (its Figs. 2.5-2.10).
+controllers, the best table of the study's four states and of the tabular presets' phase
+observation, and the study's e / alpha / gamma sweeps (its Figs. 2.5-2.10).
 
-    .venv/bin/python -m benchmarks.swing_learning            # full (a few minutes on 2 cores)
+    .venv/bin/python -m benchmarks.swing_learning            # full (about 25 minutes, 2 cores)
     .venv/bin/python -m benchmarks.swing_learning --quick    # tiny budgets (a smoke test)
 
 Writes benchmarks/results/swing_learning.md (or swing_learning-quick.md) and PNG plots beside
 it. Every run is `train.py`'s own configuration for the command line printed beside it (preset +
 overrides), trained in memory by `agents.training.run_training` (`benchmarks.common.run_command`);
 the greedy policy is scored by the world's evaluator
-(`envs.evaluation.world_evaluator`: one 60 s episode from rest, or from the 30-degree push of
-standing pumping, amplitude = mean half swing of its last 10 s) every few episodes.
-
-Seated pumping is judged on the low-friction rig (`damping="low"`): with the default bearings
-its reference controller cannot start the swing at all (README, "The limiting element").
+(`envs.evaluation.world_evaluator`: one 600 s episode, `eval_seconds`, from rest, or from the
+30-degree push of standing pumping; amplitude = mean half swing of its last 10 s, the settled
+amplitude) every few episodes. Every world has the default bearings.
 """
 
 from __future__ import annotations
@@ -37,30 +35,29 @@ from benchmarks.engine import add_engine_flag, run_all, start_engine
 from envs.swing import evaluate_swing_policy, reference_amplitude
 from safeio import atomic
 
-# (spec, world options every run of it gets)
-WORLDS = {
-    "swing:rotational": ["env.damping=low"],
+# (spec, world options every run of it gets): the defaults everywhere.
+WORLDS: dict[str, list[str]] = {
+    "swing:rotational": [],
     "swing:parametric": [],
     "swing:combined": [],
 }
-TABULAR = ["q", "sarsa", "bqsa"]
+TABULAR = ["q", "sarsa", "bqsa", "immune"]
 DEEP = ["es", "dqn", "ppo"]
-# bqsa with the swing world's learning aids (envs/swing/env.py): exploring starts, the oscillation's
-# energy as reward, one decision per state visit. Not in the preset: seed 002's setup is.
-VARIANTS = {
-    "bqsa + aids": (
-        "bqsa",
-        ["env.random_start=true", "env.reward=oscillation", "env.hold_until_change=true"],
-    )
-}
+# bqsa with seed 002's own setup (`--preset study`: its four states, the total energy as reward,
+# a decision every 0.05 s), beside the default preset.
+VARIANTS = {"bqsa, study setup": ("bqsa", ["--preset", "study"])}
 TABULAR_ROWS = TABULAR + list(VARIANTS)
-# The study's sweeps (its Figs. 2.5-2.10 name the parameters, not all their values).
+# The study's sweeps (its Figs. 2.5-2.10 name the parameters, not all their values); gamma 0 is
+# the seated preset's own.
 SWEEPS = {
     "epsilon": [0.05, 0.2, 0.5, 0.9],
     "alpha": [0.1, 0.5, 0.9],
-    "gamma": [0.5, 0.9, 0.99],
+    "gamma": [0.0, 0.5, 0.9, 0.99],
 }
+SWEEP_ALGOS = ["q", "sarsa", "bqsa"]
 SWEEP_WORLD = "swing:rotational"
+PHASE_BINS = 8  # the tabular presets' phase observation (hyperparams/*.yml `swing`)
+STATE_SPACES = {"discrete": "4-state (the study's)", "phase": f"{PHASE_BINS}-phase-bin"}
 
 
 class AmplitudeCurve(TrainingHooks):
@@ -90,32 +87,50 @@ def run(argv: list[str]) -> dict:
     }
 
 
-# -- the best table of the study's four states: every one of them tried -------------------------
-def best_tables(world_args: dict[str, list[str]]) -> dict[str, tuple[float, tuple[int, ...]]]:
-    best = {}
-    for spec, args in world_args.items():
-        _, mode = spec.split(":")
-        kwargs = dict(a.removeprefix("env.").split("=") for a in args)
-        n_actions = 4 if mode == "combined" else 2
-        scored = []
-        for table in itertools.product(range(n_actions), repeat=4):
-            actions = np.array(table)
-            metrics = evaluate_swing_policy(
-                lambda s, a=actions: a[np.asarray(s)], mode, observation="discrete", **kwargs
-            )
-            scored.append((metrics["amplitude_deg"], table))
-        best[spec] = max(scored)
+# -- the best table of a state space: every one of them tried --------------------------------------
+def best_table(job: tuple[str, str]) -> tuple[float, tuple[int, ...]]:
+    """The best deterministic table (amplitude deg, actions) of the study's four states
+    (`discrete`) or of the presets' phase bins (`phase`: one action per bin whatever the
+    posture, so 2^8 tables), each scored on the evaluation episode. `job`: (spec, observation)."""
+    spec, observation = job
+    mode = spec.split(":")[1]
+    n_actions = 4 if mode == "combined" else 2
+    kwargs: dict = {"observation": observation}
+    n_states = 4
+    if observation == "phase":
+        kwargs["phase_bins"] = n_states = PHASE_BINS
+    scored = []
+    for table in itertools.product(range(n_actions), repeat=n_states):
+        per_state = np.repeat(np.array(table), n_actions if observation == "phase" else 1)
+        metrics = evaluate_swing_policy(lambda s, a=per_state: a[int(s)], mode, **kwargs)
+        scored.append((metrics["amplitude_deg"], table))
+    return max(scored)
+
+
+def best_tables(quick: bool, workers: int) -> dict[str, dict[str, tuple[float, tuple]]]:
+    """Per world, the best table of each state space (combined's 4^8 phase tables: not tried)."""
+    if quick:
+        return {}
+    jobs = [(spec, "discrete") for spec in WORLDS]
+    jobs += [(spec, "phase") for spec in WORLDS if spec != "swing:combined"]
+    best: dict[str, dict] = {spec: {} for spec in WORLDS}
+    for (spec, observation), result in zip(
+        jobs, run_all(best_table, jobs, workers, "best tables"), strict=True
+    ):
+        if result is not None:
+            best[spec][observation] = result
     return best
 
 
 # -- the report ----------------------------------------------------------------------------------
 def seeds_for(spec: str, label: str, quick: bool) -> int:
-    """Seeds per learner: most where the issue's criterion is judged (bqsa, seated)."""
+    """Seeds per learner: 5 for bqsa where issue 19 judges it (seated, standing: 4 of 5 must
+    reach 90% of the reference), 3 for the others (dqn and ppo: 3 of 3 on every mode)."""
     if quick:
         return 1
-    if spec == "swing:rotational":
-        return 5 if label.startswith("bqsa") else 3
-    return 2 if label in TABULAR_ROWS else 1
+    if label == "bqsa" and spec != "swing:combined":
+        return 5
+    return 3 if (spec != "swing:combined" or label in DEEP) else 2
 
 
 def learner_jobs(
@@ -124,15 +139,15 @@ def learner_jobs(
     jobs = []
     for spec, world in WORLDS.items():
         for label in TABULAR_ROWS + [a for a in DEEP if a in ALGOS]:
-            algo, aids = VARIANTS.get(label, (label, []))
+            algo, flags = VARIANTS.get(label, (label, []))
             # es, dqn and ppo: as many environment steps as the tabular runs' first episodes
             budget = ["--episodes", str(episodes)]
             if label not in TABULAR_ROWS:
                 budget = ["--timesteps", str(deep_steps)]
             for seed in range(seeds_for(spec, label, quick)):
-                argv = ["--algo", algo, "--env", spec, *budget, "--seed", str(seed)]
-                if world or extra or aids:
-                    argv += ["--hp", *world, *aids, *extra]
+                argv = ["--algo", algo, "--env", spec, *budget, "--seed", str(seed), *flags]
+                if world or extra:
+                    argv += ["--hp", *world, *extra]
                 jobs.append((spec, label, seed, argv))
     return jobs
 
@@ -141,10 +156,12 @@ def sweep_jobs(
     episodes: int, seeds: int, more: list[str]
 ) -> list[tuple[str, str, float, int, list]]:
     jobs = []
-    for algo in TABULAR:
+    for algo in SWEEP_ALGOS:
         for name, values in SWEEPS.items():
             for value in values:
                 extra = [f"{name}={value}"]
+                if algo == "bqsa" and name != "epsilon":  # its backward pass's the same
+                    extra.append(f"{name}_b={value}")
                 if name == "epsilon":  # a constant e, as the sweep varies it
                     extra.append("epsilon_schedule=constant")
                 for seed in range(seeds):
@@ -179,8 +196,11 @@ def plot_learners(results, references, best, path: Path) -> None:
             y = np.median([[v for _, v in r["curve"][:n]] for r in runs], axis=0)
             ax.plot(x, y, marker=".", label=f"{algo} ({len(runs)} seed{'s' * (len(runs) > 1)})")
         ax.axhline(references[spec], color="k", ls="--", label="reference controller")
-        ax.axhline(best[spec][0], color="grey", ls=":", label="best 4-state table")
-        ax.set_title(f"{spec} {' '.join(WORLDS[spec])}")
+        for observation, style in (("discrete", ":"), ("phase", "-.")):
+            if observation in best.get(spec, {}):
+                ax.axhline(best[spec][observation][0], color="grey", ls=style,
+                           label=f"best {STATE_SPACES[observation]} table")  # fmt: skip
+        ax.set_title(spec)
         ax.set_xlabel("episode")
         ax.set_ylabel("greedy amplitude (deg)")
         ax.grid(alpha=0.3)
@@ -206,7 +226,7 @@ def plot_sweeps(results, reference: float, path: Path) -> None:
             axes[0][col].plot(x, ys.mean(axis=0), marker=".", label=f"{name} = {value}")
             axes[1][col].plot(x, ys.std(axis=0), marker=".", label=f"{name} = {value}")
         axes[0][col].axhline(reference, color="k", ls="--", label="reference controller")
-        axes[0][col].set_title(f"bqsa on {SWEEP_WORLD} (low friction): {name}")
+        axes[0][col].set_title(f"bqsa on {SWEEP_WORLD}: {name}")
         axes[0][col].set_ylabel("mean greedy amplitude (deg)")
         axes[1][col].set_ylabel("standard deviation (deg)")
         for row in (0, 1):
@@ -242,9 +262,9 @@ def main(argv: list[str] | None = None) -> int:
     start_engine(args, "benchmarks.swing_learning")
     quick = args.quick
     episodes, deep_steps = (3, 100) if quick else (100, 24000)  # 24000: 20 episodes of 60 s
-    sweep_episodes, sweep_seeds = (2, 1) if quick else (50, 2)
-    # Quick: 5-second episodes, evaluated every episode (budgets mean nothing then).
-    extra = ["env.episode_seconds=5", "eval_every=100"] if quick else []
+    sweep_episodes, sweep_seeds = (2, 1) if quick else (60, 5)
+    # Quick: 5-second episodes, evaluated every episode over 20 s (budgets mean nothing then).
+    extra = ["env.episode_seconds=5", "env.eval_seconds=20", "eval_every=100"] if quick else []
     suffix = "-quick" if quick else ""
     started = time.perf_counter()
 
@@ -254,15 +274,23 @@ def main(argv: list[str] | None = None) -> int:
         references[spec] = reference_amplitude(spec.split(":")[1], **kwargs)[
             "reference_amplitude_deg"
         ]
-    best = best_tables({s: w for s, w in WORLDS.items()} if not quick else {})
+    best = best_tables(quick, args.workers)
     jobs = learner_jobs(episodes, deep_steps, quick, extra)
     learned = without_failures(
-        zip([(s, a, seed) for s, a, seed, _ in jobs],
-            run_all(run, [j[-1] for j in jobs], args.workers, "learners"), strict=True))
+        zip(
+            [(s, a, seed) for s, a, seed, _ in jobs],
+            run_all(run, [j[-1] for j in jobs], args.workers, "learners"),
+            strict=True,
+        )
+    )
     sjobs = sweep_jobs(sweep_episodes, sweep_seeds, extra)
     swept = without_failures(
-        zip([j[:4] for j in sjobs], run_all(run, [j[-1] for j in sjobs], args.workers, "sweeps"),
-            strict=True))
+        zip(
+            [j[:4] for j in sjobs],
+            run_all(run, [j[-1] for j in sjobs], args.workers, "sweeps"),
+            strict=True,
+        )
+    )
 
     lines = [
         "# Seed 002: learning to pump the swing",
@@ -273,67 +301,67 @@ def main(argv: list[str] | None = None) -> int:
         f"{args.workers} runs at a time; load average at the end "
         f"{open('/proc/loadavg').read().split()[0] if Path('/proc/loadavg').exists() else '?'}.",
         "",
-        "Amplitude: the greedy policy's, one 60 s evaluation episode, mean half swing of its last "
-        "10 s (deg). Tabular learners see the study's four states (signs of angle and angular "
-        "velocity, `env.observation=discrete` from their `swing` preset); es, dqn and ppo the Box "
-        "observation. Seated pumping on the low-friction rig (`env.damping=low`).",
+        "Amplitude: the greedy policy's settled amplitude: one 600 s evaluation episode "
+        "(`eval_seconds`), mean half swing of its last 10 s (deg), at the end of the run. Default "
+        "bearings (lubricated, mu 0.03) in every world. Tabular learners with their `swing` "
+        f"preset see the phase observation ({PHASE_BINS} bins x the robot's posture) and the "
+        "pendulum reward; `bqsa, study setup` is seed 002's own (`--preset study`: its four "
+        "states, the total energy, a decision every 0.05 s). es, dqn and ppo see the Box "
+        "observation.",
         "",
         "## Learners against the reference controllers",
         "",
-        "| world | reference controller (deg) | best 4-state table (deg) | learner | seeds | "
-        "final amplitude, median [IQR] (deg) | ratio to reference | episodes | s per run |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| world | reference (deg) | best 4-state table (deg) | best phase table (deg) | learner "
+        "| seeds | final amplitude, median [IQR] (deg) | seeds >= 90% | ratio, median | "
+        "episodes | s per run |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+
+    def table_cell(spec: str, observation: str) -> str:
+        found = best.get(spec, {}).get(observation)
+        return f"{found[0]:.2f} {found[1]}" if found else "-"
+
+    def reaching_90(spec: str, label: str) -> list[bool]:
+        return [r["amplitude_ratio"] >= 0.9 for (s, a, _), r in learned.items()
+                if s == spec and a == label]  # fmt: skip
+
     for spec in WORLDS:
         for algo in TABULAR_ROWS + DEEP:
             runs = [r for (s, a, _), r in learned.items() if s == spec and a == algo]
             if not runs:
                 continue
-            table = f"{best[spec][0]:.2f} {best[spec][1]}" if spec in best else "-"
+            hits = reaching_90(spec, algo)
             lines.append(
-                f"| `{spec}` | {references[spec]:.2f} | {table} | {algo} | {len(runs)} | "
-                f"{median_iqr([r['amplitude_deg'] for r in runs])} | "
+                f"| `{spec}` | {references[spec]:.2f} | {table_cell(spec, 'discrete')} | "
+                f"{table_cell(spec, 'phase')} | {algo} | {len(runs)} | "
+                f"{median_iqr([r['amplitude_deg'] for r in runs])} | {sum(hits)} of {len(hits)} | "
                 f"{statistics.median(r['amplitude_ratio'] for r in runs):.2f} | "
                 f"{runs[0]['episodes']} | {statistics.median(r['seconds'] for r in runs):.1f} |"
             )
-
-    def reaching_90(label: str) -> list[bool]:
-        return [
-            r["amplitude_ratio"] >= 0.9
-            for (s, a, _), r in learned.items()
-            if s == "swing:rotational" and a == label
-        ]
-
-    ratio_90, aided_90 = reaching_90("bqsa"), reaching_90("bqsa + aids")
     lines += [
         "",
-        f"bqsa on `swing:rotational` (low friction) reached 90% of the reference within "
-        f"{episodes} episodes for {sum(ratio_90)} of {len(ratio_90)} seeds; with the swing's "
-        f"learning aids ({', '.join(VARIANTS['bqsa + aids'][1])}) for {sum(aided_90)} of "
-        f"{len(aided_90)}. The study's four states leave out the robot's posture, so a state's "
-        "best action depends on the one before it; the learners often settle on a table one "
-        "state away from the best (2.66 deg instead of 3.91).",
-        "",
-        "The best 4-state table is found by trying every table (2^4 or 4^4) on the evaluation "
-        "episode: it is the optimum of the study's state space, what a perfect tabular learner "
-        "could reach. Standing pumping needs its 0.52 s stand-up to straddle the bottom; the four "
-        "states only switch at the bottom itself, so no table pumps as well as the controller.",
+        "A best table is found by trying every table of its state space (the study's four "
+        f"states: 2^4 or 4^4; the phase bins: 2^{PHASE_BINS}, one action per bin whatever the "
+        "posture) on the evaluation episode: what a perfect tabular learner could reach there. "
+        "The four states switch only at the bottom and at the ends themselves, so standing "
+        "pumping, whose 0.52 s stand-up must straddle the bottom, cannot outpump the bearings "
+        "with any of them.",
         "",
         f"![learners](swing-learners{suffix}.png)",
         "",
         "## The study's sweeps (Figs. 2.5-2.10)",
         "",
-        f"`{SWEEP_WORLD}` (low friction), {sweep_episodes} episodes, {sweep_seeds} seeds, each "
-        "value with the learner's preset otherwise (epsilon sweeps hold e constant). Final greedy "
-        "amplitude, median [IQR] (deg):",
+        f"`{SWEEP_WORLD}`, {sweep_episodes} episodes, {sweep_seeds} seeds, each value with the "
+        "learner's preset otherwise (epsilon sweeps hold e constant; bqsa's backward pass takes "
+        "the same alpha and gamma). Final greedy amplitude, median [IQR] (deg):",
         "",
-        "| parameter | value | " + " | ".join(TABULAR) + " |",
-        "|---|---|" + "---|" * len(TABULAR),
+        "| parameter | value | " + " | ".join(SWEEP_ALGOS) + " |",
+        "|---|---|" + "---|" * len(SWEEP_ALGOS),
     ]
     for name, values in SWEEPS.items():
         for value in values:
             cells = []
-            for algo in TABULAR:
+            for algo in SWEEP_ALGOS:
                 runs = [r for (a, n, v, _), r in swept.items() if (a, n, v) == (algo, name, value)]
                 cells.append(median_iqr([r["amplitude_deg"] for r in runs]))
             lines.append(f"| {name} | {value} | " + " | ".join(cells) + " |")
@@ -342,21 +370,38 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"- `{r['command']}`: {r['amplitude_deg']:.2f} deg, {r['seconds']:.1f} s")
     lines.append(f"- sweeps: `{next(iter(swept.values()))['command']}` and so on for each value")
     lines += ["", "## Machine", "", *machine_lines()]
-    seed0 = learned.get(("swing:rotational", "bqsa", 0), {}).get("amplitude_ratio", 0.0)
+
+    def hits(spec: str, label: str) -> tuple[int, int]:
+        found = reaching_90(spec, label)
+        return sum(found), len(found)
+
+    def seconds(spec: str, label: str) -> float:
+        runs = [r["seconds"] for (s, a, _), r in learned.items() if s == spec and a == label]
+        return max(runs, default=float("nan"))
+
     targets = [
-        Target(f"bqsa on swing:rotational (4 states, low friction) within {episodes} episodes, "
-               "seed 0: amplitude / reference", ">= 0.90", f"{seed0:.2f}", seed0 >= 0.9),
-        Target("bqsa on swing:rotational: seeds reaching 90% of the reference", "-",
-               f"{sum(ratio_90)} of {len(ratio_90)}", None),
-        Target("the same with the swing's learning aids (bqsa + aids)", "-",
-               f"{sum(aided_90)} of {len(aided_90)}", None),
-        Target("parametric reference (after a push) above the rotational one (low friction)",
-               "higher", f"{references['swing:parametric']:.1f} vs "
-               f"{references['swing:rotational']:.1f} deg",
-               references["swing:parametric"] > references["swing:rotational"]),
+        Target("rotational reference under the default bearings (deg)", ">= 10",
+               f"{references['swing:rotational']:.1f}", references["swing:rotational"] >= 10),
     ]  # fmt: skip
-    plot_learners(learned, references, best or {s: (0.0, ()) for s in WORLDS},
-                  RESULTS / f"swing-learners{suffix}.png")  # fmt: skip
+    for spec in ("swing:rotational", "swing:parametric"):
+        got, of = hits(spec, "bqsa")
+        targets.append(Target(f"bqsa on {spec}: seeds >= 90% of the reference at the end of "
+                              f"{episodes} episodes", ">= 4 of 5", f"{got} of {of}",
+                              got >= 4 and of >= 5 if not quick else None))  # fmt: skip
+    for spec in WORLDS:
+        es = learned.get((spec, "es", 0), {})
+        ratio = es.get("amplitude_ratio", 0.0)
+        targets.append(Target(f"es on {spec}, seed 0: ratio (s)", ">= 1.00, <= 120 s",
+                              f"{ratio:.2f} ({es.get('seconds', float('nan')):.0f} s)",
+                              (ratio >= 1.0 and es.get("seconds", 1e9) <= 120) if not quick
+                              else None))  # fmt: skip
+        for label in ("dqn", "ppo"):
+            got, of = hits(spec, label)
+            slow = seconds(spec, label)
+            targets.append(Target(f"{label} on {spec}: seeds >= 90% (slowest run)",
+                                  "3 of 3, <= 600 s", f"{got} of {of} ({slow:.0f} s)",
+                                  (got >= 3 and slow <= 600) if not quick else None))  # fmt: skip
+    plot_learners(learned, references, best, RESULTS / f"swing-learners{suffix}.png")
     plot_sweeps(swept, references[SWEEP_WORLD], RESULTS / f"swing-sweeps{suffix}.png")
     command = "python -m benchmarks.swing_learning" + (" --quick" if quick else "")
     out = write_results("swing_learning", quick, "\n".join(lines), targets, command,

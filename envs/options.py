@@ -56,7 +56,8 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
     },
     "Swing-v0": {
         "mode": Rule("str", choices=("rotational", "parametric", "combined")),
-        "observation": Rule("str", choices=("box", "discrete")),
+        "observation": Rule("str", choices=("box", "discrete", "phase")),
+        "phase_bins": Rule("int", 2, 3600),
         "decision_dt": Rule("number", 0.0, 10.0, low_open=True),
         "episode_seconds": Rule("number", 0.0, 86400.0, low_open=True),
         "initial_push_deg": Rule("number", -180.0, 180.0, optional=True),
@@ -66,9 +67,11 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
         "grid": Rule("any"),  # null or [n_angle, n_velocity]: `check_grid`
         "grid_angle_deg": Rule("number", 0.0, 180.0, low_open=True),
         "physics_dt": Rule("number", 0.0, 0.1, low_open=True),
-        "reward": Rule("str", choices=("energy", "oscillation")),
+        "reward": Rule("str", choices=("energy", "oscillation", "pendulum")),
         "hold_until_change": FLAG,
         "random_start": FLAG,
+        "random_start_deg": Rule("number", 0.0, 180.0),
+        "eval_seconds": Rule("number", 0.0, 86400.0, low_open=True),
         "render_mode": Rule("str", choices=("rgb_array",), optional=True),
     },
 }
@@ -99,7 +102,7 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
 # DEFAULT_DAMPING and DAMPING_PRESETS; a test checks they agree): named here so the swing's
 # options are checked without importing the swing.
 DAMPING_KEYS = ("pivot_friction", "hinge_friction", "rod_drag_width", "robot_drag_area")
-DAMPING_PRESET_NAMES = ("default", "low")
+DAMPING_PRESET_NAMES = ("default", "plain", "low")
 
 
 def check_damping(value: Any, prefix: str = "") -> None:

@@ -48,15 +48,54 @@ compound:
   q_init: 100.0
   explore: greedy     # as sarsa.yml: epsilon > 0 keeps the on-policy values unsettled
   temperature: 0.1
-# The swing (seed 002): the study's four states, and its e decaying from 1 at a constant rate.
+# The swing (seed 002, issue 19): the phase observation (8 bins x the robot's posture: a table
+# that holds at every amplitude), the pendulum reward (the energy the rod's motion carries in the
+# current posture: the robot's own moves are not paid for), one decision per state visit and
+# exploring starts; e decays from 1 at a constant rate, as the study's. Chosen by measurement on
+# run seeds 100-105 (the benchmark reports seeds 0-4; envs/SWING.md, "Learning to pump"): the
+# seed's own setup (four states, total energy, a decision every 0.05 s) keeps its measured ceiling
+# and is `--preset study`.
 swing:
   n_episodes: 100
-  eval_every: 6000    # every 5 episodes of 60 s (1200 decisions each)
-  env_kwargs: {observation: discrete}
+  eval_every: 1500    # about every 5 episodes of 60 s (some 300 decisions each)
+  env_kwargs: {observation: phase, phase_bins: 8, reward: pendulum, hold_until_change: true,
+               random_start: true}
   epsilon: 1.0
   epsilon_schedule: exponential
   epsilon_decay: 0.95
   epsilon_end: 0.0
+# Seated pumping pays each move at once, so the learner is best myopic (gamma 0: all 6 tuning
+# seeds end >= 95% of the reference; gamma 0.3: 4 of 6, the next visit's value carries the
+# amplitude the phase leaves out). Exploring starts as wide as the swings it will make.
+swing:rotational:
+  gamma: 0.0
+  gamma_b: 0.0
+  env_kwargs: {random_start_deg: 20}
+# Standing pumping's crouch pays at the ends and its stand-up at the bottom, a step or two
+# apart: gamma 0.3. Starts up to 60 deg, as big as the swings it reaches (56 deg).
+swing:parametric:
+  gamma: 0.3
+  gamma_b: 0.3
+  env_kwargs: {random_start_deg: 60}
+swing:combined:
+  gamma: 0.3
+  gamma_b: 0.3
+  env_kwargs: {random_start_deg: 60}
+# The study's own setup on the swing (seed 002, section 2.4): its four states (signs of angle and
+# velocity), the total energy as reward, a decision every 0.05 s, from the default start, e
+# decaying from 1: `train.py --preset study` (benchmarks/swing_learning.py measures its ceiling).
+study:
+  swing:
+    n_episodes: 100
+    eval_every: 6000    # every 5 episodes of 60 s (1200 decisions each)
+    env_kwargs: {observation: discrete, reward: energy, hold_until_change: false,
+                 random_start: false}
+    gamma: 0.99
+    gamma_b: 0.99
+    epsilon: 1.0
+    epsilon_schedule: exponential
+    epsilon_decay: 0.95
+    epsilon_end: 0.0
 # The first wave's maze defaults, e-greedy with e = 0.1 and alpha = 0.5 held constant from
 # Q0 = 0 (the seeds' runs hold their settings constant): `train.py --preset first-wave` (mazes only;
 # elsewhere it changes nothing).

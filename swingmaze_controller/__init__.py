@@ -327,7 +327,11 @@ class TablePolicy(Policy):
             )
         _check_finite(obs)
         rows = obs.reshape(-1, obs.shape[-1]).astype(np.float64)
-        states = [discretize(self.discretization, float(a), float(w)) for a, w in rows[:, :2]]
+        d = self.discretization
+        needs = 1 + max((p["index"] for p in d.get("posture", ())), default=1)
+        if rows.shape[1] < needs:
+            raise _shape_error(obs, f"raw vectors of >= {needs} values (angle, rate, posture)")
+        states = [discretize(d, float(r[0]), float(r[1]), r.tolist()) for r in rows]
         return np.array(states, dtype=np.int64), obs.ndim == 1
 
     def state(self, observation):
@@ -358,20 +362,56 @@ def _check_discretization(d: Any, n: int, where: Path) -> None:
         if min(sizes) < 1 or not all(math.isfinite(h) and h > 0 for h in halves):
             raise ControllerError(f"{where}: grid bins must be >= 1 and half_range finite, > 0")
         expected = sizes[0] * sizes[1]
+    elif kind == "phase":
+        expected = _check_phase(d, where)
     else:
-        raise ControllerError(f"{where}: unknown discretization {kind!r} (signs or grid)")
+        raise ControllerError(f"{where}: unknown discretization {kind!r} (signs, grid, phase)")
     if expected != n:
         raise ControllerError(f"{where}: the discretization gives {expected} states, table {n}")
 
 
-def discretize(d: dict, angle: float, angular_velocity: float) -> int:
-    """The swing's discrete state (envs/swing/env.py: `discrete_state` and the `grid` option);
+def _check_phase(d: dict, where: Path) -> int:
+    """A phase discretization's number of states (bins x postures), or ControllerError."""
+    try:
+        bins, omega = d["bins"], float(d["omega"])
+        centres = [float(c) for c in d["centres"]]
+        posture = [(p["index"], float(p["threshold"]), p["weight"]) for p in d["posture"]]
+    except (KeyError, TypeError, ValueError, OverflowError):
+        raise ControllerError(
+            f"{where}: phase discretization needs bins, omega, centres and posture"
+        ) from None
+    numbers = [omega, *centres, *(t for _, t, _ in posture)]
+    if not _is_int(bins) or bins < 1 or not all(math.isfinite(x) for x in numbers) or omega <= 0:
+        raise ControllerError(f"{where}: phase bins must be >= 1, omega > 0, all finite")
+    if not centres or not all(_is_int(i) and i >= 2 and _is_int(w) and w >= 1
+                              for i, _, w in posture):  # fmt: skip
+        raise ControllerError(f"{where}: phase posture entries need an index >= 2 and a weight")
+    if sum(w for _, _, w in posture) >= len(centres):
+        raise ControllerError(f"{where}: phase posture indices go past the {len(centres)} centres")
+    return int(bins) * len(centres)
+
+
+def discretize(
+    d: dict, angle: float, angular_velocity: float, values: list[float] | None = None
+) -> int:
+    """The swing's discrete state (envs/swing/env.py: `discrete_state`, the `grid` option and
+    the `phase` observation, which also reads the posture entries of the raw `values`);
     ControllerError for NaN or infinite values, which have no state."""
     if not (math.isfinite(angle) and math.isfinite(angular_velocity)):
         raise ControllerError(
             f"angle {angle!r}, angular velocity {angular_velocity!r}: NaN or infinite"
         )
     angle = (angle + math.pi) % (2 * math.pi) - math.pi
+    if d["kind"] == "phase":
+        posture = sum(
+            int(p["weight"])
+            for p in d["posture"]
+            if float((values or [])[p["index"]]) > float(p["threshold"])
+        )
+        offset = angle - float(d["centres"][posture])
+        phase = math.atan2(offset, angular_velocity / float(d["omega"])) % (2 * math.pi)
+        bins = int(d["bins"])
+        return min(int(phase * bins / (2 * math.pi)), bins - 1) * len(d["centres"]) + posture
     if d["kind"] == "signs":  # 0 (+, +), 1 (+, -), 2 (-, -), 3 (-, +); zero counts as positive
         if angle >= 0.0:
             return 0 if angular_velocity >= 0.0 else 1

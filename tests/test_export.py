@@ -16,6 +16,7 @@ import numpy as np
 import onnx
 import pytest
 
+import envs.swing as swing
 import evaluate
 import swingmaze_controller as controller
 import train
@@ -35,6 +36,9 @@ RUNS = {
     "bqsa-swing-grid": ["--algo", "bqsa", "--env", "swing:combined", "--episodes", "3",
                         "--hp", "env.observation=discrete", "env.grid=[5,6]",
                         "env.episode_seconds=5"],
+    # The tabular swing presets' observation: phase bins x posture (combined: lean and lift).
+    "bqsa-swing-phase": ["--algo", "bqsa", "--env", "swing:combined", "--episodes", "3",
+                         "--hp", "env.episode_seconds=5", "env.eval_seconds=5"],
     "dqn-maze-onehot": ["--algo", "dqn", "--env", "maze:regular-5x5", "--timesteps", "1500"],
     "ppo-maze-coords": ["--algo", "ppo", "--env", "maze:random-7x7", "--timesteps", "1024",
                         "--hp", "obs=coords"],
@@ -86,6 +90,9 @@ def sample_observations(env, rng: np.random.Generator) -> np.ndarray:
         )
         obs[:20] = 0.0  # the boundaries: zero counts as positive
         obs[20:40, 1] = 0.0
+        if world.observation == "phase":  # and the posture entries, 0 to 1, as the Box has them
+            posture = rng.uniform(0, 1, (N_SAMPLES, len(world.posture_names)))
+            obs = np.column_stack([obs, posture])
         return obs
     low = np.maximum(space.low, -4.0)
     high = np.minimum(space.high, 4.0)
@@ -97,6 +104,8 @@ def sample_observations(env, rng: np.random.Generator) -> np.ndarray:
 def env_state(env, raw: np.ndarray) -> np.ndarray:
     """The swing env's own discretization of raw (angle, velocity) pairs."""
     world = env.unwrapped
+    if world.observation == "phase":
+        return np.array([phase_of(world, row) for row in raw])
     if world.grid is None:
         return np.array([discrete_state(a, w) for a, w in raw])
     n_angle, n_velocity = world.grid
@@ -107,6 +116,18 @@ def env_state(env, raw: np.ndarray) -> np.ndarray:
             for a, w in raw
         ]
     )
+
+
+def phase_of(world, row: np.ndarray) -> int:
+    """The env's phase state of a raw [angle, rate, *posture] (posture scaled 0 to 1), by its
+    own posture rule and centres."""
+    values = dict(zip(world.posture_names, row[2:], strict=True))
+    lean = values.get("lean", 0.0) * swing.LEAN_RANGE
+    lift = values.get("lift", 0.0) * swing.LIFT_STROKE
+    posture = world._posture_index(lean, lift)
+    offset = row[0] - world.phase_centres[posture]
+    phase = swing.phase_state(offset, row[1], small_oscillation_omega(), world.phase_bins)
+    return phase * world.action_space.n + posture
 
 
 @pytest.mark.parametrize("name", list(RUNS))
@@ -167,6 +188,10 @@ def test_swing_table_records_its_thresholds(runs):
     d = meta["observation"]["discretization"]
     assert d["kind"] == "grid" and d["angle"]["bins"] == 5 and d["angular_velocity"]["bins"] == 6
     assert d["angle"]["half_range"] == pytest.approx(math.radians(30))
+    phase = json.loads((runs["bqsa-swing-phase"][1] / "policy.json").read_text())
+    d = phase["observation"]["discretization"]
+    assert d["kind"] == "phase" and d["bins"] == 8 and len(d["centres"]) == 4
+    assert phase["observation"]["n"] == 32
     signs = json.loads((runs["q-swing-signs"][1] / "policy.json").read_text())
     assert signs["observation"]["labels"][0] == "positive angle, positive velocity"
     assert signs["actions"] == ["seated", "extended"]

@@ -230,11 +230,17 @@ def test_an_env_copies_and_pickles_mid_episode():
 # --- damping ---------------------------------------------------------------------------------
 
 
-def test_default_damping_halves_a_30_deg_swing_in_20_to_40_s():
-    world = SwingWorld(angle=math.radians(30))
-    world.advance(round(50 / world.dt))
-    half = [t for t, a in world.half_swings() if a <= math.radians(15)]
-    assert half and 20.0 <= half[0] <= 40.0
+def half_amplitude_time(damping, seconds: float) -> float | None:
+    world = SwingWorld(angle=math.radians(30), damping=damping)
+    world.advance(round(seconds / world.dt))
+    return next((t for t, a in world.half_swings() if a <= math.radians(15)), None)
+
+
+def test_dry_bushings_halve_a_30_deg_swing_in_20_to_40_s_and_the_default_bearings_later():
+    plain = half_amplitude_time("plain", 50.0)
+    assert plain is not None and 20.0 <= plain <= 40.0
+    default = half_amplitude_time(True, 120.0)  # lubricated, mu 0.03 (SWING.md: 87 s)
+    assert default is not None and 60.0 <= default <= 120.0
 
 
 def test_dry_friction_costs_the_coulomb_amplitude_per_half_swing():
@@ -329,30 +335,34 @@ def test_a_held_posture_hangs_where_its_centre_of_mass_is_under_the_pivot():
 
 
 def settled(mode: str, **env_kwargs) -> tuple[float, float]:
-    """Reference amplitude over the last 10 s of a 60 s and of a 50 s episode."""
+    """Reference amplitude over the last 10 s of a 600 s (the evaluator's episode) and of a
+    500 s episode."""
     controller = ReferenceController(mode)
-    at_60 = rollout(controller, mode, **env_kwargs)["amplitude_deg"]
-    at_50 = rollout(controller, mode, episode_seconds=50.0, **env_kwargs)["amplitude_deg"]
-    return at_60, at_50
+    at_600 = rollout(controller, mode, episode_seconds=600.0, **env_kwargs)["amplitude_deg"]
+    at_500 = rollout(controller, mode, episode_seconds=500.0, **env_kwargs)["amplitude_deg"]
+    return at_600, at_500
 
 
 def test_parametric_reference_settles_after_a_push_and_stays_at_rest_without_one():
-    at_60, at_50 = settled("parametric")  # the default 30 deg push
-    assert at_60 > 20.0
-    assert at_60 == pytest.approx(at_50, rel=0.05)
+    at_600, at_500 = settled("parametric")  # the default 30 deg push
+    assert at_600 > 30.0
+    assert at_600 == pytest.approx(at_500, rel=0.05)
     still = rollout(ReferenceController("parametric"), "parametric", initial_push_deg=0.0)
     assert still["max_amplitude_deg"] < 0.5
 
 
-def test_rotational_reference_settles_below_the_parametric_one():
-    at_60, at_50 = settled("rotational")  # from rest
-    assert at_60 == pytest.approx(at_50, abs=0.2)
-    assert at_60 < settled("parametric")[0]
+def test_rotational_reference_starts_from_rest_and_settles_in_the_study_robots_range():
+    # Seed 002: seated pumping starts by itself; the robot reached 10-14 deg.
+    at_600, at_500 = settled("rotational")  # from rest
+    assert 10.0 <= at_600 <= 14.0
+    assert at_600 == pytest.approx(at_500, rel=0.05)
+    assert at_600 < settled("parametric")[0]
 
 
-def test_rotational_pumping_self_starts_from_rest_but_cannot_outpump_dry_friction():
-    # The limiting element (SWING.md): with NAO's masses and a 33-deg lean, seated pumping gains
-    # about 0.1 deg per half swing, less than the 0.32 deg the bearings' dry friction takes.
+def test_rotational_pumping_cannot_outpump_dry_bushings():
+    # The limiting element of dry plain bushings (SWING.md): with NAO's masses and a 33-deg
+    # lean, seated pumping gains about 0.1 deg per half swing, less than the 0.32 deg their dry
+    # friction takes.
     controller = ReferenceController("rotational")
     env = SwingEnv(mode="rotational", damping=False)
     obs, _ = env.reset(seed=0)
@@ -363,14 +373,15 @@ def test_rotational_pumping_self_starts_from_rest_but_cannot_outpump_dry_frictio
     gain = (swings[-1] - swings[0]) / (len(swings) - 1)
     rest = SwingWorld(damping=False)
     first_moment = sum((b.position * b.mass for b in rest.bodies.values()), pymunk.Vec2d(0, 0))
-    friction_loss = 2 * swing.PIVOT_FRICTION_TORQUE / (G * first_moment.length)
+    plain = swing.PLAIN_BUSHING_DAMPING["pivot_friction"]
+    friction_loss = 2 * plain / (G * first_moment.length)
     assert 0.0 < gain < friction_loss / 2
-    assert rollout(controller, "rotational")["amplitude_deg"] < 1.0  # so, damped, it cannot
+    damped = rollout(controller, "rotational", damping="plain", episode_seconds=120.0)
+    assert damped["amplitude_deg"] < 1.0  # so, on dry bushings, it cannot
 
 
 def test_combined_reference_outpumps_parametric_alone():
-    combined = rollout(ReferenceController("combined"), "combined")["amplitude_deg"]
-    assert combined > settled("parametric")[0]
+    assert settled("combined")[0] > settled("parametric")[0]
 
 
 def test_reference_policy_scores_a_ratio_of_one():
@@ -383,11 +394,18 @@ def test_reference_policy_scores_a_ratio_of_one():
     assert reference["lift_lead_s"] == pytest.approx(swing.LIFT_STROKE / swing.LIFT_SPEED / 2)
 
 
-def test_a_tabular_policy_is_scored_on_the_discrete_observation():
-    # Raised while moving away from the bottom: states 0 (+, +) and 2 (-, -).
-    table = {0: 1, 1: 0, 2: 1, 3: 0}
-    result = evaluate_swing_policy(table.__getitem__, "parametric", observation="discrete")
-    assert 0.0 < result["amplitude_ratio"] <= 1.2
+def test_a_tabular_policy_is_scored_on_its_own_observation():
+    # Standing pumping as a table of the 8 phase bins (either posture): raised through the
+    # bottom (bins 7, 0 around the forward pass at phase 0, 3, 4 around the backward one at
+    # 180 deg), crouched at the ends (bins 1, 2 around 90 deg, 5, 6 around 270 deg).
+    raised = (1, 0, 0, 1, 1, 0, 0, 1)
+    result = evaluate_swing_policy(
+        lambda s: raised[s // 2], "parametric", observation="phase", phase_bins=8
+    )
+    assert 0.9 <= result["amplitude_ratio"] <= 1.2
+    # The study's four states cannot: they switch only at the bottom and the ends themselves.
+    four = evaluate_swing_policy((0, 1, 1, 0).__getitem__, "parametric", observation="discrete")
+    assert four["amplitude_ratio"] < 0.1
 
 
 # --- the Gymnasium surface -----------------------------------------------------------------
@@ -546,18 +564,87 @@ def test_rgb_array_render():
 
 
 def test_bqsa_learns_seated_pumping_within_100_episodes(tmp_path):
-    """Issue 6: `train.py --algo bqsa --env swing:rotational` (the study's 4 states) reaches 90%
-    of the reference within 100 episodes for seed 0, on the low-friction rig: with the default
-    bearings the reference cannot start the swing (reference 0). Seed 0 only, as the issue asks;
-    other seeds often settle on a worse table (benchmarks/results/swing_learning.md)."""
+    """Issue 19: `train.py --algo bqsa --env swing:rotational` with its default preset (the phase
+    observation, the pendulum reward) under the default bearings reaches 90% of the reference's
+    settled amplitude within 100 episodes, seed 0 (benchmarks/results/swing_learning.md has 5)."""
     import json
 
     import train
 
     run_dir = tmp_path / "bqsa"
     args = ["--algo", "bqsa", "--env", "swing:rotational", "--episodes", "100", "--seed", "0"]
-    args += ["--eval-every", "10000000", "--hp", "env.damping=low", "--run-dir", str(run_dir)]
+    args += ["--eval-every", "10000000", "--run-dir", str(run_dir)]
     assert train.main(args) == 0
     result = json.loads((run_dir / "eval.json").read_text())
-    assert result["reference_amplitude_deg"] > 3.0
+    assert result["reference_amplitude_deg"] >= 10.0
     assert result["amplitude_ratio"] >= 0.9
+
+
+# --- the phase observation and the pendulum reward -----------------------------------------
+
+
+def test_four_phase_bins_are_the_studys_states_about_the_postures_centre():
+    rng = np.random.default_rng(0)
+    omega = swing.small_oscillation_omega()
+    for offset, rate in rng.uniform(-1.0, 1.0, size=(200, 2)):
+        assert swing.phase_state(offset, rate, omega, 4) == swing.discrete_state(offset, rate)
+
+
+def test_a_free_swing_passes_the_phase_bins_in_order_each_for_an_equal_share_of_a_period():
+    env = SwingEnv(observation="phase", phase_bins=8, damping=False, initial_push_deg=5.0,
+                   initial_noise_deg=0.0, episode_seconds=20.0)  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    seen, times = [obs], [0.0]
+    while True:
+        obs, _, terminated, truncated, info = env.step(0)  # seated throughout: posture 0
+        if obs != seen[-1]:
+            seen.append(obs)
+            times.append(info["time"])
+        if terminated or truncated:
+            break
+    bins = [s // 2 for s in seen]
+    assert all(s % 2 == 0 for s in seen)
+    assert all(b == (a + 1) % 8 for a, b in zip(bins, bins[1:], strict=False))
+    period = 2 * math.pi / swing.small_oscillation_omega()
+    # Whole bins (the first and last are cut by the episode): an eighth of a period each, to
+    # within a decision (0.05 s) and the 5-degree swing's longer period (+0.05%).
+    spans = np.diff(times[1:-1])
+    assert np.allclose(spans, period / 8, atol=0.051)
+
+
+def test_the_pendulum_reward_is_zero_on_a_free_swing_held_in_one_posture():
+    # M g d ((w / omega)^2 / 2 + 1 - cos(offset)) is the energy of a rigid pendulum: constant
+    # when nothing moves and nothing damps it, so an episode's return is ~0. The swing is not
+    # quite rigid (the seat hangs on a hinge and swings a little against the rod): 0.4% over
+    # these 20 s, 0.2% at most in one step.
+    env = SwingEnv(reward="pendulum", damping=False, initial_push_deg=20.0, initial_noise_deg=0.0,
+                   episode_seconds=20.0)  # fmt: skip
+    env.reset(seed=0)
+    start = env._rewarded
+    rewards = [env.step(0)[1] for _ in range(400)]
+    assert abs(sum(rewards)) < 1e-2 * start
+    assert max(abs(r) for r in rewards) < 5e-3 * start
+
+
+def test_the_pendulum_reward_pays_standing_up_at_the_bottom_and_crouching_at_the_ends():
+    def reward_of(action: int, at_bottom: bool) -> float:
+        env = SwingEnv(mode="parametric", reward="pendulum", damping=False,
+                       initial_push_deg=30.0, initial_noise_deg=0.0)  # fmt: skip
+        env.reset(seed=0)
+        start = 1 - action  # crouched to stand up, standing to crouch
+        for _ in range(40):  # 2 s in the starting posture
+            env.step(start)
+        # wait for the bottom (angle changes sign) or the end (rate changes sign)
+        while True:
+            before = (env.angle, env.angular_velocity)
+            env.step(start)
+            if (env.angle * before[0] < 0) if at_bottom else (env.angular_velocity * before[1] < 0):
+                break
+        return sum(env.step(action)[1] for _ in range(12))  # the 0.52 s move and its settling
+
+    stand_at_bottom, crouch_at_end = reward_of(1, True), reward_of(0, False)
+    crouch_at_bottom, stand_at_end = reward_of(0, True), reward_of(1, False)
+    assert stand_at_bottom > 0 and crouch_at_end > 0
+    assert crouch_at_bottom < 0
+    # A stand-up takes 0.52 s, so one started at an end finishes on the way down: about nothing.
+    assert abs(stand_at_end) < 0.1 * min(stand_at_bottom, crouch_at_end)

@@ -40,12 +40,14 @@ from envs.swing.control import (
 from envs.swing.env import (
     DEFAULT_PUSH_DEG,
     DISCRETE_STATES,
+    EVAL_SECONDS,
     HOLD_LIMIT_S,
     MAX_ANGULAR_VELOCITY,
     RANDOM_START_DEG,
     REWARDS,
     SwingEnv,
     discrete_state,
+    phase_state,
 )
 from envs.swing.geometry import (
     BODY_INERTIA,
@@ -79,6 +81,7 @@ from envs.swing.params import (
     MODES,
     PHYSICS_DT,
     PIVOT_FRICTION_TORQUE,
+    PLAIN_BUSHING_DAMPING,
     POSTURE_NAMES,
     POSTURE_RANGES,
     ROBOT_DRAG_AREA,
@@ -126,6 +129,7 @@ __all__ = [
     "LIFT_SPEED",
     "LIFT_STROKE",
     "LOW_FRICTION_DAMPING",
+    "PLAIN_BUSHING_DAMPING",
     "LOWER_LEG_LENGTH",
     "LOWER_LEG_MASS",
     "MODES",
@@ -169,12 +173,14 @@ __all__ = [
     # env
     "DEFAULT_PUSH_DEG",
     "DISCRETE_STATES",
+    "EVAL_SECONDS",
     "HOLD_LIMIT_S",
     "MAX_ANGULAR_VELOCITY",
     "RANDOM_START_DEG",
     "REWARDS",
     "SwingEnv",
     "discrete_state",
+    "phase_state",
     # control
     "AMPLITUDE_WINDOW_S",
     "PARAMETRIC_LEAD_S",

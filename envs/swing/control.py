@@ -23,7 +23,6 @@ over the top (``max_angle_deg``) scores that angle.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Callable
 from typing import Any
@@ -31,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from envs import REWARD_OPTIONS, TRAINING_ONLY_OPTIONS
-from envs.swing.env import SwingEnv
-from envs.swing.geometry import equilibrium_angle, small_oscillation_omega
+from envs.swing.env import EVAL_SECONDS, SwingEnv
+from envs.swing.geometry import resting_angle, small_oscillation_omega
 from envs.swing.params import KNEE_RANGE, LEAN_RANGE, LIFT_SPEED, LIFT_STROKE, MODES, POSTURE_NAMES
 
 ROTATIONAL_LEAD_S = 0.25  # s, the study's best kick time before the peak
@@ -42,9 +41,6 @@ PARAMETRIC_LEAD_S = 0.5 * LIFT_STROKE / LIFT_SPEED
 # to the other posture (a seated robot leans back), which starts the swing from rest.
 START_AMPLITUDE = math.radians(0.01)
 AMPLITUDE_WINDOW_S = 10.0
-# The controllers ask for the resting angle at every decision, mostly in a posture held at an end
-# (a seated robot's lean and knee settle exactly; a standing one's lift flexes a little).
-_resting_angle = functools.lru_cache(maxsize=1024)(equilibrium_angle)
 
 
 class ReferenceController:
@@ -85,7 +81,7 @@ class ReferenceController:
         knee = posture.get("knee", 0.0) * KNEE_RANGE
         lift = posture.get("lift", 0.0) * LIFT_STROKE
         # Phase p with angle - centre = A cos p and rate = -A w sin p.
-        offset = angle - _resting_angle(lean, knee, lift)
+        offset = angle - resting_angle(lean, knee, lift)
         phase = math.atan2(-rate / self.omega, offset)
         small = math.hypot(offset, rate / self.omega) < START_AMPLITUDE
 
@@ -189,9 +185,12 @@ _REFERENCE_CACHE: dict[str, dict[str, Any]] = {}
 
 def judged_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """The env options a policy is judged with: training-only ones (exploring starts) and reward
-    shaping dropped, as `envs.make_for_evaluation` drops them."""
+    shaping dropped, as `envs.make_for_evaluation` drops them, and the episode as long as
+    ``eval_seconds`` (default ``EVAL_SECONDS``), whatever length the training episodes have."""
     dropped = TRAINING_ONLY_OPTIONS + REWARD_OPTIONS
-    return {k: v for k, v in env_kwargs.items() if k not in dropped}
+    judged = {k: v for k, v in env_kwargs.items() if k not in dropped}
+    judged["episode_seconds"] = judged.pop("eval_seconds", EVAL_SECONDS)
+    return judged
 
 
 def reference_amplitude(
@@ -211,7 +210,7 @@ def reference_amplitude(
     ``episode_return``, ``over_the_top`` and the ``env`` kwargs it ran with.
     """
     # The controller reads the Box observation and decides every decision_dt.
-    discrete_only = ("observation", "grid", "hold_until_change")
+    discrete_only = ("observation", "grid", "phase_bins", "hold_until_change")
     env_kwargs = {k: v for k, v in judged_kwargs(env_kwargs).items() if k not in discrete_only}
     env_kwargs.pop("render_mode", None)
     key = repr((mode, lead_s, lift_lead_s, seed, window_s, sorted(env_kwargs.items())))

@@ -15,7 +15,12 @@ from gymnasium import spaces
 
 from envs.options import check_substeps, check_world_options
 from envs.swing.chipmunk import _ANGLE, _W
-from envs.swing.geometry import resting_energy, small_oscillation_omega
+from envs.swing.geometry import (
+    posture_omega,
+    resting_angle,
+    resting_energy,
+    small_oscillation_omega,
+)
 from envs.swing.params import (
     ACTION_NAMES,
     KNEE_RANGE,
@@ -39,16 +44,33 @@ DISCRETE_STATES = (
     "negative angle, negative velocity",
     "negative angle, positive velocity",
 )
-# Default starting angles. Standing pumping does not start from rest, and with the default
-# bearings' dry friction it needs a swing above about 20 deg to outpump it (SWING.md): a push to
-# 30 deg, as one gives a child. Seated pumping is asked to start from rest, as the study did.
+# Default starting angles. Standing pumping does not start from rest: under the default bearings
+# it needs a swing of about 2 deg to outpump their friction (dry bushings, ``damping="plain"``:
+# about 20 deg; SWING.md). The push is to 30 deg, as one gives a child. Seated pumping is asked
+# to start from rest, as the study did.
 DEFAULT_PUSH_DEG = {"rotational": 0.0, "parametric": 30.0, "combined": 30.0}
 # The reward's energy (``reward=``): "energy" is the seed's total mechanical energy; "oscillation"
-# leaves out the gravitational energy of the posture itself (see SwingEnv's Rewards section).
-REWARDS = ("energy", "oscillation")
+# leaves out the gravitational energy of the posture itself, "pendulum" also the robot's own
+# motion (see SwingEnv's Rewards section).
+REWARDS = ("energy", "oscillation", "pendulum")
 HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
 RANDOM_START_DEG = 20.0  # deg, the widest exploring start (``random_start``)
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
+OBSERVATIONS = ("box", "discrete", "phase")
+# The evaluation episode's length (``eval_seconds``): long enough for the reference controllers
+# to settle under the default bearings (seated pumping from rest is within 10% of its final
+# amplitude from 323 s on; benchmarks/results/swing_bearings.md), so a score is the settled
+# amplitude, not a snapshot of the build-up.
+EVAL_SECONDS = 600.0
+
+
+def phase_state(offset: float, angular_velocity: float, omega: float, bins: int) -> int:
+    """The bin, of ``bins`` equal ones, of the swing's phase ``atan2(offset, rate / omega)``
+    taken in [0, 2 pi): ``offset`` is the angle from where the swing hangs at rest in the current
+    posture. Bin 0 starts where the swing passes its centre going forward, and the bins follow
+    in the order the swing passes through them; with 4 bins they are the study's states."""
+    phase = math.atan2(offset, angular_velocity / omega) % (2 * math.pi)
+    return min(int(phase * bins / (2 * math.pi)), bins - 1)
 
 
 def discrete_state(angle: float, angular_velocity: float) -> int:
@@ -107,6 +129,19 @@ class SwingEnv(gym.Env):
     i_velocity``, with equal bins over +-``grid_angle_deg`` and +-``grid_angle_deg`` times the
     small-oscillation frequency (values beyond fall in the outer bins).
 
+    ``observation="phase"``: the swing's phase in ``phase_bins`` equal bins (default 8) times
+    the robot's posture, ``Discrete(phase_bins * n_actions)``, state ``phase_bin * n_actions +
+    posture``. The posture is the action whose posture is nearest the robot's (extended if
+    leaning back more than half the lean's range, raised if lifted more than half the stroke),
+    so a state knows which way the robot can still move. The phase is ``atan2(offset, rate /
+    omega0)`` in [0, 2 pi), where ``offset`` is the angle from where the swing would hang at
+    rest in that action's posture (``phase_centres``) and ``omega0`` the small-oscillation
+    frequency; bin 0 starts as the swing passes its centre going forward, and the bins follow
+    in the order the swing passes through them. It does not depend on the amplitude: a table
+    learned on small swings holds on large ones. With 4 bins the phase is the study's four
+    states measured from the posture's centre; 8 put a switch within 45 degrees of phase
+    (0.31 s) of any moment (``envs/SWING.md`` has the best table of each size).
+
     ## Rewards
 
     The change of the total mechanical energy (kinetic + gravitational, of swing and robot) over
@@ -122,13 +157,21 @@ class SwingEnv(gym.Env):
     comes now, the sit-down's cost later. For a swing held in one posture the oscillation's
     energy is ``M g d (1 - cos(amplitude))``, so its return measures the amplitude gained.
 
+    ``reward="pendulum"`` rewards the change of the energy the swing would have as a rigid
+    pendulum frozen in the robot's current posture: ``M g d(posture) ((rate / omega(posture))^2
+    / 2 + 1 - cos(offset))``, from the rod's angle and rate alone. It leaves out what the
+    robot's own moving limbs carry, which the two energies above count: a move's kinetic energy
+    appears as it starts and goes as it stops, so they pay a learner for starting a move at any
+    phase. Under it each step's reward is what that step's move did to the swing: standing up
+    at the bottom and crouching at the ends are paid at once (envs/SWING.md, "Learning to pump").
+
     ## Starting State
 
     At rest, every actuator seated and lowered, the swing turned by ``initial_push_deg`` plus a
     uniform random ``+-initial_noise_deg`` (from the reset seed). Held still, the swing hangs
     straight, so 0 is rest. ``random_start=True`` (exploring starts, for training) turns it by a
-    uniform random angle within ``+-RANDOM_START_DEG`` instead, so a learner meets swings of
-    every size from the first episode; the evaluator always starts from the default.
+    uniform random angle within ``+-random_start_deg`` (default 20) instead, so a learner meets
+    swings of every size from the first episode; the evaluator always starts from the default.
 
     ## Episode End
 
@@ -142,27 +185,32 @@ class SwingEnv(gym.Env):
     ``gymnasium.make("Swing-v0", mode="rotational", observation="box", decision_dt=0.05,
     episode_seconds=60.0, initial_push_deg=None, initial_noise_deg=0.05, damping=True,
     max_angle_deg=90.0, grid=None, grid_angle_deg=30.0, physics_dt=1/200, reward="energy",
-    hold_until_change=False, random_start=False, render_mode=None)``
+    hold_until_change=False, random_start=False, random_start_deg=20.0, phase_bins=8,
+    eval_seconds=600.0, render_mode=None)``
 
     * ``mode``: ``"rotational"``, ``"parametric"`` or ``"combined"``.
-    * ``observation``: ``"box"`` or ``"discrete"``.
+    * ``observation``: ``"box"``, ``"discrete"`` or ``"phase"`` (``phase_bins`` bins).
     * ``decision_dt``: seconds between decisions, a multiple of ``physics_dt``.
-    * ``episode_seconds``: simulated length of an episode.
+    * ``episode_seconds``: simulated length of an episode (of training: see ``eval_seconds``).
+    * ``eval_seconds``: the length of the evaluator's episode (``envs.swing.control``), long
+      enough for pumping to settle: a policy is judged by its settled amplitude.
     * ``initial_push_deg``: starting angle; ``None`` is 0 for ``rotational`` (it should start
       itself) and 30 for ``parametric`` and ``combined`` (standing pumping does not).
     * ``initial_noise_deg``: half-width of the random start offset (a swing is never quite still).
-    * ``damping``: ``True`` (bearing friction and air drag as in ``DEFAULT_DAMPING``), ``False``
-      (none: energy is conserved), ``"low"`` (``LOW_FRICTION_DAMPING``: a rig on ball
-      bearings), or a dict overriding some of ``DEFAULT_DAMPING``'s keys.
+    * ``damping``: ``True`` (lubricated plain bearings, mu 0.03, and air drag as in
+      ``DEFAULT_DAMPING``), ``False`` (none: energy is conserved), ``"plain"``
+      (``PLAIN_BUSHING_DAMPING``: dry bushings, mu 0.3, under which seated pumping cannot start
+      the swing), ``"low"`` (``LOW_FRICTION_DAMPING``: ball bearings), or a dict overriding some
+      of ``DEFAULT_DAMPING``'s keys.
     * ``max_angle_deg``: angle that ends the episode, or ``None``.
     * ``grid``, ``grid_angle_deg``: a finer discrete observation (above).
-    * ``reward``: ``"energy"`` (the seed's) or ``"oscillation"`` (above).
-    * ``hold_until_change``: with a discrete observation, an action holds until the state
+    * ``reward``: ``"energy"`` (the seed's), ``"oscillation"`` or ``"amplitude"`` (above).
+    * ``hold_until_change``: with a discrete or phase observation, an action holds until the state
       changes (at most ``HOLD_LIMIT_S``), so one step is one visit of a state (an SMDP step)
       and its reward the energy change over it. Per-``decision_dt`` steps let e-greedy
       flip the posture a dozen times within one quarter swing of the study's four states,
       which hides what each state's action does.
-    * ``random_start``: exploring starts (above, Starting State).
+    * ``random_start``, ``random_start_deg``: exploring starts (above, Starting State).
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
 
     ## Info
@@ -182,6 +230,7 @@ class SwingEnv(gym.Env):
         self,
         mode: str = "rotational",
         observation: str = "box",
+        phase_bins: int = 8,
         decision_dt: float = 0.05,
         episode_seconds: float = 60.0,
         initial_push_deg: float | None = None,
@@ -194,6 +243,8 @@ class SwingEnv(gym.Env):
         reward: str = "energy",
         hold_until_change: bool = False,
         random_start: bool = False,
+        random_start_deg: float = RANDOM_START_DEG,
+        eval_seconds: float = EVAL_SECONDS,
         render_mode: str | None = None,
     ):
         # Types and ranges of every option first (envs/options.py): InputError, never a
@@ -203,10 +254,14 @@ class SwingEnv(gym.Env):
         check_substeps(decision_dt, physics_dt)
         if mode not in MODES:
             raise InputError(f"mode must be one of {MODES}, not {mode!r}")
-        if observation not in ("box", "discrete"):
-            raise InputError(f"observation must be 'box' or 'discrete', not {observation!r}")
-        if hold_until_change and observation != "discrete":
-            raise InputError("hold_until_change needs observation='discrete'")
+        if observation not in OBSERVATIONS:
+            raise InputError(f"observation must be one of {OBSERVATIONS}, not {observation!r}")
+        if hold_until_change and observation == "box":
+            raise InputError("hold_until_change needs observation='discrete' or 'phase'")
+        if not 2 <= phase_bins <= 3600:
+            raise InputError(f"phase_bins must be an integer in [2, 3600], not {phase_bins!r}")
+        if eval_seconds <= 0:
+            raise InputError(f"eval_seconds must be positive, not {eval_seconds}")
         if reward not in REWARDS:
             raise InputError(f"reward must be one of {', '.join(REWARDS)}, not {reward!r}")
         if render_mode not in (None, "rgb_array"):
@@ -226,6 +281,7 @@ class SwingEnv(gym.Env):
         self.reward = reward
         self.hold_until_change = hold_until_change
         self.random_start = bool(random_start)
+        self.random_start_deg = float(random_start_deg)
         # Decisions one held action may last: a quarter swing is 0.62 s; a swing stuck at rest
         # by dry friction never changes state.
         self._max_hold = max(1, round(HOLD_LIMIT_S / decision_dt)) if hold_until_change else 1
@@ -234,6 +290,8 @@ class SwingEnv(gym.Env):
         self.physics_dt = physics_dt
         self.substeps = substeps
         self.episode_seconds = episode_seconds
+        self.eval_seconds = float(eval_seconds)
+        self.phase_bins = int(phase_bins)
         self.max_steps = max(1, round(episode_seconds / decision_dt))
         self.initial_push_deg = (
             DEFAULT_PUSH_DEG[mode] if initial_push_deg is None else float(initial_push_deg)
@@ -254,6 +312,8 @@ class SwingEnv(gym.Env):
             low = np.array([-math.pi, -MAX_ANGULAR_VELOCITY] + [0.0] * n, dtype=np.float32)
             high = np.array([math.pi, MAX_ANGULAR_VELOCITY] + [1.0] * n, dtype=np.float32)
             self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        elif observation == "phase":
+            self.observation_space = spaces.Discrete(self.phase_bins * int(self.action_space.n))
         elif self.grid is None:
             self.observation_space = spaces.Discrete(4)
         else:
@@ -273,6 +333,8 @@ class SwingEnv(gym.Env):
                 (LEAN_RANGE * extended, KNEE_RANGE * extended, LIFT_STROKE * raised)
             )
         self._posture_scales = [(name, POSTURE_RANGES[name]) for name in self.posture_names]
+        # The phase observation's centre in each action's posture: where the swing hangs at rest.
+        self.phase_centres = [resting_angle(*targets) for targets in self._action_targets]
         # Where the rod's, seat's and lower legs' angles lie in SwingWorld.read_state().
         self._rod_angle = STATE_OFFSETS["rod"] + _ANGLE
         self._seat_angle = STATE_OFFSETS["seat"] + _ANGLE
@@ -316,7 +378,7 @@ class SwingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if self.random_start:
-            start_deg = self.np_random.uniform(-1.0, 1.0) * RANDOM_START_DEG
+            start_deg = self.np_random.uniform(-1.0, 1.0) * self.random_start_deg
         else:
             start_deg = (
                 self.initial_push_deg + self.np_random.uniform(-1.0, 1.0) * self.initial_noise_deg
@@ -385,6 +447,11 @@ class SwingEnv(gym.Env):
         # Keep the angle in [-pi, pi) when the swing may loop over the top.
         angle = (state[rod] + math.pi) % (2 * math.pi) - math.pi
         w = state[rod + _W]
+        seat, shank = self._seat_angle, self._shank_angle
+        if self.observation == "phase":
+            posture = self._posture_index(state[seat] - state[rod], world.lift)
+            offset = angle - self.phase_centres[posture]
+            return phase_state(offset, w, self._omega0, self.phase_bins) * self._n_actions + posture
         if self.observation == "discrete":
             if self.grid is None:
                 return discrete_state(angle, w)
@@ -395,7 +462,6 @@ class SwingEnv(gym.Env):
         # Clipped by comparisons: the same floats as min/max, faster (envs/SWING.md).
         top = MAX_ANGULAR_VELOCITY
         values = [angle, top if w > top else (-top if w < -top else w)]
-        seat, shank = self._seat_angle, self._shank_angle
         for name, scale in self._posture_scales:
             if name == "lean":  # as SwingWorld.lean and .knee, from the state just read
                 value = (state[seat] - state[rod]) / scale
@@ -406,6 +472,16 @@ class SwingEnv(gym.Env):
             values.append(0.0 if value < 0.0 else (1.0 if value > 1.0 else value))
         return np.array(values, dtype=np.float32)
 
+    def _posture_index(self, lean: float, lift: float) -> int:
+        """The action whose posture is nearest the robot's: extended if leaning back more than
+        half the range, raised if lifted more than half the stroke."""
+        extended, raised = int(lean > LEAN_RANGE / 2), int(lift > LIFT_STROKE / 2)
+        if self.mode == "rotational":
+            return extended
+        if self.mode == "parametric":
+            return raised
+        return extended + 2 * raised
+
     def _rewarded_energy(self, state: list[float]) -> float:
         """The energy whose change is the reward: the total (seed 002), or the oscillation's,
         the total less what the swing would have hanging at rest in the current posture."""
@@ -413,6 +489,11 @@ class SwingEnv(gym.Env):
             return self._energy
         rod, seat, shank = self._rod_angle, self._seat_angle, self._shank_angle
         lean, knee = state[seat] - state[rod], state[shank] - state[seat]
+        if self.reward == "pendulum":
+            lift = self._world.lift
+            offset = state[rod] - resting_angle(lean, knee, lift)
+            rate = state[rod + _W] / posture_omega(lean, knee, lift)
+            return -resting_energy(lean, knee, lift) * (0.5 * rate * rate + 1.0 - math.cos(offset))
         return self._energy - resting_energy(lean, knee, self._world.lift)
 
     def _info(self, over: bool, state: list[float]) -> dict[str, Any]:

@@ -5,6 +5,7 @@ its small-oscillation frequency). Pure functions of the constants in ``params``.
 
 from __future__ import annotations
 
+import functools
 import math
 
 from envs.swing.params import (
@@ -104,6 +105,12 @@ def equilibrium_angle(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -
     return math.atan(x / y)
 
 
+# The resting angle of a posture, cached: the controllers and the phase observation ask for it
+# at every decision, mostly in a posture held at an end (a seated robot's lean and knee settle
+# exactly; a standing one's lift flexes a little).
+resting_angle = functools.lru_cache(maxsize=1024)(equilibrium_angle)
+
+
 def resting_energy(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> float:
     """Gravitational energy (J) of the swing hanging at rest in this posture: the centre of mass
     of everything straight below the pivot, at its distance from it."""
@@ -124,3 +131,7 @@ def small_oscillation_omega(lean: float = 0.0, knee: float = 0.0, lift: float = 
     x = sum(m * places[name][0][0] for name, (m, _) in BODY_INERTIA.items())
     y = sum(m * places[name][0][1] for name, (m, _) in BODY_INERTIA.items())
     return math.sqrt(GRAVITY * math.hypot(x, y) / moment)
+
+
+# Cached as `resting_angle` is: the amplitude reward asks for it at every decision.
+posture_omega = functools.lru_cache(maxsize=1024)(small_oscillation_omega)

@@ -84,20 +84,18 @@ ROD_DRAG_COEFFICIENT = 1.2
 # seat (0.03 m^2), as one bluff body of drag coefficient 1.0 acting at the robot's upper body.
 ROBOT_DRAG_AREA = 0.08 + 0.03  # m^2
 ROBOT_DRAG_COEFFICIENT = 1.0
-# Dry friction in the two bearings: torque = mu * r * load, for a 25 mm steel axle turning in
-# plain, unlubricated bushings (mu 0.3; dry steel on steel is 0.3-0.6, greased 0.1-0.2),
-# carrying the static weight below it (the tension at the bottom of a 30-deg swing is 27 % more).
-BEARING_FRICTION = 0.3
+# Dry friction in the two bearings: torque = mu * r * load, for a 25 mm steel axle carrying the
+# static weight below it (the tension at the bottom of a 30-deg swing is 27 % more). Seed 002
+# does not name its rig's bearings, but it says seated pumping starts the swing by itself (its
+# deterministic controller expected 13 deg, its Q-table reached 10 deg on the robot). So the
+# default is a lubricated plain bearing, mu 0.03 (an oiled bronze bushing on steel; greased steel
+# is 0.1-0.2, dry steel 0.3-0.6): under it the rotational reference controller starts from rest
+# and settles at 13.3 deg (benchmarks/results/swing_bearings.md). Dry bushings (mu 0.3, the
+# first wave's default, `damping="plain"`) stop seated pumping altogether.
+BEARING_FRICTION = 0.03
+DRY_BUSHING_FRICTION = 0.3
+BALL_BEARING_FRICTION = 0.002
 BEARING_RADIUS = 0.0125  # m
-PIVOT_FRICTION_TORQUE = BEARING_FRICTION * BEARING_RADIUS * (SWING_MASS + ROBOT_MASS) * GRAVITY
-HINGE_FRICTION_TORQUE = BEARING_FRICTION * BEARING_RADIUS * (SEAT_MASS + ROBOT_MASS) * GRAVITY
-# The damping a ``damping=True`` world gets; ``damping={...}`` overrides some of these keys.
-DEFAULT_DAMPING = {
-    "pivot_friction": PIVOT_FRICTION_TORQUE,  # N m
-    "hinge_friction": HINGE_FRICTION_TORQUE,  # N m
-    "rod_drag_width": ROD_DRAG_WIDTH,  # m
-    "robot_drag_area": ROBOT_DRAG_AREA,  # m^2
-}
 
 
 def bearing_friction(mu: float) -> dict[str, float]:
@@ -108,11 +106,23 @@ def bearing_friction(mu: float) -> dict[str, float]:
     }
 
 
+PIVOT_FRICTION_TORQUE = bearing_friction(BEARING_FRICTION)["pivot_friction"]
+HINGE_FRICTION_TORQUE = bearing_friction(BEARING_FRICTION)["hinge_friction"]
+# The damping a ``damping=True`` world gets; ``damping={...}`` overrides some of these keys.
+DEFAULT_DAMPING = {
+    "pivot_friction": PIVOT_FRICTION_TORQUE,  # N m
+    "hinge_friction": HINGE_FRICTION_TORQUE,  # N m
+    "rod_drag_width": ROD_DRAG_WIDTH,  # m
+    "robot_drag_area": ROBOT_DRAG_AREA,  # m^2
+}
+# Dry plain bushings (mu 0.3): a 30-deg release halves in 37 s, and seated pumping, which gains
+# about 0.1 deg a half swing, never outpumps the 0.32 deg the friction takes (envs/SWING.md).
+PLAIN_BUSHING_DAMPING = bearing_friction(DRY_BUSHING_FRICTION)
 # A lab rig on ball bearings (mu 0.002): then air drag alone damps the swing (a 30-deg release
-# halves in about 100 s instead of 37 s) and the robot's weak seated pumping can build up.
-LOW_FRICTION_DAMPING = bearing_friction(0.002)  # benchmarks/swing_bearings.py
-# ``damping="<name>"`` (e.g. ``--hp env.damping=low`` on the command line).
-DAMPING_PRESETS = {"default": {}, "low": LOW_FRICTION_DAMPING}
+# halves in about 100 s).
+LOW_FRICTION_DAMPING = bearing_friction(BALL_BEARING_FRICTION)  # benchmarks/swing_bearings.py
+# ``damping="<name>"`` (e.g. ``--hp env.damping=plain`` on the command line).
+DAMPING_PRESETS = {"default": {}, "plain": PLAIN_BUSHING_DAMPING, "low": LOW_FRICTION_DAMPING}
 
 
 def damping_coefficients(damping: bool | str | dict[str, float]) -> dict[str, float]:
