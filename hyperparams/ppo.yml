@@ -100,3 +100,22 @@ mazes:
 # bound is a guess.
 mazes where rows >= 15:
   env_kwargs: {min_train_size: 5}
+# The swing (issue 19): the tabular presets' phase observation (8 bins x the robot's posture,
+# one-hot here), the pendulum reward, one decision per state visit and exploring starts. On the
+# Box observation with a decision every 0.05 s neither learned to pump in 24,000 steps (tuning
+# seeds 100-101: 0.0-0.6 deg seated, 0-8 deg standing, with either reward); on the phase states
+# both did. Chosen on run seeds 100-101 (the benchmark reports 0-2; envs/SWING.md).
+swing:
+  n_timesteps: 24000
+  eval_every: 3000
+  env_kwargs: {observation: phase, phase_bins: 8, reward: pendulum, hold_until_change: true,
+               random_start: true}
+swing:rotational:
+  gamma: 0.0          # seated pumping pays each move at once (tabular presets: the same)
+  env_kwargs: {random_start_deg: 20}
+swing:parametric:
+  gamma: 0.99         # 55.4 deg on both tuning seeds; gamma 0 to 0.6 settle on a 45-50 deg table
+  env_kwargs: {random_start_deg: 60}
+swing:combined:
+  gamma: 0.99         # 67.5 and 71.1 deg (reference 69.2)
+  env_kwargs: {random_start_deg: 60}
