@@ -98,7 +98,7 @@ def plot(path: Path, swing_runs: list[dict], maze_run: dict | None) -> None:
                      color=line[0].get_color(), label=f"{r['spec']} mean")  # fmt: skip
     axes[0].axhline(TARGET, color="grey", lw=0.8, ls=":", label=f"{TARGET:.0%} of the reference")
     axes[0].set(xlabel="environment steps", ylabel="amplitude / reference amplitude",
-                title="swing: greedy policy, 60-s evaluation")  # fmt: skip
+                title="swing: greedy policy, 600-s evaluation")  # fmt: skip
     axes[1].set(xlabel="generation", ylabel="fitness: energy gained in a rollout (J)",
                 title="swing: fitness of the population")  # fmt: skip
     for ax in axes[:2]:
@@ -144,7 +144,7 @@ def report(png: Path, swing_runs, maze_run, load, wall, quick, command) -> str:
         f"Fitness: the energy gained (J) over a training rollout of {steps} decisions "
         f"({steps * 0.05:g} s) from the world's start (pushed to 30 deg, +-0.05 deg from the "
         f"generation's seed); population {pop}, elite {elite}. Score: the "
-        "greedy policy's settled amplitude over a whole 60-s evaluation episode (seed 0), "
+        "greedy policy's settled amplitude over a whole 600-s evaluation episode (seed 0), "
         "against the reference bang-bang controller's in the same world "
         "(`evaluate.py --optimum --env WORLD`), after every generation.",
         "",

@@ -11,9 +11,9 @@ Writes, from runs made here (seed 0, the env's default start):
   drawn by ``SwingEnv(render_mode="rgb_array")`` and captioned with time, angle and posture;
 * ``docs/swing.png``: the frame of that clip where the swing is furthest out;
 * ``docs/swing-amplitude.png``: the amplitude of each half swing against time, for the three
-  reference controllers with the default damping and for the rotational one on ball bearings
-  (``LOW_FRICTION_DAMPING``), over ``--amplitude-seconds`` s: seated pumping cannot outpump the
-  default bearings' dry friction, and builds up once that is gone (envs/SWING.md).
+  reference controllers with the default bearings and for the rotational one on dry plain
+  bushings (``damping="plain"``), over ``--amplitude-seconds`` s: seated pumping builds up over
+  minutes into the study robot's band, and cannot outpump dry bushings (envs/SWING.md).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402  (Pillow: a dependency of matplotlib)
 
 from benchmarks.common import ROOT  # noqa: E402
-from envs.swing import LOW_FRICTION_DAMPING, ReferenceController, SwingEnv  # noqa: E402
+from envs.swing import ReferenceController, SwingEnv  # noqa: E402
 from envs.swing.animation import captioned, crop_box, episode_frames, gif_bytes  # noqa: E402
 from safeio.atomic import write_bytes  # noqa: E402
 
@@ -58,10 +58,10 @@ def png_bytes(image: Image.Image) -> bytes:
 def amplitude_runs(seconds: float) -> list[tuple[str, list[tuple[float, float]]]]:
     """(label, [(time s, amplitude deg) per half swing]) of each reference run."""
     runs = [
-        ("rotational (seated), default damping", "rotational", True),
-        ("parametric (standing), default damping", "parametric", True),
-        ("combined, default damping", "combined", True),
-        ("rotational, ball bearings (LOW_FRICTION_DAMPING)", "rotational", LOW_FRICTION_DAMPING),
+        ("rotational (seated), default bearings", "rotational", True),
+        ("parametric (standing), default bearings", "parametric", True),
+        ("combined, default bearings", "combined", True),
+        ("rotational, dry plain bushings (damping=plain)", "rotational", "plain"),
     ]
     out = []
     for label, mode, damping in runs:
@@ -99,7 +99,7 @@ def amplitude_png(runs: list[tuple[str, list[tuple[float, float]]]], seconds: fl
     )
     ax.title.set_fontsize(10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="center right")
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
@@ -109,9 +109,9 @@ def amplitude_png(runs: list[tuple[str, list[tuple[float, float]]]], seconds: fl
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--gif-start", type=float, default=50.0, help="s into the episode")
+    parser.add_argument("--gif-start", type=float, default=300.0, help="s into the episode")
     parser.add_argument("--gif-seconds", type=float, default=6.0, help="simulated s of animation")
-    parser.add_argument("--amplitude-seconds", type=float, default=300.0)
+    parser.add_argument("--amplitude-seconds", type=float, default=600.0)
     args = parser.parse_args(argv)
     DOCS.mkdir(exist_ok=True)
 

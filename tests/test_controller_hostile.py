@@ -40,7 +40,8 @@ RUNS = {
     "maze-onnx": ["--algo", "dqn", "--env", "maze:regular-5x5", "--timesteps", "200",
                   "--hp", "learning_starts=50"],
     "swing-box-onnx": ["--algo", "ppo", "--env", "swing:parametric", "--timesteps", "64",
-                       "--hp", "env.episode_seconds=1", "n_steps=64", "batch_size=64"],
+                       "--hp", "env.episode_seconds=1", "env.eval_seconds=1", "n_steps=64",
+                       "batch_size=64", "env.observation=box", "env.hold_until_change=false"],
 }  # fmt: skip
 HYPOTHESIS = settings(
     max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]

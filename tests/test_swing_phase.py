@@ -1,0 +1,79 @@
+"""The swing's learning aids (issue 19): the phase observation against the study's four states
+and a free swing's period, and the pendulum reward against a rigid pendulum's energy and the
+physics of standing pumping."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import envs.swing as swing
+from envs.swing import SwingEnv
+
+
+def test_four_phase_bins_are_the_studys_states_about_the_postures_centre():
+    rng = np.random.default_rng(0)
+    omega = swing.small_oscillation_omega()
+    for offset, rate in rng.uniform(-1.0, 1.0, size=(200, 2)):
+        assert swing.phase_state(offset, rate, omega, 4) == swing.discrete_state(offset, rate)
+
+
+def test_a_free_swing_passes_the_phase_bins_in_order_each_for_an_equal_share_of_a_period():
+    env = SwingEnv(observation="phase", phase_bins=8, damping=False, initial_push_deg=5.0,
+                   initial_noise_deg=0.0, episode_seconds=20.0)  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    seen, times = [obs], [0.0]
+    while True:
+        obs, _, terminated, truncated, info = env.step(0)  # seated throughout: posture 0
+        if obs != seen[-1]:
+            seen.append(obs)
+            times.append(info["time"])
+        if terminated or truncated:
+            break
+    bins = [s // 2 for s in seen]
+    assert all(s % 2 == 0 for s in seen)
+    assert all(b == (a + 1) % 8 for a, b in zip(bins, bins[1:], strict=False))
+    period = 2 * math.pi / swing.small_oscillation_omega()
+    # Whole bins (the first and last are cut by the episode): an eighth of a period each, to
+    # within a decision (0.05 s) and the 5-degree swing's longer period (+0.05%).
+    spans = np.diff(times[1:-1])
+    assert np.allclose(spans, period / 8, atol=0.051)
+
+
+def test_the_pendulum_reward_is_zero_on_a_free_swing_held_in_one_posture():
+    # M g d ((w / omega)^2 / 2 + 1 - cos(offset)) is the energy of a rigid pendulum: constant
+    # when nothing moves and nothing damps it, so an episode's return is ~0. The swing is not
+    # quite rigid (the seat hangs on a hinge and swings a little against the rod): 0.4% over
+    # these 20 s, 0.2% at most in one step.
+    env = SwingEnv(reward="pendulum", damping=False, initial_push_deg=20.0, initial_noise_deg=0.0,
+                   episode_seconds=20.0)  # fmt: skip
+    env.reset(seed=0)
+    start = env._rewarded
+    rewards = [env.step(0)[1] for _ in range(400)]
+    assert abs(sum(rewards)) < 1e-2 * start
+    assert max(abs(r) for r in rewards) < 5e-3 * start
+
+
+def test_the_pendulum_reward_pays_standing_up_at_the_bottom_and_crouching_at_the_ends():
+    def reward_of(action: int, at_bottom: bool) -> float:
+        env = SwingEnv(mode="parametric", reward="pendulum", damping=False,
+                       initial_push_deg=30.0, initial_noise_deg=0.0)  # fmt: skip
+        env.reset(seed=0)
+        start = 1 - action  # crouched to stand up, standing to crouch
+        for _ in range(40):  # 2 s in the starting posture
+            env.step(start)
+        # wait for the bottom (angle changes sign) or the end (rate changes sign)
+        while True:
+            before = (env.angle, env.angular_velocity)
+            env.step(start)
+            if (env.angle * before[0] < 0) if at_bottom else (env.angular_velocity * before[1] < 0):
+                break
+        return sum(env.step(action)[1] for _ in range(12))  # the 0.52 s move and its settling
+
+    stand_at_bottom, crouch_at_end = reward_of(1, True), reward_of(0, False)
+    crouch_at_bottom, stand_at_end = reward_of(0, True), reward_of(1, False)
+    assert stand_at_bottom > 0 and crouch_at_end > 0
+    assert crouch_at_bottom < 0
+    # A stand-up takes 0.52 s, so one started at an end finishes on the way down: about nothing.
+    assert abs(stand_at_end) < 0.1 * min(stand_at_bottom, crouch_at_end)
