@@ -128,7 +128,9 @@ def test_unknown_sb3_hyperparameter_is_an_error():
 
 def test_ppo_runs_on_the_swing_box_observation(tmp_path):
     run_dir = tmp_path / "swing"
+    # The Box observation (the swing presets' is the phase one), judged over 60 s.
     args = "--algo ppo --env swing:parametric --timesteps 512 --eval-every 512 --hp n_steps=128"
+    args += " env.observation=box env.hold_until_change=false env.eval_seconds=60"
     assert train.main([*args.split(), "--run-dir", str(run_dir)]) == 0
     scored = run_cli("evaluate.py", str(run_dir), "--json")
     assert scored.returncode == 0, scored.stderr

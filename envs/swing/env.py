@@ -204,7 +204,7 @@ class SwingEnv(gym.Env):
       of ``DEFAULT_DAMPING``'s keys.
     * ``max_angle_deg``: angle that ends the episode, or ``None``.
     * ``grid``, ``grid_angle_deg``: a finer discrete observation (above).
-    * ``reward``: ``"energy"`` (the seed's), ``"oscillation"`` or ``"amplitude"`` (above).
+    * ``reward``: ``"energy"`` (the seed's), ``"oscillation"`` or ``"pendulum"`` (above).
     * ``hold_until_change``: with a discrete or phase observation, an action holds until the state
       changes (at most ``HOLD_LIMIT_S``), so one step is one visit of a state (an SMDP step)
       and its reward the energy change over it. Per-``decision_dt`` steps let e-greedy
