@@ -115,3 +115,14 @@ def test_the_swing_option_table_names_the_swings_damping_keys():
 
     assert tuple(DEFAULT_DAMPING) == DAMPING_KEYS
     assert tuple(DAMPING_PRESETS) == DAMPING_PRESET_NAMES
+
+
+def test_the_swing_option_table_names_the_swings_observations_rewards_and_modes():
+    from envs.options import WORLD_OPTIONS
+    from envs.swing import MODES, REWARDS
+    from envs.swing.env import OBSERVATIONS
+
+    rules = WORLD_OPTIONS["Swing-v0"]
+    assert rules["observation"].choices == OBSERVATIONS
+    assert rules["reward"].choices == REWARDS
+    assert rules["mode"].choices == MODES
