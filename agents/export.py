@@ -148,15 +148,14 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
             obs["encoding"] = encoding
         return obs
     from envs.swing import DISCRETE_STATES, small_oscillation_omega
+    from envs.swing.env import PHASE_POSTURE_WEIGHTS
 
     quantities = ["angle (rad)", "angular_velocity (rad/s)"]
     if world.observation == "phase":
-        # The robot's posture from the Box observation's posture entries (scaled 0 to 1): the
-        # lean says extended, the lift raised; index = extended + 2 * raised in combined.
+        # The robot's posture from the Box observation's posture entries (scaled 0 to 1), by
+        # the env's own weights: the lean says extended, the lift raised.
         names = list(world.posture_names)
-        weights = {"rotational": {"lean": 1}, "parametric": {"lift": 1}}.get(
-            world.mode, {"lean": 1, "lift": 2}
-        )
+        weights = PHASE_POSTURE_WEIGHTS[world.mode]
         obs["discretization"] = {
             "kind": "phase",
             "quantities": quantities + [f"{name} (0 to 1)" for name in names],

@@ -57,6 +57,13 @@ HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
 RANDOM_START_DEG = 20.0  # deg, the widest exploring start (``random_start``)
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
 OBSERVATIONS = ("box", "discrete", "phase")
+# The phase observation's posture: the sum of the weights of the actuators past half their range
+# (lean: extended, lift: raised), which is the index of the action with that posture.
+PHASE_POSTURE_WEIGHTS = {
+    "rotational": {"lean": 1},
+    "parametric": {"lift": 1},
+    "combined": {"lean": 1, "lift": 2},
+}
 # The evaluation episode's length (``eval_seconds``): long enough for the reference controllers
 # to settle under the default bearings (seated pumping from rest is within 10% of its final
 # amplitude from 323 s on; benchmarks/results/swing_bearings.md), so a score is the settled
@@ -258,10 +265,6 @@ class SwingEnv(gym.Env):
             raise InputError(f"observation must be one of {OBSERVATIONS}, not {observation!r}")
         if hold_until_change and observation == "box":
             raise InputError("hold_until_change needs observation='discrete' or 'phase'")
-        if not 2 <= phase_bins <= 3600:
-            raise InputError(f"phase_bins must be an integer in [2, 3600], not {phase_bins!r}")
-        if eval_seconds <= 0:
-            raise InputError(f"eval_seconds must be positive, not {eval_seconds}")
         if reward not in REWARDS:
             raise InputError(f"reward must be one of {', '.join(REWARDS)}, not {reward!r}")
         if render_mode not in (None, "rgb_array"):
@@ -473,14 +476,11 @@ class SwingEnv(gym.Env):
         return np.array(values, dtype=np.float32)
 
     def _posture_index(self, lean: float, lift: float) -> int:
-        """The action whose posture is nearest the robot's: extended if leaning back more than
-        half the range, raised if lifted more than half the stroke."""
-        extended, raised = int(lean > LEAN_RANGE / 2), int(lift > LIFT_STROKE / 2)
-        if self.mode == "rotational":
-            return extended
-        if self.mode == "parametric":
-            return raised
-        return extended + 2 * raised
+        """The action whose posture is nearest the robot's (`PHASE_POSTURE_WEIGHTS`): extended
+        if leaning back more than half the range, raised if lifted more than half the stroke."""
+        weights = PHASE_POSTURE_WEIGHTS[self.mode]
+        extended = weights.get("lean", 0) if lean > LEAN_RANGE / 2 else 0
+        return extended + (weights.get("lift", 0) if lift > LIFT_STROKE / 2 else 0)
 
     def _rewarded_energy(self, state: list[float]) -> float:
         """The energy whose change is the reward: the total (seed 002), or the oscillation's,

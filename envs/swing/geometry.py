@@ -133,5 +133,5 @@ def small_oscillation_omega(lean: float = 0.0, knee: float = 0.0, lift: float = 
     return math.sqrt(GRAVITY * math.hypot(x, y) / moment)
 
 
-# Cached as `resting_angle` is: the amplitude reward asks for it at every decision.
+# Cached as `resting_angle` is: the pendulum reward asks for it at every decision.
 posture_omega = functools.lru_cache(maxsize=1024)(small_oscillation_omega)
