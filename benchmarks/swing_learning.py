@@ -306,8 +306,8 @@ def main(argv: list[str] | None = None) -> int:
         "bearings (lubricated, mu 0.03) in every world. Tabular learners with their `swing` "
         f"preset see the phase observation ({PHASE_BINS} bins x the robot's posture) and the "
         "pendulum reward; `bqsa, study setup` is seed 002's own (`--preset study`: its four "
-        "states, the total energy, a decision every 0.05 s). es, dqn and ppo see the Box "
-        "observation.",
+        "states, the total energy, a decision every 0.05 s). dqn and ppo with their presets see "
+        "the same phase states (one-hot) and reward; es the Box observation.",
         "",
         "## Learners against the reference controllers",
         "",
@@ -321,20 +321,22 @@ def main(argv: list[str] | None = None) -> int:
         found = best.get(spec, {}).get(observation)
         return f"{found[0]:.2f} {found[1]}" if found else "-"
 
-    def reaching_90(spec: str, label: str) -> list[bool]:
-        return [r["amplitude_ratio"] >= 0.9 for (s, a, _), r in learned.items()
-                if s == spec and a == label]  # fmt: skip
+    def hits(spec: str, label: str) -> tuple[int, int]:
+        """(runs of `label` on `spec` at >= 90% of the reference, runs)."""
+        found = [r["amplitude_ratio"] >= 0.9 for (s, a, _), r in learned.items()
+                 if s == spec and a == label]  # fmt: skip
+        return sum(found), len(found)
 
     for spec in WORLDS:
         for algo in TABULAR_ROWS + DEEP:
             runs = [r for (s, a, _), r in learned.items() if s == spec and a == algo]
             if not runs:
                 continue
-            hits = reaching_90(spec, algo)
+            got, of = hits(spec, algo)
             lines.append(
                 f"| `{spec}` | {references[spec]:.2f} | {table_cell(spec, 'discrete')} | "
                 f"{table_cell(spec, 'phase')} | {algo} | {len(runs)} | "
-                f"{median_iqr([r['amplitude_deg'] for r in runs])} | {sum(hits)} of {len(hits)} | "
+                f"{median_iqr([r['amplitude_deg'] for r in runs])} | {got} of {of} | "
                 f"{statistics.median(r['amplitude_ratio'] for r in runs):.2f} | "
                 f"{runs[0]['episodes']} | {statistics.median(r['seconds'] for r in runs):.1f} |"
             )
@@ -370,10 +372,6 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"- `{r['command']}`: {r['amplitude_deg']:.2f} deg, {r['seconds']:.1f} s")
     lines.append(f"- sweeps: `{next(iter(swept.values()))['command']}` and so on for each value")
     lines += ["", "## Machine", "", *machine_lines()]
-
-    def hits(spec: str, label: str) -> tuple[int, int]:
-        found = reaching_90(spec, label)
-        return sum(found), len(found)
 
     def seconds(spec: str, label: str) -> float:
         runs = [r["seconds"] for (s, a, _), r in learned.items() if s == spec and a == label]
