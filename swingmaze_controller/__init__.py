@@ -19,10 +19,10 @@ the robot's code. `evaluate.py RUN_DIR --export DIR` writes what it loads:
 Observations are what the world's `step` returns: a maze's state index; the swing's Box vector
 (angle rad, angular velocity rad/s, actuator positions 0-1); a maze family's image (`mazes:`,
 `observation.type: "image"`: float32 [3, rows, cols], or [3, k, k] with the world's `view=k`,
-channels wall, goal, agent as `observation.channels` lists them). A table trained on the swing's
-discrete states also accepts the raw (angle, angular velocity, ...) vector and discretizes it
-with the thresholds stored in the file, the same rule as `envs/swing/env.py` (tests check they
-agree).
+channels wall, goal, agent as `observation.channels` lists them). A policy (table or network)
+trained on the swing's discrete or phase states also accepts the raw (angle, angular velocity,
+...) vector and discretizes it with the rule stored in the file, the same as `envs/swing/env.py`
+(tests check they agree).
 
 `act` takes one observation and returns a Python int, or a batch and returns an int64 array:
 
@@ -251,6 +251,34 @@ def _shape_error(obs: np.ndarray, expected: str) -> ControllerError:
     return ControllerError(f"observation of shape {list(obs.shape)}: expected {expected}")
 
 
+def discrete_states(observation, n: int, d: dict | None) -> tuple[np.ndarray, bool]:
+    """The states (int64, one per observation, each in 0..n-1) of a discrete observation and
+    whether it was one observation: state indices (one, [batch] or [batch, 1]), or with a
+    discretization `d` raw [angle, angular_velocity, ...] vectors (one or [batch, k])."""
+    obs = _numbers(observation)
+    if obs.ndim == 0:
+        return state_indices(obs.reshape(1), n), True
+    if obs.ndim == 2 and obs.shape[1] == 1:  # a batch of state indices as a column
+        return state_indices(obs[:, 0], n), False
+    if d is None:
+        if obs.ndim == 1:
+            return state_indices(obs, n), False
+        raise _shape_error(obs, "a state index or a batch of them ([batch] or [batch, 1])")
+    if obs.ndim not in (1, 2) or obs.shape[-1] < 2:
+        raise _shape_error(
+            obs,
+            "a state index, a raw [angle, angular_velocity, ...] vector, or a batch of "
+            "those vectors [batch, >= 2]",
+        )
+    _check_finite(obs)
+    rows = obs.reshape(-1, obs.shape[-1]).astype(np.float64)
+    needs = 1 + max((p["index"] for p in d.get("posture", ())), default=1)
+    if rows.shape[1] < needs:
+        raise _shape_error(obs, f"raw vectors of >= {needs} values (angle, rate, posture)")
+    states = [discretize(d, float(r[0]), float(r[1]), r.tolist()) for r in rows]
+    return np.array(states, dtype=np.int64), obs.ndim == 1
+
+
 class Policy:
     """What the robot side calls: `act(observation) -> action` (an int, or an array for a
     batch); any observation it cannot act on raises ControllerError."""
@@ -309,30 +337,7 @@ class TablePolicy(Policy):
 
     def states(self, observation) -> tuple[np.ndarray, bool]:
         """The table's states (int64, one per observation) and whether it was one observation."""
-        obs = _numbers(observation)
-        n = len(self.greedy_action)
-        if obs.ndim == 0:
-            return state_indices(obs.reshape(1), n), True
-        if obs.ndim == 2 and obs.shape[1] == 1:  # a batch of state indices as a column
-            return state_indices(obs[:, 0], n), False
-        if self.discretization is None:
-            if obs.ndim == 1:
-                return state_indices(obs, n), False
-            raise _shape_error(obs, "a state index or a batch of them ([batch] or [batch, 1])")
-        if obs.ndim not in (1, 2) or obs.shape[-1] < 2:
-            raise _shape_error(
-                obs,
-                "a state index, a raw [angle, angular_velocity, ...] vector, or a batch of "
-                "those vectors [batch, >= 2]",
-            )
-        _check_finite(obs)
-        rows = obs.reshape(-1, obs.shape[-1]).astype(np.float64)
-        d = self.discretization
-        needs = 1 + max((p["index"] for p in d.get("posture", ())), default=1)
-        if rows.shape[1] < needs:
-            raise _shape_error(obs, f"raw vectors of >= {needs} values (angle, rate, posture)")
-        states = [discretize(d, float(r[0]), float(r[1]), r.tolist()) for r in rows]
-        return np.array(states, dtype=np.int64), obs.ndim == 1
+        return discrete_states(observation, len(self.greedy_action), self.discretization)
 
     def state(self, observation):
         """The table's state for an observation (an int), or for a batch (an array): a state
@@ -479,6 +484,9 @@ class OnnxPolicy(Policy):
                 f"{path}: {self.observation['n']} states; the float32 input holds state indices "
                 f"exactly only up to {MAX_ONNX_STATES}"
             )
+        self.discretization = self.observation.get("discretization") if self.discrete else None
+        if self.discretization is not None:
+            _check_discretization(self.discretization, self.observation["n"], path)
         if len(shape) != 2 or shape[-1] != self.obs_size:
             raise ControllerError(
                 f"{path}: the graph takes {shape[-1] if shape else shape} values per "
@@ -496,10 +504,8 @@ class OnnxPolicy(Policy):
                 raise _shape_error(obs, f"an image [{shown}] or a batch of them [batch, {shown}]")
             return _float32(obs, (-1, *image)), obs.ndim == 3
         if self.discrete:
-            if obs.ndim == 0 or obs.ndim == 1 or (obs.ndim == 2 and obs.shape[1] == 1):
-                states = state_indices(obs.reshape(-1), self.observation["n"])
-                return states.astype(np.float32).reshape(-1, 1), obs.ndim == 0
-            raise _shape_error(obs, "a state index or a batch of them ([batch] or [batch, 1])")
+            states, single = discrete_states(obs, self.observation["n"], self.discretization)
+            return states.astype(np.float32).reshape(-1, 1), single
         size = self.obs_size
         if obs.ndim not in (1, 2) or obs.shape[-1] != size:
             raise _shape_error(obs, f"a vector of {size} values or a batch of them [batch, {size}]")

@@ -57,6 +57,10 @@ RUNS = {
     "es-maze": ["--algo", "es", "--env", "maze:regular-5x5", "--timesteps", "3000"],
     "es-swing": ["--algo", "es", "--env", "swing:combined", "--timesteps", "1000",
                  "--hp", "population=4", "parents=2", "env.episode_seconds=5"],
+    # es's seated preset: a network over the phase states (ONNX with the phase discretization).
+    "es-swing-phase": ["--algo", "es", "--env", "swing:rotational", "--timesteps", "800",
+                       "--hp", "population=4", "parents=2", "rollout_steps=50",
+                       "env.episode_seconds=5", "env.eval_seconds=5"],
 }  # fmt: skip
 
 
@@ -137,11 +141,15 @@ def test_controller_acts_as_the_trained_policy(runs, name):
     _, env, learner = evaluate.load_run(run_dir)
     obs = sample_observations(env, np.random.default_rng(0))
     policy = controller.load(export_dir)
-    if isinstance(policy, controller.TablePolicy) and obs.ndim == 2:
+    if "discretization" in policy.observation and obs.ndim == 2:
         states = env_state(env, obs)
-        # The file's thresholds give the env's states (whatever the table's actions are).
-        np.testing.assert_array_equal([policy.state(o) for o in obs], states)
+        if isinstance(policy, controller.TablePolicy):
+            # The file's rule gives the env's states (whatever the table's actions are).
+            np.testing.assert_array_equal([policy.state(o) for o in obs], states)
         expected = learner.policy()(states)
+        # The states themselves (a column: a flat array is one raw vector) give the same
+        # actions as the raw vectors they come from.
+        np.testing.assert_array_equal(policy.act(states.reshape(-1, 1)), expected)
     else:
         expected = learner.policy()(obs)
     if isinstance(policy, controller.OnnxPolicy):
