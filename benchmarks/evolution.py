@@ -1,7 +1,7 @@
 """Evolutionary neural networks (`--algo es`) on the swing and a maze: the evolved policy's
 amplitude against the reference controller's, with generations, environment steps and seconds.
 
-    python -m benchmarks.evolution          # swing parametric and combined, regular-5x5 (~3 min)
+    python -m benchmarks.evolution          # the swing's three modes, regular-5x5 (~5 min)
     python -m benchmarks.evolution --quick  # tiny budgets (a smoke test, < 20 s)
 
 Each run is `train.py --algo es` with the preset (hyperparams/es.yml), seed 0, two worker
@@ -27,7 +27,8 @@ from benchmarks.common import RESULTS, ROOT, Target, machine_lines, run_command,
 from safeio import atomic
 
 TARGET = 0.95  # of the reference amplitude
-SWING = ["swing:parametric", "swing:combined"]
+SWING = ["swing:rotational", "swing:parametric", "swing:combined"]
+GOAL, GOAL_SECONDS = 1.0, 120.0  # issue 19: >= 100% of the reference, <= 2 minutes each
 MAZE = "maze:regular-5x5"
 QUICK_HP = ["population=8", "rollout_steps=100", "elite=1", "parents=3"]
 QUICK_STEPS = {"swing": 2400, "maze": 200_000}  # three swing generations of 8 x 100 steps
@@ -47,7 +48,7 @@ def run(spec: str, seed: int, hp: list[str], budget: int | None, out: Path) -> d
     with (out / "progress.csv").open(newline="") as f:
         rows = [r for r in csv.DictReader(f) if r.get("evolution/generation")]
     return {"spec": spec, "result": result, "rows": rows, "seconds": seconds,
-            "hp": config["hyperparams"]}  # fmt: skip
+            "hp": config["hyperparams"], "env": config.get("env_kwargs") or {}}  # fmt: skip
 
 
 def first_reaching(rows: list[dict], key: str, value: float) -> dict | None:
@@ -55,6 +56,15 @@ def first_reaching(rows: list[dict], key: str, value: float) -> dict | None:
         if row.get(key) and float(row[key]) >= value:
             return row
     return None
+
+
+def training(hp: dict, env: dict) -> str:
+    """What a run's rollouts were: observation, reward, starts, rollouts x decisions."""
+    obs = "phase states" if env.get("observation") == "phase" else "Box"
+    start = (f"starts within +-{env.get('random_start_deg', 20):g} deg"
+             if env.get("random_start") else "the world's start")  # fmt: skip
+    reward = env.get("reward", "energy")
+    return f"{obs}, {reward} reward, {start}, {hp['rollouts']} x {hp['rollout_steps']}"
 
 
 def swing_summary(r: dict) -> dict:
@@ -66,6 +76,7 @@ def swing_summary(r: dict) -> dict:
     hit = first_reaching(r["rows"], "ratio", TARGET)
     return {
         "world": r["spec"],
+        "training": training(r["hp"], r["env"]),
         "amplitude": f"{res['amplitude_deg']:.1f}",
         "reference": f"{ref:.1f}",
         "ratio": f"{res['amplitude_ratio']:.3f}",
@@ -127,7 +138,7 @@ def plot(path: Path, swing_runs: list[dict], maze_run: dict | None) -> None:
 def report(png: Path, swing_runs, maze_run, load, wall, quick, command) -> str:
     rows = [swing_summary(r) for r in swing_runs]
     first = swing_runs[0]["hp"]
-    steps, pop, elite = first["rollout_steps"], first["population"], first["elite"]
+    pop, elite = first["population"], first["elite"]
     lines = [
         "# Evolutionary neural networks" + (" (quick smoke run)" if quick else ""),
         "",
@@ -141,20 +152,23 @@ def report(png: Path, swing_runs, maze_run, load, wall, quick, command) -> str:
         "",
         "## The swing",
         "",
-        f"Fitness: the energy gained (J) over a training rollout of {steps} decisions "
-        f"({steps * 0.05:g} s) from the world's start (pushed to 30 deg, +-0.05 deg from the "
-        f"generation's seed); population {pop}, elite {elite}. Score: the "
-        "greedy policy's settled amplitude over a whole 600-s evaluation episode (seed 0), "
-        "against the reference bang-bang controller's in the same world "
-        "(`evaluate.py --optimum --env WORLD`), after every generation.",
+        "Fitness: the energy gained (J) over each genome's training rollouts (column "
+        "`training`: the observation, the reward, where the rollouts start and how many of how "
+        "many decisions; every genome of a generation plays the same starts); population "
+        f"{pop}, elite {elite}. Score: the greedy policy's settled amplitude over a whole 600-s "
+        "evaluation episode from the world's start (seed 0), against the reference bang-bang "
+        "controller's in the same world (`evaluate.py --optimum --env WORLD`), after every "
+        "generation.",
         "",
-        f"| world | amplitude (deg) | reference (deg) | ratio | >= {TARGET:.0%} | generations "
-        f"| env steps | first >= {TARGET:.0%}: generation (steps) | best fitness (J) | seconds |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| world | training | amplitude (deg) | reference (deg) | ratio | >= {TARGET:.0%} "
+        f"| generations | env steps | first >= {TARGET:.0%}: generation (steps) "
+        "| best fitness (J) | seconds |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in rows:
         lines.append(
-            f"| `{s['world']}` | {s['amplitude']} | {s['reference']} | {s['ratio']} | {s['ok']} "
+            f"| `{s['world']}` | {s['training']} | {s['amplitude']} | {s['reference']} "
+            f"| {s['ratio']} | {s['ok']} "
             f"| {s['generations']} | {s['steps']} | {s['hit']} | {s['best']} | {s['seconds']} |"
         )
     if maze_run is not None:
@@ -180,12 +194,13 @@ def report(png: Path, swing_runs, maze_run, load, wall, quick, command) -> str:
 
 
 def targets(swing_runs, maze_run) -> list[Target]:
-    found = [
-        Target(f"es on {r['spec']}, seed 0: amplitude / reference amplitude", f">= {TARGET}",
-               f"{r['result']['amplitude_ratio']:.3f}",
-               r["result"]["amplitude_ratio"] >= TARGET)
-        for r in swing_runs
-    ]  # fmt: skip
+    found = []
+    for r in swing_runs:
+        ratio = r["result"]["amplitude_ratio"]
+        found.append(Target(f"es on {r['spec']}, seed 0: amplitude / reference amplitude",
+                            f">= {GOAL:g}", f"{ratio:.3f}", ratio >= GOAL))  # fmt: skip
+        found.append(Target(f"es on {r['spec']}, seed 0: seconds", f"<= {GOAL_SECONDS:g}",
+                            f"{r['seconds']:.0f}", r["seconds"] <= GOAL_SECONDS))  # fmt: skip
     if maze_run is not None:
         ratio = maze_run["result"]["optimality_ratio"]
         found.append(Target(f"es on {maze_run['spec']} (one-hot), seed 0: optimality ratio",

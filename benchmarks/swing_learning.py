@@ -125,25 +125,28 @@ def best_tables(quick: bool, workers: int) -> dict[str, dict[str, tuple[float, t
 # -- the report ----------------------------------------------------------------------------------
 def seeds_for(spec: str, label: str, quick: bool) -> int:
     """Seeds per learner: 5 for bqsa where issue 19 judges it (seated, standing: 4 of 5 must
-    reach 90% of the reference), 3 for the others (dqn and ppo: 3 of 3 on every mode)."""
+    reach 90% of the reference), es 1 (seed 0), 3 for the others (dqn and ppo: 3 of 3 on every
+    mode)."""
     if quick:
         return 1
     if label == "bqsa" and spec != "swing:combined":
         return 5
+    if label == "es":  # issue 19 judges es on seed 0 (benchmarks/evolution.py times it alone)
+        return 1
     return 3 if (spec != "swing:combined" or label in DEEP) else 2
 
 
 def learner_jobs(
-    episodes: int, deep_steps: int, quick: bool, extra: list[str]
+    episodes: int, deep_steps: int | None, quick: bool, extra: list[str]
 ) -> list[tuple[str, str, int, list]]:
     jobs = []
     for spec, world in WORLDS.items():
         for label in TABULAR_ROWS + [a for a in DEEP if a in ALGOS]:
             algo, flags = VARIANTS.get(label, (label, []))
-            # es, dqn and ppo: as many environment steps as the tabular runs' first episodes
+            # es, dqn and ppo: their presets' budgets (`deep_steps` only for --quick)
             budget = ["--episodes", str(episodes)]
             if label not in TABULAR_ROWS:
-                budget = ["--timesteps", str(deep_steps)]
+                budget = [] if deep_steps is None else ["--timesteps", str(deep_steps)]
             for seed in range(seeds_for(spec, label, quick)):
                 argv = ["--algo", algo, "--env", spec, *budget, "--seed", str(seed), *flags]
                 if world or extra:
@@ -261,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     start_engine(args, "benchmarks.swing_learning")
     quick = args.quick
-    episodes, deep_steps = (3, 100) if quick else (100, 24000)  # 24000: 20 episodes of 60 s
+    episodes, deep_steps = (3, 100) if quick else (100, None)
     sweep_episodes, sweep_seeds = (2, 1) if quick else (60, 5)
     # Quick: 5-second episodes, evaluated every episode over 20 s (budgets mean nothing then).
     extra = ["env.episode_seconds=5", "env.eval_seconds=20", "eval_every=100"] if quick else []
@@ -307,7 +310,8 @@ def main(argv: list[str] | None = None) -> int:
         f"preset see the phase observation ({PHASE_BINS} bins x the robot's posture) and the "
         "pendulum reward; `bqsa, study setup` is seed 002's own (`--preset study`: its four "
         "states, the total energy, a decision every 0.05 s). dqn and ppo with their presets see "
-        "the same phase states (one-hot) and reward; es the Box observation.",
+        "the same phase states (one-hot) and reward; es (its presets' budgets, seed 0) the phase "
+        "states seated and the Box observation standing and combined.",
         "",
         "## Learners against the reference controllers",
         "",
@@ -389,10 +393,10 @@ def main(argv: list[str] | None = None) -> int:
     for spec in WORLDS:
         es = learned.get((spec, "es", 0), {})
         ratio = es.get("amplitude_ratio", 0.0)
-        targets.append(Target(f"es on {spec}, seed 0: ratio (s)", ">= 1.00, <= 120 s",
+        # its time alone with two workers (<= 120 s): benchmarks/evolution.py
+        targets.append(Target(f"es on {spec}, seed 0: ratio (s, beside another run)", ">= 1.00",
                               f"{ratio:.2f} ({es.get('seconds', float('nan')):.0f} s)",
-                              (ratio >= 1.0 and es.get("seconds", 1e9) <= 120) if not quick
-                              else None))  # fmt: skip
+                              ratio >= 1.0 if not quick else None))  # fmt: skip
         for label in ("dqn", "ppo"):
             got, of = hits(spec, label)
             slow = seconds(spec, label)

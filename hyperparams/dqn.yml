@@ -91,6 +91,15 @@ swing:rotational:
 swing:parametric:
   gamma: 0.3          # 55.4 deg on both tuning seeds (reference 56.0)
   env_kwargs: {random_start_deg: 60}
+# Combined (32 states x 4 actions): 8-step returns with gamma 0.99, exploration over the first
+# half, a target network renewed every 1,000 steps and twice the budget. Tuning seeds 100-103,
+# final: 73.9, 62.6, 70.5, 71.2 deg (reference 69.2; 139-167 s each, two runs at once). Before:
+# gamma 0.3 one-step 64.1, 35.7; gamma 0.99 one-step 13.4, 32.3; gamma 0.9 4-step 50.8, 64.9;
+# 0.99 8-step at 24,000 steps 71.9, 60.7; with learning rate 0.0003 (48,000) 59.6, 77.1.
 swing:combined:
-  gamma: 0.3          # 64.1 and 35.7 deg (reference 69.2); gamma 0.99: 13.4 and 32.3
+  n_timesteps: 48000
+  gamma: 0.99
+  n_steps: 8
+  exploration_fraction: 0.5
+  target_update_interval: 1000
   env_kwargs: {random_start_deg: 60}

@@ -28,6 +28,27 @@ swing:
   n_timesteps: 640000
   obs_scale: [2.0, 0.8]
   rollout_steps: 400
+# Seated pumping starts from rest, and on the Box no network evolved to start it (0.0-0.1 deg
+# after 640,000 steps, also with exploring starts and the pendulum reward). On the tabular
+# presets' phase states (8 bins x posture, one-hot, no hidden layer, sparse mutations as for
+# mazes) it does: what is evolved is where in the swing the robot leans back and forward again
+# (the best such table: 13.9 deg, reference 13.25). Exploring starts within +-8 deg (near rest
+# as well as near the settled amplitude), 4 rollouts of 400 decisions (about 54 s) per genome.
+# Tuning seeds 100-103, final amplitudes 12.2, 12.8, 13.9, 0.0 deg (the last never found a table
+# that starts the swing); from rest only: 10.5-13.9 on 4 seeds with 320,000 steps, but 0.5 on
+# one of two with whole 300-s rollouts; starts within +-20: 2 of 4 stuck at 0 (envs/SWING.md).
+swing:rotational:
+  obs_scale: null
+  hidden: []
+  sigma: 1.0
+  sigma_schedule: constant
+  mutation_rate: 0.05
+  rollouts: 4
+  env_kwargs: {observation: phase, phase_bins: 8, reward: pendulum, hold_until_change: true,
+               random_start: true, random_start_deg: 8}
+# Standing keeps `swing:` (one rollout from the 30-deg push): exploring starts within +-60 deg
+# with 4 rollouts per genome and twice the budget did no better on the tuning seeds (100-102:
+# 55.6, 52.0, 54.2 deg against 55.2, 52.3, 53.6; reference 56.0; envs/SWING.md).
 # Finite worlds: the state one-hot. No hidden layer (a table of action preferences: a hidden
 # layer only couples the states, so one mutation breaks states it was not meant for), sparse
 # mutations (5% of the genes, sigma 1: each changes about one state's action) at a constant
