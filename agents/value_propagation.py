@@ -43,6 +43,23 @@ def propagate(p: torch.Tensor, goal: torch.Tensor, rounds: int, settle: bool) ->
     return v
 
 
+def settle(log_p: torch.Tensor, goal: torch.Tensor, rounds: int) -> tuple[torch.Tensor, ...]:
+    """The settled rounds from `log_p` and `goal` (one map each per maze): the values `v`, each
+    cell's best neighbour as a flat index (its parent on the chain to a goal) and where the
+    chains end (a goal, or a cell the rounds did not reach)."""
+    maps, _, rows, cols = log_p.shape
+    with torch.no_grad():
+        v = propagate(log_p.exp(), goal, rounds, settle=True)
+        flat = v.reshape(maps, -1)
+        offers = torch.stack(neighbours(v), 0).reshape(4, maps, -1)
+        best = offers.argmax(0)
+        index = torch.arange(rows * cols).reshape(rows, cols)
+        steps = torch.stack([index - cols, index + 1, index + cols, index - 1]).reshape(4, -1)
+        parent = steps.gather(0, best).clamp(0, rows * cols - 1)  # (clamped: never used)
+        source = (goal.reshape(maps, -1) > 0) | (flat <= FLOOR)
+    return v, parent, source
+
+
 class LogValuesAt(torch.autograd.Function):
     """log v at given cells, v = `propagate(exp(log_p), goal)`, with a cheap exact gradient.
 
@@ -59,20 +76,13 @@ class LogValuesAt(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, log_p, goal, which, cells, rounds):
-        maps, _, rows, cols = log_p.shape
+    def forward(ctx, log_p, goal, which, cells, rounds, settled=None):
+        maps = log_p.shape[0]
+        v, parent, source = settled if settled is not None else settle(log_p, goal, rounds)
         with torch.no_grad():
-            v = propagate(log_p.exp(), goal, rounds, settle=True)
             flat = v.reshape(maps, -1)
             inside = cells >= 0
             at = torch.where(inside, flat[which].gather(1, cells.clamp_min(0)), torch.zeros(()))
-            # Each cell's best neighbour (its parent on the chain), as a flat index.
-            offers = torch.stack(neighbours(v), 0).reshape(4, maps, -1)
-            best = offers.argmax(0)
-            index = torch.arange(rows * cols).reshape(rows, cols)
-            steps = torch.stack([index - cols, index + 1, index + cols, index - 1]).reshape(4, -1)
-            parent = steps.gather(0, best).clamp(0, rows * cols - 1)  # (clamped: never used)
-            source = (goal.reshape(maps, -1) > 0) | (flat <= FLOOR)
         ctx.save_for_backward(parent, source, which, cells, inside & (at > FLOOR))
         ctx.shape = log_p.shape
         ctx.rounds = rounds
@@ -93,7 +103,7 @@ class LogValuesAt(torch.autograd.Function):
             grad_log_p.index_put_((rows[live], at[live]), weight[live], accumulate=True)
             at = parent.gather(1, at)
             live = live & ~source.gather(1, at)
-        return grad_log_p.reshape(ctx.shape), None, None, None, None
+        return grad_log_p.reshape(ctx.shape), None, None, None, None, None
 
 
 class ValuePropagation(BaseFeaturesExtractor):
@@ -132,6 +142,7 @@ class ValuePropagation(BaseFeaturesExtractor):
         # The prior to start from: values pass on everywhere (sigmoid(3) = 0.95); what blocks
         # them is left to learn.
         nn.init.constant_(self.propagation.bias, 3.0)
+        self._last_settled: tuple | None = None  # (inputs, settle's result): `settled`
 
     def maps(self, observations: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """The propagation maps as log p, the goal channels the rounds start from, and each
@@ -163,7 +174,28 @@ class ValuePropagation(BaseFeaturesExtractor):
             [torch.zeros_like(r, dtype=torch.bool), r == 0, c == cols - 1, r == rows - 1, c == 0], 1
         )
         cells = torch.where(outside, torch.full_like(cells, -1), cells)
-        return LogValuesAt.apply(log_p, goal, which, cells, self.iterations)
+        return LogValuesAt.apply(
+            log_p, goal, which, cells, self.iterations, self.settled(log_p, goal)
+        )
+
+    def settled(self, log_p: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """`settle(log_p, goal)`, kept from the last call while its inputs are equal: between
+        two gradient steps a rollout, an evaluation or a target network asks the same maze
+        with the same weights again and again, and the rounds are most of the cost."""
+        key = (log_p.detach(), goal, self.iterations)
+        last = self._last_settled
+        if (
+            last is not None
+            and last[0][2] == key[2]
+            and last[0][0].shape == key[0].shape
+            and last[0][1].shape == key[1].shape
+            and torch.equal(last[0][0], key[0])
+            and torch.equal(last[0][1], key[1])
+        ):
+            return last[1]
+        result = settle(log_p.detach(), goal, self.iterations)
+        self._last_settled = ((key[0].clone(), key[1].clone(), key[2]), result)
+        return result
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         log_p, goal, which = self.maps(observations)
