@@ -281,6 +281,36 @@ def test_value_propagation_gradient_is_autograd_through_the_rounds(map_sees_agen
     torch.testing.assert_close(g_fast, g_slow, rtol=1e-4, atol=1e-3 * g_slow.abs().max().item())
 
 
+def test_value_propagation_reuses_its_rounds_only_for_the_same_map():
+    """The settled rounds kept from the last call serve an equal map and goal, and a changed
+    weight, maze or goal gets fresh ones: each answer equals a network's that keeps nothing."""
+    env = envs.make("mazes:perfect-15x15", test_seeds=[0, 6])
+    world = env.unwrapped
+    torch.manual_seed(0)
+    net = ValuePropagation(env.observation_space, map_sees_agent=False)
+    fresh = ValuePropagation(env.observation_space, map_sees_agent=False)
+    mazes = world.test_mazes()
+    one = torch.as_tensor(np.stack([world.observe(mazes[0], s) for s in range(0, 60, 7)]))
+    other = torch.as_tensor(np.stack([world.observe(mazes[1], s) for s in range(0, 60, 7)]))
+
+    def same_as_fresh(obs):
+        fresh.load_state_dict(net.state_dict())
+        fresh._last_settled = None
+        got = net(obs)
+        assert torch.equal(got, fresh(obs))
+        return got
+
+    first = same_as_fresh(one)
+    kept = net._last_settled[1]
+    assert torch.equal(same_as_fresh(one), first) and net._last_settled[1] is kept  # reused
+    same_as_fresh(other)  # another maze
+    assert net._last_settled[1] is not kept
+    with torch.no_grad():
+        net.propagation.weight[0, 0, 1, 1] -= 2.0  # a changed weight: walls cost more
+    changed = same_as_fresh(one)
+    assert not torch.equal(changed, first)
+
+
 def test_a_curriculum_draws_smaller_mazes_into_the_full_frame():
     env = envs.make("mazes:perfect-15x15", min_train_size=5, test_seeds=[0, 10])
     env.reset(seed=0)
