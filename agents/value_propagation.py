@@ -63,9 +63,10 @@ def settle(log_p: torch.Tensor, goal: torch.Tensor, rounds: int) -> tuple[torch.
 class LogValuesAt(torch.autograd.Function):
     """log v at given cells, v = `propagate(exp(log_p), goal)`, with a cheap exact gradient.
 
-    `log_p` and `goal` hold one map per distinct maze; `which[i]` is the map of row i of
-    `cells`. (The input is log p, not p: the gradient is taken with respect to it, so a cell
-    whose p rounds to 0, a wall of a large cost, divides nothing by 0.)
+    `log_p` holds one map per distinct maze, `settled` is `settle(log_p, goal, rounds)` of
+    them; `which[i]` is the map of row i of `cells`. (The input is log p, not p: the gradient
+    is taken with respect to it, so a cell whose p rounds to 0, a wall of a large cost, divides
+    nothing by 0.)
 
     Autograd through the rounds records ~10 operations per round (184 rounds on a 21x21 maze).
     At the fixed point each reached cell's value is `p[c] * v[parent(c)]`, its best neighbour's,
@@ -76,9 +77,9 @@ class LogValuesAt(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, log_p, goal, which, cells, rounds, settled=None):
+    def forward(ctx, log_p, which, cells, rounds, settled):
         maps = log_p.shape[0]
-        v, parent, source = settled if settled is not None else settle(log_p, goal, rounds)
+        v, parent, source = settled  # settle(log_p, goal, rounds)
         with torch.no_grad():
             flat = v.reshape(maps, -1)
             inside = cells >= 0
@@ -103,7 +104,7 @@ class LogValuesAt(torch.autograd.Function):
             grad_log_p.index_put_((rows[live], at[live]), weight[live], accumulate=True)
             at = parent.gather(1, at)
             live = live & ~source.gather(1, at)
-        return grad_log_p.reshape(ctx.shape), None, None, None, None, None
+        return grad_log_p.reshape(ctx.shape), None, None, None, None
 
 
 class ValuePropagation(BaseFeaturesExtractor):
@@ -142,7 +143,7 @@ class ValuePropagation(BaseFeaturesExtractor):
         # The prior to start from: values pass on everywhere (sigmoid(3) = 0.95); what blocks
         # them is left to learn.
         nn.init.constant_(self.propagation.bias, 3.0)
-        self._last_settled: tuple | None = None  # (inputs, settle's result): `settled`
+        self._last_settled: tuple | None = None  # (log_p, goal, settle's result): `settled`
 
     def maps(self, observations: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """The propagation maps as log p, the goal channels the rounds start from, and each
@@ -174,27 +175,18 @@ class ValuePropagation(BaseFeaturesExtractor):
             [torch.zeros_like(r, dtype=torch.bool), r == 0, c == cols - 1, r == rows - 1, c == 0], 1
         )
         cells = torch.where(outside, torch.full_like(cells, -1), cells)
-        return LogValuesAt.apply(
-            log_p, goal, which, cells, self.iterations, self.settled(log_p, goal)
-        )
+        return LogValuesAt.apply(log_p, which, cells, self.iterations, self.settled(log_p, goal))
 
     def settled(self, log_p: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """`settle(log_p, goal)`, kept from the last call while its inputs are equal: between
         two gradient steps a rollout, an evaluation or a target network asks the same maze
         with the same weights again and again, and the rounds are most of the cost."""
-        key = (log_p.detach(), goal, self.iterations)
-        last = self._last_settled
-        if (
-            last is not None
-            and last[0][2] == key[2]
-            and last[0][0].shape == key[0].shape
-            and last[0][1].shape == key[1].shape
-            and torch.equal(last[0][0], key[0])
-            and torch.equal(last[0][1], key[1])
-        ):
-            return last[1]
-        result = settle(log_p.detach(), goal, self.iterations)
-        self._last_settled = ((key[0].clone(), key[1].clone(), key[2]), result)
+        log_p = log_p.detach()
+        last = self._last_settled  # (torch.equal is False for another shape too)
+        if last is not None and torch.equal(last[0], log_p) and torch.equal(last[1], goal):
+            return last[2]
+        result = settle(log_p, goal, self.iterations)
+        self._last_settled = (log_p.clone(), goal.clone(), result)
         return result
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:

@@ -301,10 +301,10 @@ def test_value_propagation_reuses_its_rounds_only_for_the_same_map():
         return got
 
     first = same_as_fresh(one)
-    kept = net._last_settled[1]
-    assert torch.equal(same_as_fresh(one), first) and net._last_settled[1] is kept  # reused
+    kept = net._last_settled[2]
+    assert torch.equal(same_as_fresh(one), first) and net._last_settled[2] is kept  # reused
     same_as_fresh(other)  # another maze
-    assert net._last_settled[1] is not kept
+    assert net._last_settled[2] is not kept
     with torch.no_grad():
         net.propagation.weight[0, 0, 1, 1] -= 2.0  # a changed weight: walls cost more
     changed = same_as_fresh(one)
