@@ -24,6 +24,7 @@ from pathlib import Path
 import yaml
 
 from benchmarks.common import RESULTS, ROOT, Target, machine_lines, run_command, write_results
+from envs.swing.env import RANDOM_START_DEG, REWARDS
 from safeio import atomic
 
 TARGET = 0.95  # of the reference amplitude
@@ -61,9 +62,9 @@ def first_reaching(rows: list[dict], key: str, value: float) -> dict | None:
 def training(hp: dict, env: dict) -> str:
     """What a run's rollouts were: observation, reward, starts, rollouts x decisions."""
     obs = "phase states" if env.get("observation") == "phase" else "Box"
-    start = (f"starts within +-{env.get('random_start_deg', 20):g} deg"
+    start = (f"starts within +-{env.get('random_start_deg', RANDOM_START_DEG):g} deg"
              if env.get("random_start") else "the world's start")  # fmt: skip
-    reward = env.get("reward", "energy")
+    reward = env.get("reward", REWARDS[0])  # the world's default: the seed's energy
     return f"{obs}, {reward} reward, {start}, {hp['rollouts']} x {hp['rollout_steps']}"
 
 

@@ -483,8 +483,9 @@ class SwingEnv(gym.Env):
         return extended + (weights.get("lift", 0) if lift > LIFT_STROKE / 2 else 0)
 
     def _rewarded_energy(self, state: list[float]) -> float:
-        """The energy whose change is the reward: the total (seed 002), or the oscillation's,
-        the total less what the swing would have hanging at rest in the current posture."""
+        """The energy whose change is the reward: the total (seed 002), the oscillation's (the
+        total less what the swing would have hanging at rest in the current posture), or the
+        rigid pendulum's in the current posture (``pendulum``)."""
         if self.reward == "energy":
             return self._energy
         rod, seat, shank = self._rod_angle, self._seat_angle, self._shank_angle
