@@ -2,7 +2,7 @@
 controllers, the best table of the study's four states and of the tabular presets' phase
 observation, and the study's e / alpha / gamma sweeps (its Figs. 2.5-2.10).
 
-    .venv/bin/python -m benchmarks.swing_learning            # full (about 25 minutes, 2 cores)
+    .venv/bin/python -m benchmarks.swing_learning            # full (about 30 minutes, 2 cores)
     .venv/bin/python -m benchmarks.swing_learning --quick    # tiny budgets (a smoke test)
 
 Writes benchmarks/results/swing_learning.md (or swing_learning-quick.md) and PNG plots beside
@@ -33,6 +33,7 @@ from agents.training import TrainingHooks
 from benchmarks.common import RESULTS, Target, machine_lines, run_command, write_results
 from benchmarks.engine import add_engine_flag, run_all, start_engine
 from envs.swing import evaluate_swing_policy, reference_amplitude
+from envs.swing.params import ACTION_NAMES
 from safeio import atomic
 
 # (spec, world options every run of it gets): the defaults everywhere.
@@ -94,7 +95,7 @@ def best_table(job: tuple[str, str]) -> tuple[float, tuple[int, ...]]:
     posture, so 2^8 tables), each scored on the evaluation episode. `job`: (spec, observation)."""
     spec, observation = job
     mode = spec.split(":")[1]
-    n_actions = 4 if mode == "combined" else 2
+    n_actions = len(ACTION_NAMES[mode])
     kwargs: dict = {"observation": observation}
     n_states = 4
     if observation == "phase":
