@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.jit import njit, numba
+from envs.jit import entry, njit, numba
 
 # forward update rules and exploration rules, as the kernel knows them
 Q_LEARNING, SARSA = 0, 1
@@ -112,7 +112,7 @@ def _row_max(q, s):
     return best
 
 
-@njit
+@entry  # Ctrl-C held for each call: envs/jit.py says why
 def run_episodes(
     q,
     next_state,

@@ -13,12 +13,12 @@ import heapq
 import numpy as np
 
 from envs.finite import FiniteModel
-from envs.jit import njit
+from envs.jit import entry
 
 UNREACHABLE = -1
 
 
-@njit
+@entry
 def _reverse_graph(next_state, is_goal):
     """The states one action away from each state, as CSR arrays: the predecessors of `t` are
     `preds[indptr[t]:indptr[t + 1]]` (nothing leaves a goal; staying put is no move)."""
@@ -44,7 +44,7 @@ def _reverse_graph(next_state, is_goal):
     return indptr, preds
 
 
-@njit
+@entry
 def _bfs(indptr, preds, goals, n_states):
     """Breadth-first search from the goals over the reverse graph: distances, -1 unreached."""
     dist = np.full(n_states, -1, dtype=np.int64)
@@ -75,7 +75,7 @@ def shortest_steps(model: FiniteModel) -> np.ndarray:
     return _bfs(indptr, preds, goals, model.n_states)
 
 
-@njit
+@entry
 def _closes_a_cycle(u, v, n_states):
     """Whether the undirected edges (u[i], v[i]) hold a cycle (union-find, path halving)."""
     parent = np.arange(n_states)
@@ -163,7 +163,7 @@ def value_iteration(
     return v, q_from_v(model, v, gamma), sweeps
 
 
-@njit
+@entry
 def _gauss_seidel(next_state, reward, terminated, order, v, gamma, tol, max_iters):
     """Sweeps of in-place backups over `order` until the largest change is <= tol."""
     for sweep in range(1, max_iters + 1):

@@ -8,6 +8,7 @@ save.
 
 from __future__ import annotations
 
+import _signal
 import io
 import json
 import os
@@ -21,26 +22,28 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+HELD_SIGNALS = (int(signal.SIGINT), int(signal.SIGTERM))
 
 
 @contextmanager
 def signals_held() -> Iterator[None]:
     """Run the block with SIGINT/SIGTERM recorded instead of handled, then hand each one
     received to the handler that was in place (Ctrl-C raises KeyboardInterrupt after the
-    block). Outside the main thread signals cannot be handled anyway: nothing changes."""
+    block). Outside the main thread signals cannot be handled anyway: nothing changes.
+    (`_signal`, the C module under `signal`, because `signal.signal`'s enum conversions cost
+    6 us a call, and the compiled loops hold signals for every call: `envs/jit.py`.)"""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     received: list[int] = []
-    previous = {s: signal.getsignal(s) for s in HELD_SIGNALS}
+    previous = {s: _signal.getsignal(s) for s in HELD_SIGNALS}
     for s in HELD_SIGNALS:
-        signal.signal(s, lambda signum, frame: received.append(signum))
+        _signal.signal(s, lambda signum, frame: received.append(signum))
     try:
         yield
     finally:
         for s, handler in previous.items():
-            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+            _signal.signal(s, handler if handler is not None else signal.SIG_DFL)
         for s in dict.fromkeys(received):
             handler = previous[s]
             if callable(handler):

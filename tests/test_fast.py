@@ -330,3 +330,63 @@ def test_a_q_tables_policy_is_scored_on_its_table_beyond_the_size_limit(tmp_path
 def test_world_evaluator_is_the_table_evaluator():
     env = envs.make("maze:random-7x7")
     assert isinstance(world_evaluator(env), FiniteEvaluator)
+
+
+# -- Ctrl-C ----------------------------------------------------------------------------------
+FLOOD = """
+import os, signal, sys, threading, time
+import envs
+from agents import ALGOS
+from agents.base import Budget
+from tests.test_fast import Recording
+
+live = [False]
+
+
+def interrupt(signum, frame):  # Ctrl-C's KeyboardInterrupt, once per armed stretch
+    if live[0]:
+        live[0] = False
+        raise KeyboardInterrupt
+
+
+signal.signal(signal.SIGINT, interrupt)
+learner = ALGOS["q"](envs.make("maze:random-10x10"), {}, 3)
+learner.learn(Budget(timesteps=100), Recording(learner, Budget(timesteps=100), 10))  # compiled
+end = time.time() + 4
+
+
+def flood():
+    while time.time() < end:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.0005)
+
+
+threading.Thread(target=flood, daemon=True).start()
+runs = caught = 0
+while time.time() < end:
+    try:
+        live[0] = True
+        learner.learn(Budget(timesteps=5000), Recording(learner, Budget(timesteps=5000), 10))
+        live[0] = False
+        runs += 1
+    except KeyboardInterrupt:
+        caught += 1
+print(learner.used_fast_path, runs, caught)
+"""
+
+
+def test_ctrl_c_at_any_moment_of_the_compiled_loop_is_a_keyboard_interrupt():
+    """A SIGINT every half millisecond for 4 s over short kernel calls (many Generator
+    unboxings, where numba 0.68 segfaults if a signal handler raises): every one arrives as
+    KeyboardInterrupt, and the process lives (CI once saw train.py die of SIGSEGV on Ctrl-C)."""
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    proc = subprocess.run(
+        [sys.executable, "-c", FLOOD], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    fast, runs, caught = proc.stdout.split()
+    assert fast == "True" and int(caught) >= 100, proc.stdout

@@ -26,6 +26,7 @@ from envs.swing.params import (
     TURNING_HYSTERESIS,
     damping_coefficients,
 )
+from safeio.atomic import signals_held
 
 # Where each body's record starts in SwingWorld.read_state()'s list (bodies in this order).
 STATE_OFFSETS = {name: _STRIDE * i for i, name in enumerate(BODY_INERTIA)}
@@ -423,9 +424,10 @@ class SwingWorld:
 def _compiled_loop_module():
     """``envs.swing.loop``, imported on first use (numba takes a few tenths of a second to
     import), or None where numba will not load: then the Python loop runs, with the same
-    numbers."""
+    numbers. Ctrl-C is held while it compiles (``envs/jit.py`` says why)."""
     try:
-        import envs.swing.loop as loop
+        with signals_held():
+            import envs.swing.loop as loop
     except Exception:  # noqa: BLE001 - a broken numba install must not break the swing
         return None
     return loop
