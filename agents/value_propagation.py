@@ -141,7 +141,8 @@ class ValuePropagation(BaseFeaturesExtractor):
         n_map = n_in if self.map_sees_agent else n_in - 1  # the channels before the agent's
         self.propagation = nn.Conv2d(n_map, 1, kernel_size=3, padding=1)
         # The prior to start from: values pass on everywhere (sigmoid(3) = 0.95); what blocks
-        # them is left to learn.
+        # them is left to learn. (PPO's policy initializes every layer again, orthogonally with
+        # zero biases, so PPO starts from p = 0.5: every PPO measurement was made that way.)
         nn.init.constant_(self.propagation.bias, 3.0)
         self._last_settled: tuple | None = None  # (log_p, goal, settle's result): `settled`
 
