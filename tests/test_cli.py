@@ -274,6 +274,8 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, capsys, sig):
         # A shell's background job (CI, nohup) inherits SIGINT ignored; give the child the
         # default disposition a terminal's Ctrl-C meets.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        # A crash (CI once saw SIGSEGV here: envs/jit.py) prints where it was to stderr.
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
     )
     deadline = time.time() + 120
     while not (run_dir / "qtable.npz").exists() and time.time() < deadline:
@@ -281,7 +283,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, capsys, sig):
     time.sleep(0.3)
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, err[-3000:]
     assert "Traceback" not in err
     assert "interrupted" in out and out.strip().splitlines()[-1] == f"run: {run_dir}"
     result = json.loads((run_dir / "eval.json").read_text())

@@ -379,14 +379,17 @@ def test_ctrl_c_at_any_moment_of_the_compiled_loop_is_a_keyboard_interrupt():
     """A SIGINT every half millisecond for 4 s over short kernel calls (many Generator
     unboxings, where numba 0.68 segfaults if a signal handler raises): every one arrives as
     KeyboardInterrupt, and the process lives (CI once saw train.py die of SIGSEGV on Ctrl-C)."""
+    import os
     import subprocess
     import sys
 
     from tests.conftest import ROOT
 
+    env = {**os.environ, "PYTHONFAULTHANDLER": "1"}  # a crash prints where it was
     proc = subprocess.run(
-        [sys.executable, "-c", FLOOD], cwd=ROOT, capture_output=True, text=True, timeout=120
-    )
+        [sys.executable, "-c", FLOOD], cwd=ROOT, env=env, capture_output=True, text=True,
+        timeout=120,
+    )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     fast, runs, caught = proc.stdout.split()
     assert fast == "True" and int(caught) >= 100, proc.stdout
