@@ -34,8 +34,7 @@ def njit(func):
 
 def entry(func):
     """`njit(func)` for calls from Python, each with Ctrl-C / SIGTERM held until it returns;
-    `func` itself without numba (a Python loop must stay interruptible). The compiled function
-    is the wrapper's `kernel`."""
+    `func` itself without numba (a Python loop must stay interruptible)."""
     if numba is None:  # pragma: no cover - numba is a dependency
         return func
     kernel = njit(func)
@@ -45,5 +44,4 @@ def entry(func):
         with signals_held():
             return kernel(*args, **kwargs)
 
-    held.kernel = kernel
     return held

@@ -3,6 +3,9 @@ the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit f
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -28,6 +31,7 @@ from envs.evaluation import (
     world_evaluator,
 )
 from envs.generators import marked_csv, perfect_maze
+from tests.conftest import ROOT
 
 numba = pytest.importorskip("numba")
 
@@ -379,12 +383,6 @@ def test_ctrl_c_at_any_moment_of_the_compiled_loop_is_a_keyboard_interrupt():
     """A SIGINT every half millisecond for 4 s over short kernel calls (many Generator
     unboxings, where numba 0.68 segfaults if a signal handler raises): every one arrives as
     KeyboardInterrupt, and the process lives (CI once saw train.py die of SIGSEGV on Ctrl-C)."""
-    import os
-    import subprocess
-    import sys
-
-    from tests.conftest import ROOT
-
     env = {**os.environ, "PYTHONFAULTHANDLER": "1"}  # a crash prints where it was
     proc = subprocess.run(
         [sys.executable, "-c", FLOOD], cwd=ROOT, env=env, capture_output=True, text=True,
