@@ -131,13 +131,27 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
     if getattr(world, "image_observation", False):
         return image_description(world, space)
     if isinstance(space, gym.spaces.Box):
-        names = ["angle", "angular_velocity", *world.posture_names]
+        posture = list(world.posture_names)
+        units = ["0 (seated, lowered) to 1 (extended, raised)"] * len(posture)
+        if getattr(world, "observation", "box") == "harmonics":
+            return {
+                "type": "box",
+                "shape": [int(space.shape[0])],
+                "quantities": ["cos_phase", "sin_phase", "cos_2phase", "sin_2phase", *posture],
+                "units": ["1"] * 4 + units,
+                "low": space.low.tolist(),
+                "high": space.high.tolist(),
+                "features": {"kind": "harmonics", **phase_rule(world)},
+                "description": (
+                    "the harmonics of the phase atan2(angle - centres[posture], rate / omega) "
+                    "and the posture; or give the raw [angle, angular_velocity, *posture]"
+                ),
+            }
         return {
             "type": "box",
             "shape": [int(space.shape[0])],
-            "quantities": names,
-            "units": ["rad", "rad/s"]
-            + ["0 (seated, lowered) to 1 (extended, raised)"] * (len(names) - 2),
+            "quantities": ["angle", "angular_velocity", *posture],
+            "units": ["rad", "rad/s", *units],
             "low": space.low.tolist(),
             "high": space.high.tolist(),
         }
@@ -148,25 +162,10 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
             obs["encoding"] = encoding
         return obs
     from envs.swing import DISCRETE_STATES, small_oscillation_omega
-    from envs.swing.env import PHASE_POSTURE_WEIGHTS
 
     quantities = ["angle (rad)", "angular_velocity (rad/s)"]
     if world.observation == "phase":
-        # The robot's posture from the Box observation's posture entries (scaled 0 to 1), by
-        # the env's own weights: the lean says extended, the lift raised.
-        names = list(world.posture_names)
-        weights = PHASE_POSTURE_WEIGHTS[world.mode]
-        obs["discretization"] = {
-            "kind": "phase",
-            "quantities": quantities + [f"{name} (0 to 1)" for name in names],
-            "bins": world.phase_bins,
-            "omega": small_oscillation_omega(),
-            "centres": list(world.phase_centres),
-            "posture": [
-                {"index": 2 + names.index(name), "threshold": 0.5, "weight": weight}
-                for name, weight in weights.items()
-            ],
-        }
+        obs["discretization"] = {"kind": "phase", "bins": world.phase_bins, **phase_rule(world)}
         obs["description"] = (
             "state index (phase bin * postures + posture); or give the raw [angle, "
             "angular_velocity, *posture] to discretize"
@@ -188,6 +187,27 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
         }
     obs["description"] = "state index; or give the raw [angle, angular_velocity] to discretize"
     return obs
+
+
+def phase_rule(world) -> dict:
+    """How the swing's phase observations read a raw [angle, angular_velocity, *posture]
+    vector: the small-oscillation omega, the centre of each posture, and the posture from the
+    raw vector's posture entries (scaled 0 to 1) by the env's own weights (the lean says
+    extended, the lift raised)."""
+    from envs.swing import small_oscillation_omega
+    from envs.swing.env import PHASE_POSTURE_WEIGHTS
+
+    names = list(world.posture_names)
+    return {
+        "quantities": ["angle (rad)", "angular_velocity (rad/s)"]
+        + [f"{name} (0 to 1)" for name in names],
+        "omega": small_oscillation_omega(),
+        "centres": list(world.phase_centres),
+        "posture": [
+            {"index": 2 + names.index(name), "threshold": 0.5, "weight": weight}
+            for name, weight in PHASE_POSTURE_WEIGHTS[world.mode].items()
+        ],
+    }
 
 
 def image_description(world, space: gym.spaces.Box) -> dict:

@@ -61,9 +61,23 @@ def first_reaching(rows: list[dict], key: str, value: float) -> dict | None:
 
 def training(hp: dict, env: dict) -> str:
     """What a run's rollouts were: observation, reward, starts, rollouts x decisions."""
-    obs = "phase states" if env.get("observation") == "phase" else "Box"
-    start = (f"starts within +-{env.get('random_start_deg', RANDOM_START_DEG):g} deg"
-             if env.get("random_start") else "the world's start")  # fmt: skip
+    obs = {"phase": "phase states", "harmonics": "phase harmonics"}.get(
+        env.get("observation"), "Box"
+    )
+    if hp.get("hidden") == []:
+        obs += ", no hidden layer"
+    widest, narrowest = (
+        env.get("random_start_deg", RANDOM_START_DEG),
+        env.get("random_start_min_deg", 0),
+    )
+    if not env.get("random_start"):
+        start = "the world's start"
+    elif narrowest == widest:
+        start = f"starts at +-{widest:g} deg"
+    elif narrowest > 0:
+        start = f"starts at {narrowest:g}-{widest:g} deg either side"
+    else:
+        start = f"starts within +-{widest:g} deg"
     reward = env.get("reward", REWARDS[0])  # the world's default: the seed's energy
     return f"{obs}, {reward} reward, {start}, {hp['rollouts']} x {hp['rollout_steps']}"
 

@@ -79,7 +79,12 @@ def make(spec: str, **kwargs) -> gym.Env:
 
 # World options that shape training only: evaluation scores from the world's own starts with
 # its default step cap, whatever exploring starts or truncation a learner trained with.
-TRAINING_ONLY_OPTIONS = ("random_start", "random_start_deg", "max_episode_steps")
+TRAINING_ONLY_OPTIONS = (
+    "random_start",
+    "random_start_deg",
+    "random_start_min_deg",
+    "max_episode_steps",
+)
 # Reward options: evaluation reports returns in the world's default reward, whatever shaping a
 # learner trained with (DQN's -1 per step, the swing's oscillation energy), so the curves of
 # every learner on one world share one scale.

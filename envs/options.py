@@ -56,7 +56,7 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
     },
     "Swing-v0": {
         "mode": Rule("str", choices=("rotational", "parametric", "combined")),
-        "observation": Rule("str", choices=("box", "discrete", "phase")),
+        "observation": Rule("str", choices=("box", "discrete", "phase", "harmonics")),
         "phase_bins": Rule("int", 2, 3600),
         "decision_dt": Rule("number", 0.0, 10.0, low_open=True),
         "episode_seconds": Rule("number", 0.0, 86400.0, low_open=True),
@@ -71,6 +71,7 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
         "hold_until_change": FLAG,
         "random_start": FLAG,
         "random_start_deg": Rule("number", 0.0, 180.0),
+        "random_start_min_deg": Rule("number", 0.0, 180.0),
         "eval_seconds": Rule("number", 0.0, 86400.0, low_open=True),
         "render_mode": Rule("str", choices=("rgb_array",), optional=True),
     },

@@ -46,9 +46,19 @@ swing:rotational:
   rollouts: 4
   env_kwargs: {observation: phase, phase_bins: 8, reward: pendulum, hold_until_change: true,
                random_start: true, random_start_deg: 8}
-# Standing keeps `swing:` (one rollout from the 30-deg push): exploring starts within +-60 deg
-# with 4 rollouts per genome and twice the budget did no better on the tuning seeds (100-102:
-# 55.6, 52.0, 54.2 deg against 55.2, 52.3, 53.6; reference 56.0; envs/SWING.md).
+# Standing: a linear policy (no hidden layer) on the phase's harmonics (observation=harmonics),
+# which holds the reference's family (stand up a fixed time before each bottom) and does not
+# depend on the amplitude, trained from where the reference settles under the default bearings
+# (56 deg, `evaluate.py --optimum`; with other bearings start at theirs) with the pendulum
+# reward, so a genome's fitness is what it gains or loses there. Tuning seeds 100-102: 1.003,
+# 1.004, 1.004 of the reference. The Box network of `swing:` settled at 0.98-0.99 (55.2, 52.3,
+# 53.6 deg): its 20-s fitness from the 30-deg push does not tell 55.7 deg from 56.2; the same
+# linear policy with that fitness 1.000, 1.002, 1.000 (envs/SWING.md).
+swing:parametric:
+  obs_scale: null
+  hidden: []
+  env_kwargs: {observation: harmonics, reward: pendulum, random_start: true,
+               random_start_min_deg: 56, random_start_deg: 56}
 # Finite worlds: the state one-hot. No hidden layer (a table of action preferences: a hidden
 # layer only couples the states, so one mutation breaks states it was not meant for), sparse
 # mutations (5% of the genes, sigma 1: each changes about one state's action) at a constant

@@ -377,23 +377,51 @@ def _check_discretization(d: Any, n: int, where: Path) -> None:
 
 def _check_phase(d: dict, where: Path) -> int:
     """A phase discretization's number of states (bins x postures), or ControllerError."""
+    bins = d.get("bins")
+    if not _is_int(bins) or bins < 1:
+        raise ControllerError(f"{where}: phase bins must be a whole number >= 1")
+    return int(bins) * _check_phase_rule(d, where, "phase discretization")
+
+
+def _check_phase_rule(d: Any, where: Path, what: str) -> int:
+    """The number of postures of a phase rule (omega, centres, posture entries), or
+    ControllerError."""
     try:
-        bins, omega = d["bins"], float(d["omega"])
+        omega = float(d["omega"])
         centres = [float(c) for c in d["centres"]]
         posture = [(p["index"], float(p["threshold"]), p["weight"]) for p in d["posture"]]
     except (KeyError, TypeError, ValueError, OverflowError):
-        raise ControllerError(
-            f"{where}: phase discretization needs bins, omega, centres and posture"
-        ) from None
+        raise ControllerError(f"{where}: {what} needs omega, centres and posture") from None
     numbers = [omega, *centres, *(t for _, t, _ in posture)]
-    if not _is_int(bins) or bins < 1 or not all(math.isfinite(x) for x in numbers) or omega <= 0:
-        raise ControllerError(f"{where}: phase bins must be >= 1, omega > 0, all finite")
+    if not all(math.isfinite(x) for x in numbers) or omega <= 0:
+        raise ControllerError(f"{where}: {what}: omega must be > 0, all numbers finite")
     if not centres or not all(_is_int(i) and i >= 2 and _is_int(w) and w >= 1
                               for i, _, w in posture):  # fmt: skip
-        raise ControllerError(f"{where}: phase posture entries need an index >= 2 and a weight")
+        raise ControllerError(f"{where}: {what}: posture entries need an index >= 2 and a weight")
     if sum(w for _, _, w in posture) >= len(centres):
-        raise ControllerError(f"{where}: phase posture indices go past the {len(centres)} centres")
-    return int(bins) * len(centres)
+        raise ControllerError(f"{where}: {what}: posture indices past the {len(centres)} centres")
+    return len(centres)
+
+
+def _phase_plane(d: dict, angle: float, values: list[float]) -> tuple[float, int]:
+    """The angle from the posture's centre and the posture's index, by a phase rule `d`."""
+    posture = sum(
+        int(p["weight"]) for p in d["posture"] if values[p["index"]] > float(p["threshold"])
+    )
+    return angle - float(d["centres"][posture]), posture
+
+
+def harmonics(d: dict, row: list[float]) -> list[float]:
+    """The swing's `harmonics` observation (envs/swing/env.py) from a raw [angle, angular
+    velocity, *posture] vector: [cos p, sin p, cos 2p, sin 2p, *posture], p the phase."""
+    angle = (row[0] + math.pi) % (2 * math.pi) - math.pi
+    offset, _ = _phase_plane(d, angle, row)
+    x, y = row[1] / float(d["omega"]), offset
+    r = math.hypot(x, y)
+    if r == 0.0:
+        return [0.0] * 4 + row[2:]
+    c, s = x / r, y / r
+    return [c, s, c * c - s * s, 2.0 * c * s, *row[2:]]
 
 
 def discretize(
@@ -408,12 +436,7 @@ def discretize(
         )
     angle = (angle + math.pi) % (2 * math.pi) - math.pi
     if d["kind"] == "phase":
-        posture = sum(
-            int(p["weight"])
-            for p in d["posture"]
-            if float((values or [])[p["index"]]) > float(p["threshold"])
-        )
-        offset = angle - float(d["centres"][posture])
+        offset, posture = _phase_plane(d, angle, values or [])
         phase = math.atan2(offset, angular_velocity / float(d["omega"])) % (2 * math.pi)
         bins = int(d["bins"])
         return min(int(phase * bins / (2 * math.pi)), bins - 1) * len(d["centres"]) + posture
@@ -487,6 +510,13 @@ class OnnxPolicy(Policy):
         self.discretization = self.observation.get("discretization") if self.discrete else None
         if self.discretization is not None:
             _check_discretization(self.discretization, self.observation["n"], path)
+        self.features = None if self.discrete else self.observation.get("features")
+        if self.features is not None:  # the swing's harmonics: also computed from a raw vector
+            if not isinstance(self.features, dict) or self.features.get("kind") != "harmonics":
+                raise ControllerError(f"{path}: unknown observation features (harmonics)")
+            _check_phase_rule(self.features, path, "harmonics features")
+            if self.obs_size < 5:
+                raise ControllerError(f"{path}: harmonics features need >= 5 values")
         if len(shape) != 2 or shape[-1] != self.obs_size:
             raise ControllerError(
                 f"{path}: the graph takes {shape[-1] if shape else shape} values per "
@@ -507,8 +537,17 @@ class OnnxPolicy(Policy):
             states, single = discrete_states(obs, self.observation["n"], self.discretization)
             return states.astype(np.float32).reshape(-1, 1), single
         size = self.obs_size
+        raw = size - 2 if self.features is not None else None  # [angle, rate, *posture]
+        if obs.ndim in (1, 2) and obs.shape[-1] == raw:
+            _check_finite(obs)
+            rows = obs.reshape(-1, raw).astype(np.float64).tolist()
+            features = [harmonics(self.features, r) for r in rows]
+            obs = np.array(features).reshape(*obs.shape[:-1], size)
         if obs.ndim not in (1, 2) or obs.shape[-1] != size:
-            raise _shape_error(obs, f"a vector of {size} values or a batch of them [batch, {size}]")
+            also = f", or a raw vector of {raw} (or [batch, {raw}])" if raw else ""
+            raise _shape_error(
+                obs, f"a vector of {size} values or a batch of them [batch, {size}]{also}"
+            )
         return _float32(obs, (-1, size)), obs.ndim == 1
 
     def act(self, observation):

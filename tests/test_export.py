@@ -20,7 +20,7 @@ import envs.swing as swing
 import evaluate
 import swingmaze_controller as controller
 import train
-from envs.swing import discrete_state, small_oscillation_omega
+from envs.swing import SwingEnv, discrete_state, small_oscillation_omega
 from envs.swing.env import _bin
 from tests.conftest import ROOT, run_cli, run_here
 
@@ -61,6 +61,11 @@ RUNS = {
     "es-swing-phase": ["--algo", "es", "--env", "swing:rotational", "--timesteps", "800",
                        "--hp", "population=4", "parents=2", "rollout_steps=50",
                        "env.episode_seconds=5", "env.eval_seconds=5"],
+    # es's standing preset: a linear policy on the phase's harmonics (a Box of 5).
+    "es-swing-harmonics": ["--algo", "es", "--env", "swing:parametric", "--timesteps", "800",
+                           "--hp", "population=4", "parents=2", "rollout_steps=50",
+                           "env.observation=harmonics", "env.episode_seconds=5",
+                           "env.eval_seconds=5"],
 }  # fmt: skip
 
 
@@ -213,6 +218,37 @@ def test_a_table_exports_to_onnx_too(runs, tmp_path):
     states = np.arange(env.observation_space.n)
     got = controller.load(tmp_path).act(states.astype(np.float32))
     np.testing.assert_array_equal(got, learner.policy()(states))
+
+
+def test_a_harmonics_network_takes_the_raw_swing_vector_too(runs, tmp_path):
+    # The controller computes the harmonics from what the robot reads (angle, rate, lift), by
+    # the rule in policy.json, as the env does from its state: the same inputs, the same actions.
+    _, export_dir = runs["es-swing-harmonics"]
+    policy = controller.load(export_dir)
+    rule = policy.observation["features"]
+    box = SwingEnv(mode="parametric", episode_seconds=20.0)
+    harmonic = SwingEnv(mode="parametric", observation="harmonics", episode_seconds=20.0)
+    raw, features = [box.reset(seed=0)[0]], [harmonic.reset(seed=0)[0]]
+    rng = np.random.default_rng(0)
+    for _ in range(399):
+        action = int(rng.integers(2))
+        raw.append(box.step(action)[0])
+        features.append(harmonic.step(action)[0])
+    raw, features = np.array(raw), np.array(features)
+    computed = [controller.harmonics(rule, row.astype(np.float64).tolist()) for row in raw]
+    np.testing.assert_allclose(computed, features, atol=1e-5)
+    actions = policy.act(features)
+    np.testing.assert_array_equal(policy.act(raw), actions)
+    assert len(np.unique(actions)) > 1
+    assert policy.act(raw[7]) == actions[7]
+    with pytest.raises(controller.ControllerError, match="or a raw vector of 3"):
+        policy.act(raw[:, :2])
+    broken = _copy(export_dir, tmp_path / "copy")
+    meta = json.loads((broken / "policy.json").read_text())
+    meta["observation"]["features"]["omega"] = -1.0
+    (broken / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(controller.ControllerError, match="harmonics features: omega"):
+        controller.load(broken)
 
 
 # --- bad files ------------------------------------------------------------------------------

@@ -7,9 +7,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
+from gymnasium.utils import seeding
 
 import envs.swing as swing
 from envs.swing import SwingEnv
+from envs.swing.control import PARAMETRIC_LEAD_S, ReferenceController
 
 
 def test_four_phase_bins_are_the_studys_states_about_the_postures_centre():
@@ -77,3 +80,58 @@ def test_the_pendulum_reward_pays_standing_up_at_the_bottom_and_crouching_at_the
     assert crouch_at_bottom < 0
     # A stand-up takes 0.52 s, so one started at an end finishes on the way down: about nothing.
     assert abs(stand_at_end) < 0.1 * min(stand_at_bottom, crouch_at_end)
+
+
+def test_the_harmonics_are_the_phase_of_the_phase_states():
+    rng = np.random.default_rng(1)
+    omega = swing.small_oscillation_omega()
+    for offset, rate in rng.uniform(-1.0, 1.0, size=(200, 2)):
+        cos_p, sin_p, cos_2p, sin_2p = swing.harmonics(offset, rate, omega)
+        phase = math.atan2(sin_p, cos_p) % (2 * math.pi)
+        assert int(phase * 8 / (2 * math.pi)) == swing.phase_state(offset, rate, omega, 8)
+        assert math.hypot(cos_p, sin_p) == pytest.approx(1.0)
+        assert (cos_2p, sin_2p) == pytest.approx((math.cos(2 * phase), math.sin(2 * phase)))
+    assert swing.harmonics(0.0, 0.0, omega) == [0.0] * 4  # at rest the phase has no value
+
+
+def test_a_linear_policy_on_the_harmonics_is_the_standing_reference_controller():
+    # The reference stands while the swing will be moving away from the bottom lift_lead_s from
+    # now: with its phase q = p - pi/2, sin(2 (q + w lead)) < 0, which is sin(2p + 2 w lead) > 0
+    # = cos(2 w lead) sin 2p + sin(2 w lead) cos 2p > 0: fixed weights on two harmonics. Played
+    # side by side over a minute, it takes the reference's action at every decision (measured:
+    # 1,200 of 1,200; a float32 rounding at a switch may flip one).
+    reference = ReferenceController("parametric")
+    box = SwingEnv(mode="parametric", episode_seconds=60.0)
+    harmonic = SwingEnv(mode="parametric", observation="harmonics", episode_seconds=60.0)
+    assert harmonic.observation_space.shape == (5,)  # 4 harmonics and the lift
+    obs_box, _ = box.reset(seed=0)
+    obs, _ = harmonic.reset(seed=0)
+    lead = 2 * swing.small_oscillation_omega() * PARAMETRIC_LEAD_S
+    same = decisions = 0
+    while True:
+        action = reference(obs_box)
+        linear = int(math.cos(lead) * obs[3] + math.sin(lead) * obs[2] > 0)
+        same += linear == action
+        decisions += 1
+        obs_box, *_, done_box, cut_box, _ = box.step(action)
+        obs, *_, done, cut, _ = harmonic.step(action)
+        assert np.allclose(obs[4:], obs_box[2:])  # the posture entries as the Box has them
+        if done_box or cut_box:
+            break
+    assert decisions == 1200 and same >= decisions - 2
+
+
+def test_exploring_starts_keep_to_their_band_and_without_a_minimum_to_the_plain_draw():
+    band = SwingEnv(mode="parametric", random_start=True, random_start_deg=60.0,
+                    random_start_min_deg=50.0)  # fmt: skip
+    starts = []
+    for seed in range(100):
+        band.reset(seed=seed)
+        starts.append(math.degrees(band.angle))
+    assert all(50.0 - 1e-6 <= abs(a) <= 60.0 + 1e-6 for a in starts)
+    assert min(starts) < -50.0 and max(starts) > 50.0  # either side
+    plain = SwingEnv(random_start=True, random_start_deg=20.0)
+    for seed in range(20):
+        plain.reset(seed=seed)
+        u = seeding.np_random(seed)[0].uniform(-1.0, 1.0)  # Gymnasium's generator of the seed
+        assert math.degrees(plain.angle) == pytest.approx(u * 20.0, abs=1e-9)

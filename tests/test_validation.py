@@ -358,6 +358,9 @@ WORLD_BAD = [
     ("swing:parametric", "reward=money"),
     ("swing:parametric", "hold_until_change=abc"),
     ("swing:parametric", "random_start=2"),
+    ("swing:parametric", "random_start_min_deg=-1"),
+    ("swing:parametric", "random_start_min_deg=181"),
+    ("swing:parametric", "observation=harmonics"),  # q's preset holds until the state changes
     ("swing:parametric", "mode=combined"),
 ]
 
@@ -378,6 +381,8 @@ def test_world_options_are_checked_in_python_too():
 
     with pytest.raises(InputError, match="random_start=abc"):
         MazeEnv("regular-3x3", random_start="abc")
+    with pytest.raises(InputError, match=r"random_start_min_deg \(30\) must not exceed"):
+        SwingEnv(random_start=True, random_start_deg=20, random_start_min_deg=30)
     with pytest.raises(InputError, match="grid="):
         SwingEnv(observation="discrete", grid=(2.5, 3))
     assert MazeEnv("regular-3x3", max_episode_steps=np.int64(5)).max_episode_steps == 5

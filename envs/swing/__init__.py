@@ -47,6 +47,7 @@ from envs.swing.env import (
     REWARDS,
     SwingEnv,
     discrete_state,
+    harmonics,
     phase_state,
 )
 from envs.swing.geometry import (
@@ -180,6 +181,7 @@ __all__ = [
     "REWARDS",
     "SwingEnv",
     "discrete_state",
+    "harmonics",
     "phase_state",
     # control
     "AMPLITUDE_WINDOW_S",

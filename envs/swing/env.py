@@ -56,7 +56,7 @@ REWARDS = ("energy", "oscillation", "pendulum")
 HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
 RANDOM_START_DEG = 20.0  # deg, the widest exploring start (``random_start``)
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
-OBSERVATIONS = ("box", "discrete", "phase")
+OBSERVATIONS = ("box", "discrete", "phase", "harmonics")
 # The phase observation's posture: the sum of the weights of the actuators past half their range
 # (lean: extended, lift: raised), which is the index of the action with that posture.
 PHASE_POSTURE_WEIGHTS = {
@@ -78,6 +78,20 @@ def phase_state(offset: float, angular_velocity: float, omega: float, bins: int)
     in the order the swing passes through them; with 4 bins they are the study's states."""
     phase = math.atan2(offset, angular_velocity / omega) % (2 * math.pi)
     return min(int(phase * bins / (2 * math.pi)), bins - 1)
+
+
+def harmonics(offset: float, angular_velocity: float, omega: float) -> list[float]:
+    """The swing's phase p = ``atan2(offset, rate / omega)`` (as `phase_state`) as its first two
+    harmonics, ``[cos p, sin p, cos 2p, sin 2p]``; all 0 at rest. A switch ``lead`` seconds
+    before a turning point is the sign of a weighted sum of these (``a cos kp + b sin kp =
+    R sin(kp + c)``), so a linear policy holds the reference controllers' families; like the
+    phase states, it does not depend on the amplitude."""
+    x, y = angular_velocity / omega, offset  # p = atan2(y, x)
+    r = math.hypot(x, y)
+    if r == 0.0:
+        return [0.0] * 4
+    c, s = x / r, y / r
+    return [c, s, c * c - s * s, 2.0 * c * s]
 
 
 def discrete_state(angle: float, angular_velocity: float) -> int:
@@ -149,6 +163,12 @@ class SwingEnv(gym.Env):
     states measured from the posture's centre; 8 put a switch within 45 degrees of phase
     (0.31 s) of any moment (``envs/SWING.md`` has the best table of each size).
 
+    ``observation="harmonics"``: the same phase p (and posture centre) as the first two
+    harmonics, with the actuator positions as the Box has them: ``Box(float32)`` of ``[cos p,
+    sin p, cos 2p, sin 2p, *posture]`` (all four 0 at rest). A switch a fixed time before each
+    turning point is the sign of a weighted sum of them, so a linear policy holds the reference
+    controllers' families, and like the phase states it does not depend on the amplitude.
+
     ## Rewards
 
     The change of the total mechanical energy (kinetic + gravitational, of swing and robot) over
@@ -178,7 +198,8 @@ class SwingEnv(gym.Env):
     uniform random ``+-initial_noise_deg`` (from the reset seed). Held still, the swing hangs
     straight, so 0 is rest. ``random_start=True`` (exploring starts, for training) turns it by a
     uniform random angle within ``+-random_start_deg`` (default 20) instead, so a learner meets
-    swings of every size from the first episode; the evaluator always starts from the default.
+    swings of every size from the first episode (``random_start_min_deg`` > 0: no smaller than
+    that either side); the evaluator always starts from the default.
 
     ## Episode End
 
@@ -192,11 +213,12 @@ class SwingEnv(gym.Env):
     ``gymnasium.make("Swing-v0", mode="rotational", observation="box", decision_dt=0.05,
     episode_seconds=60.0, initial_push_deg=None, initial_noise_deg=0.05, damping=True,
     max_angle_deg=90.0, grid=None, grid_angle_deg=30.0, physics_dt=1/200, reward="energy",
-    hold_until_change=False, random_start=False, random_start_deg=20.0, phase_bins=8,
-    eval_seconds=600.0, render_mode=None)``
+    hold_until_change=False, random_start=False, random_start_deg=20.0,
+    random_start_min_deg=0.0, phase_bins=8, eval_seconds=600.0, render_mode=None)``
 
     * ``mode``: ``"rotational"``, ``"parametric"`` or ``"combined"``.
-    * ``observation``: ``"box"``, ``"discrete"`` or ``"phase"`` (``phase_bins`` bins).
+    * ``observation``: ``"box"``, ``"discrete"``, ``"phase"`` (``phase_bins`` bins) or
+      ``"harmonics"``.
     * ``decision_dt``: seconds between decisions, a multiple of ``physics_dt``.
     * ``episode_seconds``: simulated length of an episode (of training: see ``eval_seconds``).
     * ``eval_seconds``: the length of the evaluator's episode (``envs.swing.control``), long
@@ -217,7 +239,8 @@ class SwingEnv(gym.Env):
       and its reward the energy change over it. Per-``decision_dt`` steps let e-greedy
       flip the posture a dozen times within one quarter swing of the study's four states,
       which hides what each state's action does.
-    * ``random_start``, ``random_start_deg``: exploring starts (above, Starting State).
+    * ``random_start``, ``random_start_deg``, ``random_start_min_deg``: exploring starts (above,
+      Starting State).
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
 
     ## Info
@@ -251,6 +274,7 @@ class SwingEnv(gym.Env):
         hold_until_change: bool = False,
         random_start: bool = False,
         random_start_deg: float = RANDOM_START_DEG,
+        random_start_min_deg: float = 0.0,
         eval_seconds: float = EVAL_SECONDS,
         render_mode: str | None = None,
     ):
@@ -263,7 +287,7 @@ class SwingEnv(gym.Env):
             raise InputError(f"mode must be one of {MODES}, not {mode!r}")
         if observation not in OBSERVATIONS:
             raise InputError(f"observation must be one of {OBSERVATIONS}, not {observation!r}")
-        if hold_until_change and observation == "box":
+        if hold_until_change and observation in ("box", "harmonics"):
             raise InputError("hold_until_change needs observation='discrete' or 'phase'")
         if reward not in REWARDS:
             raise InputError(f"reward must be one of {', '.join(REWARDS)}, not {reward!r}")
@@ -279,12 +303,18 @@ class SwingEnv(gym.Env):
             raise InputError(f"episode_seconds must be positive, not {episode_seconds}")
         if grid is not None and (len(grid) != 2 or min(grid) < 1):
             raise InputError(f"grid must be (n_angle, n_velocity) >= 1, not {grid!r}")
+        if random_start_min_deg > random_start_deg:
+            raise InputError(
+                f"random_start_min_deg ({random_start_min_deg}) must not exceed random_start_deg "
+                f"({random_start_deg})"
+            )
         damping_coefficients(damping)  # checks it now, not at the first reset
         self.mode = mode
         self.reward = reward
         self.hold_until_change = hold_until_change
         self.random_start = bool(random_start)
         self.random_start_deg = float(random_start_deg)
+        self.random_start_min_deg = float(random_start_min_deg)
         # Decisions one held action may last: a quarter swing is 0.62 s; a swing stuck at rest
         # by dry friction never changes state.
         self._max_hold = max(1, round(HOLD_LIMIT_S / decision_dt)) if hold_until_change else 1
@@ -314,6 +344,11 @@ class SwingEnv(gym.Env):
             n = len(self.posture_names)
             low = np.array([-math.pi, -MAX_ANGULAR_VELOCITY] + [0.0] * n, dtype=np.float32)
             high = np.array([math.pi, MAX_ANGULAR_VELOCITY] + [1.0] * n, dtype=np.float32)
+            self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        elif observation == "harmonics":
+            n = len(self.posture_names)
+            low = np.array([-1.0] * 4 + [0.0] * n, dtype=np.float32)
+            high = np.array([1.0] * 4 + [1.0] * n, dtype=np.float32)
             self.observation_space = spaces.Box(low, high, dtype=np.float32)
         elif observation == "phase":
             self.observation_space = spaces.Discrete(self.phase_bins * int(self.action_space.n))
@@ -381,7 +416,10 @@ class SwingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if self.random_start:
-            start_deg = self.np_random.uniform(-1.0, 1.0) * self.random_start_deg
+            # |angle| uniform in [min, max], either side (with min 0: u * max, bit for bit).
+            u = self.np_random.uniform(-1.0, 1.0)
+            low = self.random_start_min_deg
+            start_deg = math.copysign(low + abs(u) * (self.random_start_deg - low), u)
         else:
             start_deg = (
                 self.initial_push_deg + self.np_random.uniform(-1.0, 1.0) * self.initial_noise_deg
@@ -450,11 +488,15 @@ class SwingEnv(gym.Env):
         # Keep the angle in [-pi, pi) when the swing may loop over the top.
         angle = (state[rod] + math.pi) % (2 * math.pi) - math.pi
         w = state[rod + _W]
-        seat, shank = self._seat_angle, self._shank_angle
+        seat = self._seat_angle
         if self.observation == "phase":
             posture = self._posture_index(state[seat] - state[rod], world.lift)
             offset = angle - self.phase_centres[posture]
             return phase_state(offset, w, self._omega0, self.phase_bins) * self._n_actions + posture
+        if self.observation == "harmonics":
+            posture = self._posture_index(state[seat] - state[rod], world.lift)
+            features = harmonics(angle - self.phase_centres[posture], w, self._omega0)
+            return np.array(features + self._posture_values(state), dtype=np.float32)
         if self.observation == "discrete":
             if self.grid is None:
                 return discrete_state(angle, w)
@@ -465,15 +507,21 @@ class SwingEnv(gym.Env):
         # Clipped by comparisons: the same floats as min/max, faster (envs/SWING.md).
         top = MAX_ANGULAR_VELOCITY
         values = [angle, top if w > top else (-top if w < -top else w)]
+        return np.array(values + self._posture_values(state), dtype=np.float32)
+
+    def _posture_values(self, state: list[float]) -> list[float]:
+        """The actuator positions, each from 0 (seated, lowered) to 1 (extended, raised)."""
+        seat, shank, rod = self._seat_angle, self._shank_angle, self._rod_angle
+        values = []
         for name, scale in self._posture_scales:
             if name == "lean":  # as SwingWorld.lean and .knee, from the state just read
                 value = (state[seat] - state[rod]) / scale
             elif name == "knee":
                 value = (state[shank] - state[seat]) / scale
             else:
-                value = world.lift / scale
+                value = self._world.lift / scale
             values.append(0.0 if value < 0.0 else (1.0 if value > 1.0 else value))
-        return np.array(values, dtype=np.float32)
+        return values
 
     def _posture_index(self, lean: float, lift: float) -> int:
         """The action whose posture is nearest the robot's (`PHASE_POSTURE_WEIGHTS`): extended
