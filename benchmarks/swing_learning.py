@@ -312,7 +312,8 @@ def main(argv: list[str] | None = None) -> int:
         "pendulum reward; `bqsa, study setup` is seed 002's own (`--preset study`: its four "
         "states, the total energy, a decision every 0.05 s). dqn and ppo with their presets see "
         "the same phase states (one-hot) and reward; es (its presets' budgets, seed 0) the phase "
-        "states seated and the Box observation standing and combined.",
+        "states seated, the phase harmonics standing (a linear policy) and the Box observation "
+        "combined.",
         "",
         "## Learners against the reference controllers",
         "",
