@@ -213,16 +213,60 @@ def policy_iteration(
     Starts from the all-zeros policy; improvement keeps the current action unless another is
     better by more than rounding (a few ulps of V), so the loop cannot cycle between equal
     actions, yet still sees the gamma^d-sized gains of long mazes. Returns (V, policy, iters).
+    The evaluation is `evaluate_deterministic_policy`'s pointer jumping, compiled with the
+    improvement (`_policy_iteration`): from the all-zeros policy a maze takes about as many
+    iterations as its longest path has moves (1,553 on a 241x241 block maze), each a few
+    passes over the states.
     """
     policy = np.zeros(model.n_states, dtype=np.int64)
-    s = np.arange(model.n_states)
+    v = np.zeros(model.n_states)
+    iters = _policy_iteration(
+        np.ascontiguousarray(model.next_state, dtype=np.int64),
+        np.ascontiguousarray(model.reward, dtype=np.float64),
+        np.ascontiguousarray(model.terminated, dtype=np.bool_),
+        float(gamma), int(max_iters), policy, v,
+    )  # fmt: skip
+    return v, policy, iters
+
+
+@entry
+def _policy_iteration(next_state, reward, terminated, gamma, max_iters, policy, v):
+    """`policy_iteration`'s loop, in place on `policy` and `v`; the same operations in the
+    same order as `evaluate_deterministic_policy` and `q_from_v`, so the same floats."""
+    n, n_actions = next_state.shape
+    ptr, nxt = np.empty(n, np.int64), np.empty(n, np.int64)
+    acc, disc = np.empty(n), np.empty(n)
+    new_acc, new_disc = np.empty(n), np.empty(n)
+    eps16 = 16 * np.finfo(np.float64).eps
     for it in range(1, max_iters + 1):
-        v = evaluate_deterministic_policy(model, policy, gamma)
-        q = q_from_v(model, v, gamma)
-        best = q.argmax(axis=1)
-        rounding = 16 * np.finfo(np.float64).eps * np.maximum(np.abs(v), 1e-300)
-        improves = q[s, best] > q[s, policy] + rounding
-        if not improves.any():
-            return v, policy, it
-        policy = np.where(improves, best, policy)
-    return v, policy, max_iters
+        for s in range(n):  # V = r_pi + gamma V(next_pi), by pointer jumping
+            a = policy[s]
+            ptr[s] = next_state[s, a]
+            acc[s] = reward[s, a]
+            disc[s] = 0.0 if terminated[s, a] else gamma
+        for _ in range(128):
+            if disc.max() * max(1.0, np.abs(acc).max()) < 1e-300:
+                break
+            for s in range(n):
+                new_acc[s] = acc[s] + disc[s] * acc[ptr[s]]
+                new_disc[s] = disc[s] * disc[ptr[s]]
+                nxt[s] = ptr[ptr[s]]
+            acc, new_acc = new_acc, acc
+            disc, new_disc = new_disc, disc
+            ptr, nxt = nxt, ptr
+        v[:] = acc
+        changed = False
+        for s in range(n):  # greedy improvement, kept unless better by more than rounding
+            best, best_q, current = 0, -np.inf, 0.0
+            for a in range(n_actions):
+                q = reward[s, a] + gamma * (0.0 if terminated[s, a] else v[next_state[s, a]])
+                if q > best_q:
+                    best, best_q = a, q
+                if a == policy[s]:
+                    current = q
+            if best_q > current + eps16 * max(abs(v[s]), 1e-300):
+                policy[s] = best
+                changed = True
+        if not changed:
+            return it
+    return max_iters
