@@ -82,10 +82,10 @@ def phase_state(offset: float, angular_velocity: float, omega: float, bins: int)
 
 def harmonics(offset: float, angular_velocity: float, omega: float) -> list[float]:
     """The swing's phase p = ``atan2(offset, rate / omega)`` (as `phase_state`) as its first two
-    harmonics, ``[cos p, sin p, cos 2p, sin 2p]``; all 0 at rest. A switch ``lead`` seconds
-    before a turning point is the sign of a weighted sum of these (``a cos kp + b sin kp =
-    R sin(kp + c)``), so a linear policy holds the reference controllers' families; like the
-    phase states, it does not depend on the amplitude."""
+    harmonics, ``[cos p, sin p, cos 2p, sin 2p]``; all 0 at rest. Switching a fixed time before
+    each turning point (or each pass of the bottom) is the sign of a weighted sum of these (``a
+    cos kp + b sin kp = R sin(kp + c)``), so a linear policy holds the reference controllers'
+    families; like the phase states, it does not depend on the amplitude."""
     x, y = angular_velocity / omega, offset  # p = atan2(y, x)
     r = math.hypot(x, y)
     if r == 0.0:
