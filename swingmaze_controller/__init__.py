@@ -515,8 +515,9 @@ class OnnxPolicy(Policy):
             if not isinstance(self.features, dict) or self.features.get("kind") != "harmonics":
                 raise ControllerError(f"{path}: unknown observation features (harmonics)")
             _check_phase_rule(self.features, path, "harmonics features")
-            if self.obs_size < 5:
-                raise ControllerError(f"{path}: harmonics features need >= 5 values")
+            raw = self.obs_size - 2  # [angle, rate, *posture]
+            if raw < 2 or any(p["index"] >= raw for p in self.features["posture"]):
+                raise ControllerError(f"{path}: harmonics features: a posture index past the raw vector")
         if len(shape) != 2 or shape[-1] != self.obs_size:
             raise ControllerError(
                 f"{path}: the graph takes {shape[-1] if shape else shape} values per "

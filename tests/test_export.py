@@ -249,6 +249,11 @@ def test_a_harmonics_network_takes_the_raw_swing_vector_too(runs, tmp_path):
     (broken / "policy.json").write_text(json.dumps(meta))
     with pytest.raises(controller.ControllerError, match="harmonics features: omega"):
         controller.load(broken)
+    meta["observation"]["features"]["omega"] = 2.5
+    meta["observation"]["features"]["posture"][0]["index"] = 3  # the raw vector has 3 values
+    (broken / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(controller.ControllerError, match="posture index past the raw vector"):
+        controller.load(broken)
 
 
 # --- bad files ------------------------------------------------------------------------------
