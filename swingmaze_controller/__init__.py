@@ -517,7 +517,7 @@ class OnnxPolicy(Policy):
             _check_phase_rule(self.features, path, "harmonics features")
             raw = self.obs_size - 2  # [angle, rate, *posture]
             if raw < 2 or any(p["index"] >= raw for p in self.features["posture"]):
-                raise ControllerError(f"{path}: harmonics features: a posture index past the raw vector")
+                raise ControllerError(f"{path}: harmonics: posture index past the raw vector")
         if len(shape) != 2 or shape[-1] != self.obs_size:
             raise ControllerError(
                 f"{path}: the graph takes {shape[-1] if shape else shape} values per "
