@@ -125,6 +125,9 @@ def world_description(config: dict, env: gym.Env) -> dict:
     return description
 
 
+SWING_RAW = ("angle (rad)", "angular_velocity (rad/s)")  # what a swing discretization reads
+
+
 def observation_description(env: gym.Env, encoding: str | None) -> dict:
     space = env.observation_space
     world = env.unwrapped
@@ -163,7 +166,7 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
         return obs
     from envs.swing import DISCRETE_STATES, small_oscillation_omega
 
-    quantities = ["angle (rad)", "angular_velocity (rad/s)"]
+    quantities = list(SWING_RAW)
     if world.observation == "phase":
         obs["discretization"] = {"kind": "phase", "bins": world.phase_bins, **phase_rule(world)}
         obs["description"] = (
@@ -199,8 +202,7 @@ def phase_rule(world) -> dict:
 
     names = list(world.posture_names)
     return {
-        "quantities": ["angle (rad)", "angular_velocity (rad/s)"]
-        + [f"{name} (0 to 1)" for name in names],
+        "quantities": [*SWING_RAW, *(f"{name} (0 to 1)" for name in names)],
         "omega": small_oscillation_omega(),
         "centres": list(world.phase_centres),
         "posture": [

@@ -13,7 +13,7 @@ import heapq
 import numpy as np
 
 from envs.finite import FiniteModel
-from envs.jit import entry
+from envs.jit import entry, njit
 
 UNREACHABLE = -1
 
@@ -131,6 +131,15 @@ def cheapest_costs(model: FiniteModel) -> np.ndarray:
     return best
 
 
+def model_arrays(model: FiniteModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The model's next states, rewards and terminations as the compiled kernels take them."""
+    return (
+        np.ascontiguousarray(model.next_state, dtype=np.int64),
+        np.ascontiguousarray(model.reward, dtype=np.float64),
+        np.ascontiguousarray(model.terminated, dtype=np.bool_),
+    )
+
+
 def q_from_v(model: FiniteModel, v: np.ndarray, gamma: float) -> np.ndarray:
     """One Bellman backup: Q(s, a) = r(s, a) + gamma * V(s') (0 after termination)."""
     return model.reward + gamma * np.where(model.terminated, 0.0, v[model.next_state])
@@ -154,12 +163,7 @@ def value_iteration(
     steps = shortest_steps(model)
     order = np.argsort(np.where(steps < 0, np.iinfo(np.int64).max, steps), kind="stable")
     v = np.zeros(model.n_states)
-    sweeps = _gauss_seidel(
-        np.ascontiguousarray(model.next_state, dtype=np.int64),
-        np.ascontiguousarray(model.reward, dtype=np.float64),
-        np.ascontiguousarray(model.terminated, dtype=np.bool_),
-        order, v, float(gamma), float(tol), int(max_iters),
-    )  # fmt: skip
+    sweeps = _gauss_seidel(*model_arrays(model), order, v, float(gamma), float(tol), int(max_iters))
     return v, q_from_v(model, v, gamma), sweeps
 
 
@@ -189,19 +193,42 @@ def evaluate_deterministic_policy(
     """Solve V = r_pi + gamma V(next_pi) exactly for a deterministic policy.
 
     In a deterministic world a policy makes each state point to one successor, so the linear
-    system is solved by pointer jumping: after k rounds, (acc, disc, ptr) sum the discounted
-    rewards over the next 2^k steps, hold the discount left and the state reached. The discount
-    left falls to zero (gamma^(2^k), or 0 once an episode terminates) within ~60 rounds.
+    system is solved by pointer jumping (`_policy_values`): after k rounds, (acc, disc, ptr)
+    sum the discounted rewards over the next 2^k steps, hold the discount left and the state
+    reached. The discount left falls to zero (gamma^(2^k), or 0 once an episode terminates)
+    within ~60 rounds.
     """
-    ptr, reward, terminated = model.step(np.arange(model.n_states), policy)
-    acc = reward.astype(np.float64)
-    disc = np.where(terminated, 0.0, gamma)
+    policy = np.ascontiguousarray(policy, dtype=np.int64)
+    return _evaluate_policy(*model_arrays(model), float(gamma), policy)
+
+
+@entry
+def _evaluate_policy(next_state, reward, terminated, gamma, policy):
+    return _policy_values(next_state, reward, terminated, gamma, policy)
+
+
+@njit
+def _policy_values(next_state, reward, terminated, gamma, policy):
+    """`evaluate_deterministic_policy`'s pointer jumping, on the model's arrays."""
+    n = next_state.shape[0]
+    ptr, nxt = np.empty(n, np.int64), np.empty(n, np.int64)
+    acc, disc = np.empty(n), np.empty(n)
+    new_acc, new_disc = np.empty(n), np.empty(n)
+    for s in range(n):
+        a = policy[s]
+        ptr[s] = next_state[s, a]
+        acc[s] = reward[s, a]
+        disc[s] = 0.0 if terminated[s, a] else gamma
     for _ in range(128):
         if disc.max() * max(1.0, np.abs(acc).max()) < 1e-300:
             break
-        acc = acc + disc * acc[ptr]
-        disc = disc * disc[ptr]
-        ptr = ptr[ptr]
+        for s in range(n):
+            new_acc[s] = acc[s] + disc[s] * acc[ptr[s]]
+            new_disc[s] = disc[s] * disc[ptr[s]]
+            nxt[s] = ptr[ptr[s]]
+        acc, new_acc = new_acc, acc
+        disc, new_disc = new_disc, disc
+        ptr, nxt = nxt, ptr
     return acc
 
 
@@ -213,50 +240,26 @@ def policy_iteration(
     Starts from the all-zeros policy; improvement keeps the current action unless another is
     better by more than rounding (a few ulps of V), so the loop cannot cycle between equal
     actions, yet still sees the gamma^d-sized gains of long mazes. Returns (V, policy, iters).
-    The evaluation is `evaluate_deterministic_policy`'s pointer jumping, compiled with the
-    improvement (`_policy_iteration`): from the all-zeros policy a maze takes about as many
-    iterations as its longest path has moves (1,553 on a 241x241 block maze), each a few
-    passes over the states.
+    Evaluation and improvement run in one compiled loop (`_policy_iteration`): from the
+    all-zeros policy a maze takes about as many iterations as its longest path has moves
+    (1,553 on a 241x241 block maze), each a few passes over the states.
     """
     policy = np.zeros(model.n_states, dtype=np.int64)
     v = np.zeros(model.n_states)
-    iters = _policy_iteration(
-        np.ascontiguousarray(model.next_state, dtype=np.int64),
-        np.ascontiguousarray(model.reward, dtype=np.float64),
-        np.ascontiguousarray(model.terminated, dtype=np.bool_),
-        float(gamma), int(max_iters), policy, v,
-    )  # fmt: skip
+    iters = _policy_iteration(*model_arrays(model), float(gamma), int(max_iters), policy, v)
     return v, policy, iters
 
 
 @entry
 def _policy_iteration(next_state, reward, terminated, gamma, max_iters, policy, v):
-    """`policy_iteration`'s loop, in place on `policy` and `v`; the same operations in the
-    same order as `evaluate_deterministic_policy` and `q_from_v`, so the same floats."""
-    n, n_actions = next_state.shape
-    ptr, nxt = np.empty(n, np.int64), np.empty(n, np.int64)
-    acc, disc = np.empty(n), np.empty(n)
-    new_acc, new_disc = np.empty(n), np.empty(n)
+    """`policy_iteration`'s loop, in place on `policy` and `v`; the improvement does what
+    `q_from_v` and an argmax would, in the same order, so the same floats."""
+    n_actions = next_state.shape[1]
     eps16 = 16 * np.finfo(np.float64).eps
     for it in range(1, max_iters + 1):
-        for s in range(n):  # V = r_pi + gamma V(next_pi), by pointer jumping
-            a = policy[s]
-            ptr[s] = next_state[s, a]
-            acc[s] = reward[s, a]
-            disc[s] = 0.0 if terminated[s, a] else gamma
-        for _ in range(128):
-            if disc.max() * max(1.0, np.abs(acc).max()) < 1e-300:
-                break
-            for s in range(n):
-                new_acc[s] = acc[s] + disc[s] * acc[ptr[s]]
-                new_disc[s] = disc[s] * disc[ptr[s]]
-                nxt[s] = ptr[ptr[s]]
-            acc, new_acc = new_acc, acc
-            disc, new_disc = new_disc, disc
-            ptr, nxt = nxt, ptr
-        v[:] = acc
+        v[:] = _policy_values(next_state, reward, terminated, gamma, policy)
         changed = False
-        for s in range(n):  # greedy improvement, kept unless better by more than rounding
+        for s in range(len(v)):  # greedy improvement, kept unless better by more than rounding
             best, best_q, current = 0, -np.inf, 0.0
             for a in range(n_actions):
                 q = reward[s, a] + gamma * (0.0 if terminated[s, a] else v[next_state[s, a]])
