@@ -90,17 +90,16 @@ mazes:
   vf_coef: 1.0
   policy_kwargs: {net_arch: []}
   env_kwargs: {step_reward: -1, goal_reward: 0}
-# Larger mazes: training mazes of rows - 2 to rows cells a side (19 and 21 for 21x21), each
-# walled into the full frame. Chosen on mazes:perfect-21x21, run seeds 0 and 4, test seeds
-# 0-99, and scored at the end on test seeds 100-1,099 (envs/GENERALIZATION.md): sides 19-21
-# 1.00 from 874 and 597 episodes to 3,000, 1 failure of 1,000 each (98.6% of optimal steps);
-# sides 5-21, the entry before: 1.00 from 2,335 and at 3,000, 6 and 5 failures (92-93%): a
-# wall learned to cost ~145 free steps, where 21x21 mazes have longer detours beside a wall
-# (up to 178), and small mazes teach none; sides 13-21: 4 failures. (From scratch, 21x21 only
-# with 4 epochs per rollout and one shared head: 0.00 after 150 episodes.) Not measured on
-# 15x15 to 19x19: the rule carries the same rows - 2 there.
+# Larger mazes: a curriculum. A random walk rarely finds the goal of a 21x21 maze within its
+# 964-step cap, so from scratch PPO (4 epochs) had 0.00 held-out after 150 episodes of 21x21 and
+# was stopped; training mazes of 5 to 21 cells a side, each walled into the 21x21 frame (the
+# network has no size-bound weights), with 10 epochs: 0.78 at 905 episodes, 0.58 at 1,858,
+# 0.99 at 2,070 and 2,415, 1.00 at 2,731 (run seed 0, test seeds 0-99; 4 epochs: 0.00 at 294
+# episodes; learning rate 0.01: 0.01 at 592); with gamma 1 (above): seed 4 0.99 at 1,808 and
+# 0.71 at 2,153, seed 0 still 0.00 at 389 (both stopped). Not measured between 11 and 21: the
+# bound is a guess.
 mazes where rows >= 15:
-  env_kwargs: {min_train_size: =rows - 2}
+  env_kwargs: {min_train_size: 5}
 # The swing (issue 19): the tabular presets' phase observation (8 bins x the robot's posture,
 # one-hot here), the pendulum reward, one decision per state visit and exploring starts. On the
 # Box observation with a decision every 0.05 s neither learned to pump in 24,000 steps (tuning
