@@ -176,6 +176,8 @@ class MazesEnv(gym.Env):
         test_seeds: int | list[int] | None = None,
         placement: str = "random",
         min_train_size: int | None = None,
+        final_min_train_size: int | None = None,
+        curriculum_episodes: int = 0,
         view: int | None = None,
         step_reward: float | None = None,
         goal_reward: float = GOAL_REWARD,
@@ -205,7 +207,18 @@ class MazesEnv(gym.Env):
                 f"--hp env.min_train_size={min_train_size}: larger than the mazes "
                 f"({self.rows}x{self.cols})"
             )
+        if final_min_train_size is not None and not (
+            min_train_size is not None
+            and min_train_size <= final_min_train_size <= max(self.rows, self.cols)
+        ):
+            raise InputError(
+                f"--hp env.final_min_train_size={final_min_train_size}: needs min_train_size "
+                f"<= it <= the mazes' side ({self.rows}x{self.cols})"
+            )
         self.min_train_size = min_train_size
+        self.final_min_train_size = final_min_train_size
+        self.curriculum_episodes = curriculum_episodes
+        self.draws = 0  # training draws of this copy: where the curriculum stands
         self.placement, self.view, self.render_mode = placement, view, render_mode
         if step_reward is None:
             step_reward = -STEP_PENALTY / (self.rows * self.cols)
@@ -229,12 +242,8 @@ class MazesEnv(gym.Env):
         draws its size too (from its own generator), and a smaller maze sits in the top-left
         corner of the full frame, walled around: the same image shape for one network."""
         rows, cols = self.rows, self.cols
-        lo, hi = self.train_seeds
-        if self.min_train_size and lo <= seed < hi:
-            sides = np.arange(self.min_train_size, max(rows, cols) + 1)
-            if self.maze_family != "random":
-                sides = sides[sides % 2 == 1]
-            side = int(np.random.default_rng([seed, 2]).choice(sides))
+        side = self._side(seed)
+        if side is not None:
             rows, cols = min(side, rows), min(side, cols)
         free, start, goal = make_maze(self.maze_family, rows, cols, seed, self.placement)
         if free.shape != (self.rows, self.cols):
@@ -242,6 +251,25 @@ class MazesEnv(gym.Env):
             frame[:rows, :cols] = free
             free = frame
         return free, start, goal
+
+    def _side(self, seed: int) -> int | None:
+        """The side of training seed `seed`'s maze under `min_train_size` (None: full size)."""
+        lo, hi = self.train_seeds
+        if not self.min_train_size or not lo <= seed < hi:
+            return None
+        sides = np.arange(self.min_train_size, max(self.rows, self.cols) + 1)
+        if self.maze_family != "random":
+            sides = sides[sides % 2 == 1]
+        return int(np.random.default_rng([seed, 2]).choice(sides))
+
+    def smallest_side(self) -> int | None:
+        """The smallest side a training draw may have now: `min_train_size`, growing linearly
+        to `final_min_train_size` over the copy's first `curriculum_episodes` draws."""
+        first, last = self.min_train_size, self.final_min_train_size
+        if last is None:
+            return first
+        done = min(1.0, self.draws / self.curriculum_episodes) if self.curriculum_episodes else 1.0
+        return int(first + (last - first) * done)
 
     def maze(self, seed: int) -> DrawnMaze:
         """The maze of `seed` as a finite world."""
@@ -263,8 +291,12 @@ class MazesEnv(gym.Env):
 
     def draw(self, rng: np.random.Generator) -> tuple[int, DrawnMaze]:
         """A training seed and its maze, whose layout is none of the test mazes'."""
+        smallest = self.smallest_side()
         for _ in range(REDRAWS):
             seed = int(rng.integers(*self.train_seeds))
+            side = self._side(seed)
+            if side is not None and side < smallest:
+                continue
             world = self.maze(seed)
             if world.grid.free.tobytes() not in self.test_layouts:
                 return seed, world
@@ -314,6 +346,7 @@ class MazesEnv(gym.Env):
             self.world = self.maze(self.maze_seed)
         else:
             self.maze_seed, self.world = self.draw(self.np_random)
+            self.draws += 1
         self.s, self.elapsed = int(self.world.model.starts[0]), 0
         return self.observe(self.world, self.s), self._info()
 

@@ -333,6 +333,42 @@ def test_a_curriculum_draws_smaller_mazes_into_the_full_frame():
         envs.make("mazes:perfect-15x15", min_train_size=17)
 
 
+def test_a_growing_curriculum_ends_on_full_size_mazes_and_keeps_each_seeds_maze():
+    kw = dict(min_train_size=5, test_seeds=[0, 10])
+    grown = envs.make("mazes:perfect-15x15", final_min_train_size=13, curriculum_episodes=20, **kw)
+    fixed = envs.make("mazes:perfect-15x15", **kw).unwrapped
+    grown.reset(seed=0)
+    for k in range(1, 61):
+        obs, info = grown.reset()
+        free = cells_of(obs)[0]
+        side = int(np.flatnonzero(free.any(1)).max()) + 1
+        # After k draws (the seeded reset's and k - 1 here) the smallest side admitted is
+        # 5 + (13 - 5) k / 20, rounded down, 13 from the 20th; a seed's maze is the one the
+        # fixed curriculum gives it (sizes belong to seeds).
+        assert side >= int(5 + (13 - 5) * min(1.0, k / 20))
+        assert (free == fixed.maze(info["maze_seed"]).grid.free).all()
+        if k >= 20:
+            assert side in (13, 15)
+    assert grown.unwrapped.draws == 61
+    for bad in (dict(final_min_train_size=4), dict(final_min_train_size=17)):
+        with pytest.raises(InputError, match="final_min_train_size"):
+            envs.make("mazes:perfect-15x15", **kw, **bad)
+    with pytest.raises(InputError, match="final_min_train_size"):
+        envs.make("mazes:perfect-15x15", final_min_train_size=9)  # no min_train_size
+
+
+def test_a_resumed_run_goes_on_from_its_curriculum():
+    from agents.sb3 import PPOLearner
+
+    env = envs.make("mazes:perfect-9x9", min_train_size=5, final_min_train_size=9,
+                    curriculum_episodes=10, test_seeds=[0, 2])  # fmt: skip
+    hp = {"obs": "image", "n_envs": 3, "policy_kwargs": {"net_arch": []}}
+    learner = PPOLearner(env, hp, 0)
+    learner.restore_world_progress(31)
+    assert [w.draws for w in learner.worlds] == [10, 10, 10]
+    assert all(w.smallest_side() == 9 for w in learner.worlds)
+
+
 def test_ppo_over_value_propagation_reads_steps_for_actions_and_distance_for_value():
     """PPO's heads over ValuePropagation: the action logits move with the step features only,
     the value with the distance only (agents/value_propagation.py `SplitHeads`); DQN's Q-values
