@@ -31,9 +31,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
 from agents import checkpoint
+from agents.args import setting
 from agents.base import Budget, Learner
 from agents.monitor import TrainingMonitor
-from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy
+from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy, OneHotLinear
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import SB3Args
 from agents.value_propagation import ValuePropagation, ValuePropagationPolicy
@@ -41,6 +42,7 @@ from envs.evaluation import finite_world
 from envs.finite_vec_env import FiniteVecEnv
 from envs.grid_world import GridWorld
 from envs.observations import CountBonus, EncodeObservation, encode
+from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
 
@@ -63,9 +65,34 @@ def _optimizers_without_dynamo() -> None:
 _optimizers_without_dynamo()
 
 
+OPTIMIZERS = {"adam": torch.optim.Adam, "sgd": torch.optim.SGD}
+
+
 @dataclass(frozen=True)
 class DQNArgs(SB3Args):
+    """DQN's settings; beside SB3Args the Q-network's optimizer and, for the one-hot table
+    (`obs=onehot`, `policy_kwargs.net_arch=[]`), its starting values (agents/DQN.md)."""
+
     sb3_class: ClassVar[type[BaseAlgorithm]] = DQN
+    # SB3's Adam, or plain SGD: on the mean loss of a batch of B, learning rate B * a moves a
+    # sampled Q-value the share a of the way to its target (a table's update, error-sized)
+    optimizer: str = setting("adam", Rule("str", choices=tuple(OPTIMIZERS)))
+    # every Q(s, a) at the start: the weights 0, the output biases q_init and not trained;
+    # null: SB3's random initialization
+    q_init: float | None = setting(None, Rule("number", optional=True))
+
+    def check(self) -> None:
+        super().check()
+        kwargs = self.sb3_kwargs.get("policy_kwargs") or {}
+        if self.optimizer == "sgd" and kwargs.get("optimizer_kwargs"):
+            raise InputError(
+                "--hp policy_kwargs.optimizer_kwargs: Adam's; optimizer=sgd takes none"
+            )
+        if self.q_init is not None and (self.obs != "onehot" or kwargs.get("net_arch") != []):
+            raise InputError(
+                f"--hp q_init={self.q_init}: sets the one-hot table's values; needs obs=onehot "
+                "and policy_kwargs={net_arch: []}"
+            )
 
 
 @dataclass(frozen=True)
@@ -151,6 +178,7 @@ class SB3Learner(Learner):
             )
         if self.obs_kind == "image" or image_world:
             sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
+        sb3_kwargs["policy_kwargs"] = self._own_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
         try:
             self.model = self.sb3_class(
                 self._policy(sb3_kwargs.get("policy_kwargs")),
@@ -167,6 +195,14 @@ class SB3Learner(Learner):
                 f"--algo {self.algo}: out of memory building the model (buffer_size, "
                 "n_steps * n_envs or net_arch too large)"
             ) from None
+        self._after_build()
+
+    def _own_policy_kwargs(self, policy_kwargs: dict | None) -> dict | None:
+        """Hook: `policy_kwargs` with what the learner's own settings add (DQN's optimizer)."""
+        return policy_kwargs
+
+    def _after_build(self) -> None:
+        """Hook: runs once the SB3 model is built (DQN's starting Q-values)."""
 
     def _policy(self, policy_kwargs: dict | None):
         """`--hp policy`; SB3's MLP on the one-hot state of a finite world is `index_policy`,
@@ -184,6 +220,7 @@ class SB3Learner(Learner):
         if kind == "finite" and not grid_world:
             raise InputError("--hp vec_env=finite: needs a maze or the compound maze")
         copies = [env] + [envs.remake(env) for _ in range(n_envs - 1)]
+        self.worlds = [e.unwrapped for e in copies]
         if kind == "dummy" or not grid_world:
             return DummyVecEnv([lambda e=e: self._wrap(e) for e in copies])
         return FiniteVecEnv(copies, self.obs_kind, self.args.count_bonus)
@@ -274,7 +311,16 @@ class SB3Learner(Learner):
         load_sb3_optimizer(self.model, path, members[OPTIMIZER_MEMBER])
         state = checkpoint.from_json_bytes(members[checkpoint.ZIP_MEMBER], path)
         self.restore_training_state(state["learner"], path)
+        self.restore_world_progress(state["monitor"]["episodes"])
         return state
+
+    def restore_world_progress(self, episodes: int) -> None:
+        """A world whose training draws follow a curriculum (`mazes:` `final_min_train_size`)
+        counts its copy's episodes in `draws`; resumed, each copy goes on from its share of the
+        run's episodes (not bit for bit: a resumed SB3 run continues, it does not replay)."""
+        for world in self.worlds:
+            if hasattr(world, "draws"):
+                world.draws = episodes // len(self.worlds)
 
     def save_best(self, run_dir: Path) -> None:
         self._write(Path(run_dir) / BEST_MODEL_FILE)
@@ -302,6 +348,25 @@ class DQNLearner(SB3Learner):
     sb3_class = BudgetDQN
     args_class = DQNArgs
     index_policy = IndexDQNPolicy
+    args: DQNArgs
+
+    def _own_policy_kwargs(self, policy_kwargs: dict | None) -> dict | None:
+        if self.args.optimizer == "adam":
+            return policy_kwargs
+        return {**(policy_kwargs or {}), "optimizer_class": OPTIMIZERS[self.args.optimizer]}
+
+    def _after_build(self) -> None:
+        if self.args.q_init is None:
+            return
+        policy = self.model.policy
+        for net in (policy.q_net, policy.q_net_target):
+            table = net.q_net[0]  # OneHotLinear: net_arch [] on the one-hot state (DQNArgs.check)
+            if not isinstance(table, OneHotLinear):
+                raise InputError(f"--hp q_init={self.args.q_init}: needs a maze's one-hot table")
+            with torch.no_grad():
+                table.weight.zero_()
+                table.bias.fill_(self.args.q_init)
+            table.bias.requires_grad_(False)  # no gradient: the optimizer leaves it
 
 
 class PPOLearner(SB3Learner):

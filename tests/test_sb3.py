@@ -235,3 +235,79 @@ def test_a_run_that_diverges_stops_with_an_error_line(tmp_path):
     config = train.resolve(train.build_parser().parse_args(argv))
     with pytest.raises(InputError, match=r"--algo ppo: training diverged at step \d+ \(NaN"):
         run_training(config, tmp_path, hooks=[Poison()])
+
+
+def test_dqn_sgd_table_moves_a_sampled_value_its_share_of_the_way():
+    """optimizer=sgd with q_init on the one-hot table: every Q(s, a) starts at q_init, and one
+    gradient step on a batch of one moves the sampled Q(s, a) by learning_rate x its error (the
+    tabular update, hand-computed here), leaving the other values and the biases as they were."""
+    import torch
+
+    from agents.sb3 import DQNLearner
+
+    env = envs.make("maze:regular-5x5")
+    hp = {"optimizer": "sgd", "q_init": -1.5, "learning_rate": 0.5, "batch_size": 1,
+          "gamma": 1.0, "n_envs": 1, "policy_kwargs": {"net_arch": []}}  # fmt: skip
+    model = DQNLearner(env, hp, seed=0).model
+    assert isinstance(model.policy.optimizer, torch.optim.SGD)
+    states = torch.arange(env.observation_space.n).reshape(-1, 1)
+    q_before = model.q_net(states).detach()
+    assert torch.equal(q_before, torch.full_like(q_before, -1.5))
+    # A step from state 3 by action 2 to state 8, reward -0.25, not the end: the target is
+    # -0.25 + max Q_target(8) = -1.75, the error -0.25, so Q(3, 2) -> -1.5 + 0.5 * -0.25.
+    model.replay_buffer.add(np.array([3]), np.array([8]), np.array([2]), np.array([-0.25]),
+                            np.array([False]), [{}])  # fmt: skip
+    from stable_baselines3.common.logger import configure
+
+    model.set_logger(configure(None, []))
+    model.train(gradient_steps=1, batch_size=1)
+    q_after = model.q_net(states).detach()
+    expected = q_before.clone()
+    expected[3, 2] = -1.5 + 0.5 * (-0.25 + -1.5 - -1.5)
+    torch.testing.assert_close(q_after, expected, rtol=0, atol=1e-7)
+    assert torch.equal(model.q_net.q_net[0].bias, torch.full((4,), -1.5))
+
+
+@pytest.mark.parametrize(("hp", "says"), [
+    ({"q_init": -1.0, "policy_kwargs": {"net_arch": [16]}}, "--hp q_init=-1.0: sets the one-hot"),
+    ({"q_init": -1.0, "policy_kwargs": {"net_arch": []}, "obs": "coords"}, "--hp q_init=-1.0"),
+    ({"optimizer": "sgd", "policy_kwargs": {"optimizer_kwargs": {"eps": 1e-5}}},
+     "--hp policy_kwargs.optimizer_kwargs: Adam's"),
+    ({"optimizer": "rmsprop"}, "--hp optimizer=rmsprop"),
+])  # fmt: skip
+def test_bad_dqn_optimizer_settings_are_one_line_errors(hp, says):
+    from agents.sb3 import DQNLearner
+    from safeio.errors import InputError
+
+    with pytest.raises(InputError, match="^" + says.replace("(", r"\(").replace(".", r"\.")):
+        DQNLearner(envs.make("maze:regular-5x5"), hp, seed=0)
+
+
+def test_dqn_large_maze_preset_trains_the_table_and_learns(tmp_path):
+    """From 1,000 free cells DQN's preset trains the one-hot table by SGD (agents/DQN.md): the
+    preset resolves on a 61x61 maze, and the same settings reach a small maze's optimum."""
+    import yaml
+
+    from envs.generators import marked_csv, perfect_maze
+
+    big = tmp_path / "big.csv"
+    big.write_text(marked_csv(perfect_maze(61, 61, seed=7, extra_openings=61), starts=[(0, 0)],
+                              goals=[(60, 60)], border=False))  # fmt: skip
+    run_dir = tmp_path / "big"
+    argv = ["--algo", "dqn", "--env", f"maze:{big}", "--timesteps", "16", "--eval-every", "8"]
+    assert train.main([*argv, "--run-dir", str(run_dir)]) == 0
+    config = yaml.safe_load((run_dir / "config.yml").read_text())
+    hp, env_kwargs = config["hyperparams"], config["env_kwargs"]
+    free = int(perfect_maze(61, 61, seed=7, extra_openings=61).sum())
+    assert (hp["optimizer"], hp["q_init"], hp["learning_rate"]) == ("sgd", -1.5, 128)
+    assert env_kwargs["step_reward"] == pytest.approx(-1 / free)
+    small = tmp_path / "small"
+    # A batch of 8 (lr 8 / 2): of this maze's ~140 (state, action) pairs a batch of 256 would
+    # hold each about twice, and a pair k times in a batch moves k times as far.
+    hp_args = ["optimizer=sgd", "q_init=-1.5", "learning_rate=4", "batch_size=8",
+               "gamma=1.0", "target_update_interval=8", "exploration_final_eps=1.0",
+               "exploration_initial_eps=1.0", "env.step_reward=-0.02"]  # fmt: skip
+    argv = ["--algo", "dqn", "--env", "maze:random-7x7", "--timesteps", "30000", "--seed", "0"]
+    assert train.main([*argv, "--hp", *hp_args, "--run-dir", str(small)]) == 0
+    result = json.loads((small / "eval.json").read_text())
+    assert result["optimality_ratio"] == 1.0 and result["timesteps"] < 30000
