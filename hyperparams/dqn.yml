@@ -43,6 +43,34 @@ maze:
   target_update_interval: 500
   exploration_fraction: 0.1
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0, max_episode_steps: 100}
+# Large mazes: the one-hot table trained as a table (agents/DQN.md). Adam moves each weight by
+# about the learning rate whatever its error, so a Q-value of -200 takes thousands of updates:
+# the `maze:` entry left the 61x61 tuning maze at 0.00 after 300,000 steps (learning rates 0.3
+# and 1.0, target every 50 steps: 0.00 at 700,000).
+# Here plain SGD with learning rate batch_size / 2 moves each sampled Q(s, a) half way to its
+# target; -1 / free_cells per step keeps every value in [-1, 0] (the Huber loss's quadratic
+# part: the error's own size); every value starts at -1.5, below any true one, so values rise
+# from the goal backwards; gamma 1; the target network renewed at every vector step (8 copies:
+# 8 steps); a replay buffer that keeps every transition of the run; and a random behaviour
+# policy throughout (Q-learning is off-policy): with epsilon falling over half the run, a seed
+# settled on a 244-move route (212 optimal) from 82,000 to 300,000 steps, its greedy policy
+# never trying the actions whose values still sat at -1.5. Chosen on the two 61x61 block mazes
+# of PPO's entry (perfect_maze(61, 61, seed=5061 and 6061, extra_openings=61)), run seeds 0
+# and 1: optimal at 147,008 and 133,008 steps, and at 255,008 and 109,008 (two runs at a time);
+# hence twice the `maze:` budget. benchmarks/scale.py reports its own maze. The bound is PPO's:
+# not measured below it (benchmarks/holdout.py's mazes, all under it, keep `maze:`).
+maze where free_cells >= 1000:
+  n_timesteps: 600000
+  optimizer: sgd
+  q_init: -1.5
+  batch_size: 256
+  learning_rate: =batch_size / 2
+  gamma: 1.0
+  target_update_interval: 8
+  buffer_size: 1000000
+  exploration_initial_eps: 1.0
+  exploration_final_eps: 1.0
+  env_kwargs: {step_reward: =-1 / free_cells}
 # A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
 # image, read by the value-propagation network (agents/value_propagation.py) with a linear Q
 # head, the study's reward (-1 per step) as for PPO's entry. Chosen while SB3 still spread its
