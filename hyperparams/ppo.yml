@@ -97,9 +97,16 @@ mazes:
 # 0.99 at 2,070 and 2,415, 1.00 at 2,731 (run seed 0, test seeds 0-99; 4 epochs: 0.00 at 294
 # episodes; learning rate 0.01: 0.01 at 592); with gamma 1 (above): seed 4 0.99 at 1,808 and
 # 0.71 at 2,153, seed 0 still 0.00 at 389 (both stopped). Not measured between 11 and 21: the
-# bound is a guess.
+# bound is a guess. The small mazes teach no long detour beside a wall, so the learned wall cost
+# settles too low for the longest detours of 21x21 test mazes (envs/GENERALIZATION.md), and
+# sides 19-21 from the start stalled one seed in five: the smallest side grows from 5 to rows - 2
+# over each copy's first 100 episodes (the first 1,600 of 16 copies), then full-size mazes only.
+# Tuning run seeds 0, 4, 5, 6 (3,000 episodes, final policies on test seeds 100-1,099): 2, 0,
+# 1 and 1 failures of 1,000 (97.3%, 100%, 98.6%, 98.6% of optimal steps; sides 5-21 throughout:
+# 6 and 5 on seeds 0 and 4, 92-93%), each 1.00 on test seeds 0-99 from 1,930, 1,729, 1,765 and
+# 1,965 episodes to the end.
 mazes where rows >= 15:
-  env_kwargs: {min_train_size: 5}
+  env_kwargs: {min_train_size: 5, final_min_train_size: =rows - 2, curriculum_episodes: 100}
 # The swing (issue 19): the tabular presets' phase observation (8 bins x the robot's posture,
 # one-hot here), the pendulum reward, one decision per state visit and exploring starts. On the
 # Box observation with a decision every 0.05 s neither learned to pump in 24,000 steps (tuning
