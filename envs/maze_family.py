@@ -215,9 +215,22 @@ class MazesEnv(gym.Env):
                 f"--hp env.final_min_train_size={final_min_train_size}: needs min_train_size "
                 f"<= it <= the mazes' side ({self.rows}x{self.cols})"
             )
+        if curriculum_episodes and final_min_train_size is None:
+            raise InputError(
+                f"--hp env.curriculum_episodes={curriculum_episodes}: needs final_min_train_size"
+            )
         self.min_train_size = min_train_size
         self.final_min_train_size = final_min_train_size
         self.curriculum_episodes = curriculum_episodes
+        if (
+            final_min_train_size is not None
+            and hi - lo <= CACHE_MAZES
+            and not any(self._side(seed) >= final_min_train_size for seed in range(lo, hi))
+        ):
+            raise InputError(
+                f"--hp env.final_min_train_size={final_min_train_size}: no training maze of "
+                f"train_seeds={list(self.train_seeds)} is that large"
+            )
         self.draws = 0  # training draws of this copy: where the curriculum stands
         self.placement, self.view, self.render_mode = placement, view, render_mode
         if step_reward is None:
@@ -294,9 +307,8 @@ class MazesEnv(gym.Env):
         smallest = self.smallest_side()
         for _ in range(REDRAWS):
             seed = int(rng.integers(*self.train_seeds))
-            side = self._side(seed)
-            if side is not None and side < smallest:
-                continue
+            while smallest is not None and self._side(seed) < smallest:  # the curriculum's
+                seed = int(rng.integers(*self.train_seeds))  # (some seed is that large: init)
             world = self.maze(seed)
             if world.grid.free.tobytes() not in self.test_layouts:
                 return seed, world

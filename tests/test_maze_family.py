@@ -355,6 +355,14 @@ def test_a_growing_curriculum_ends_on_full_size_mazes_and_keeps_each_seeds_maze(
             envs.make("mazes:perfect-15x15", **kw, **bad)
     with pytest.raises(InputError, match="final_min_train_size"):
         envs.make("mazes:perfect-15x15", final_min_train_size=9)  # no min_train_size
+    with pytest.raises(InputError, match="curriculum_episodes=5: needs final_min_train_size"):
+        envs.make("mazes:perfect-15x15", min_train_size=5, curriculum_episodes=5)
+    # A pool of training mazes none of them that large: refused at once, not mid-training.
+    assert fixed._side(TRAIN_START) == 5
+    with pytest.raises(InputError, match="no training maze of train_seeds"):
+        envs.make("mazes:perfect-15x15", train_seeds=1, final_min_train_size=7, **kw)
+    pool = envs.make("mazes:perfect-15x15", train_seeds=3, final_min_train_size=15, **kw)
+    assert all(pool.reset()[1]["maze_seed"] == TRAIN_START + 1 for _ in range(5))  # side 15
 
 
 def test_a_resumed_run_goes_on_from_its_curriculum():
