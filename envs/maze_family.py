@@ -137,9 +137,9 @@ class MazesEnv(gym.Env):
     `Discrete(4)`: 0 NORTH, 1 EAST, 2 SOUTH, 3 WEST. A move into a wall or off the grid stays put.
 
     ## Observation Space
-    `Box(0, 1, (3, rows, cols))`: the whole maze as an image, channels walls, goal, agent; with
-    `view=k` (odd) a k x k window centred on the agent (the POMDP variant; outside the grid
-    reads as wall).
+    `Box(0, 1, (3, rows, cols))` (the frame's size with `max_train_size`): the whole maze as an
+    image, channels walls, goal, agent; with `view=k` (odd) a k x k window centred on the agent
+    (the POMDP variant; outside the grid reads as wall).
 
     ## Rewards
     As `Maze-v0`: +1 for the step onto the goal, `-0.1 / (rows * cols)` for any other step;
@@ -150,8 +150,10 @@ class MazesEnv(gym.Env):
     start: two distinct cells drawn with the maze (`placement=random`, DeepMaze's) or the
     top-left and bottom-right corners (`placement=corners`). `min_train_size=m` (a curriculum)
     makes each training maze m to rows cells a side, drawn with it, walled into the full frame;
-    the test mazes keep the full size. `reset(options={"maze_seed": n})` plays the maze of
-    seed n.
+    the test mazes keep the full size. `max_train_size=M` (>= rows, cols) makes the frame M x M
+    and the training mazes up to M a side (from m, or from rows without it); each test maze,
+    rows x cols, sits walled in the frame's top-left corner. `reset(options={"maze_seed": n})`
+    plays the maze of seed n.
 
     ## Episode End
     Terminated on reaching the goal; truncated after `max_episode_steps` (default 4 x the
@@ -159,7 +161,8 @@ class MazesEnv(gym.Env):
 
     ## Arguments
     `mazes` (`<family>-<rows>x<cols>`), `train_seeds`, `test_seeds`, `placement`,
-    `min_train_size`, `view`, `step_reward`, `goal_reward`, `max_episode_steps`.
+    `min_train_size`, `final_min_train_size`, `curriculum_episodes`, `max_train_size`, `view`,
+    `step_reward`, `goal_reward`, `max_episode_steps`.
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
@@ -178,6 +181,7 @@ class MazesEnv(gym.Env):
         min_train_size: int | None = None,
         final_min_train_size: int | None = None,
         curriculum_episodes: int = 0,
+        max_train_size: int | None = None,
         view: int | None = None,
         step_reward: float | None = None,
         goal_reward: float = GOAL_REWARD,
@@ -202,18 +206,26 @@ class MazesEnv(gym.Env):
             raise InputError(f"--hp env.view={view}: must be odd (the agent at its centre)")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InputError(f"render_mode '{render_mode}': expected one of ansi, rgb_array")
-        if min_train_size is not None and min_train_size > max(self.rows, self.cols):
+        if max_train_size is not None and max_train_size < max(self.rows, self.cols):
             raise InputError(
-                f"--hp env.min_train_size={min_train_size}: larger than the mazes "
+                f"--hp env.max_train_size={max_train_size}: smaller than the mazes "
                 f"({self.rows}x{self.cols})"
             )
+        self.max_train_size = max_train_size
+        # The image's frame: the test mazes' size, or the largest training maze's.
+        self.frame = (max(self.rows, max_train_size or 0), max(self.cols, max_train_size or 0))
+        largest = max(self.frame)
+        if min_train_size is not None and min_train_size > largest:
+            raise InputError(
+                f"--hp env.min_train_size={min_train_size}: larger than the mazes "
+                f"({self.rows}x{self.cols}) and max_train_size"
+            )
         if final_min_train_size is not None and not (
-            min_train_size is not None
-            and min_train_size <= final_min_train_size <= max(self.rows, self.cols)
+            min_train_size is not None and min_train_size <= final_min_train_size <= largest
         ):
             raise InputError(
                 f"--hp env.final_min_train_size={final_min_train_size}: needs min_train_size "
-                f"<= it <= the mazes' side ({self.rows}x{self.cols})"
+                f"<= it <= the largest training side ({largest})"
             )
         if curriculum_episodes and final_min_train_size is None:
             raise InputError(
@@ -243,7 +255,7 @@ class MazesEnv(gym.Env):
         # `maze` builds each test maze from its own.
         self._test_layouts = {seed: self._layout(seed) for seed in range(t_lo, t_hi)}
         self.test_layouts = {free.tobytes() for free, _, _ in self._test_layouts.values()}
-        shape = (3, view, view) if view else (3, self.rows, self.cols)
+        shape = (3, view, view) if view else (3, *self.frame)
         self.observation_space = spaces.Box(0.0, 1.0, shape=shape, dtype=np.float32)
         self.action_space = spaces.Discrete(4)
         self.maze_seed, self.world = self.draw(np.random.default_rng(0))
@@ -251,26 +263,28 @@ class MazesEnv(gym.Env):
 
     # --- the mazes ---------------------------------------------------------------------------
     def _layout(self, seed: int) -> tuple:
-        """(free mask, start, goal) of `seed`'s maze. A training seed under `min_train_size`
-        draws its size too (from its own generator), and a smaller maze sits in the top-left
-        corner of the full frame, walled around: the same image shape for one network."""
+        """(free mask, start, goal) of `seed`'s maze. A training seed under `min_train_size` or
+        `max_train_size` draws its size too (from its own generator), and a maze smaller than
+        the frame sits in its top-left corner, walled around: one image shape for one network."""
         rows, cols = self.rows, self.cols
         side = self._side(seed)
         if side is not None:
-            rows, cols = min(side, rows), min(side, cols)
+            rows, cols = min(side, self.frame[0]), min(side, self.frame[1])
         free, start, goal = make_maze(self.maze_family, rows, cols, seed, self.placement)
-        if free.shape != (self.rows, self.cols):
-            frame = np.zeros((self.rows, self.cols), dtype=bool)
+        if free.shape != self.frame:
+            frame = np.zeros(self.frame, dtype=bool)
             frame[:rows, :cols] = free
             free = frame
         return free, start, goal
 
     def _side(self, seed: int) -> int | None:
-        """The side of training seed `seed`'s maze under `min_train_size` (None: full size)."""
+        """The side of training seed `seed`'s maze under `min_train_size` or `max_train_size`
+        (None: the test mazes' size)."""
         lo, hi = self.train_seeds
-        if not self.min_train_size or not lo <= seed < hi:
+        if not (self.min_train_size or self.max_train_size) or not lo <= seed < hi:
             return None
-        sides = np.arange(self.min_train_size, max(self.rows, self.cols) + 1)
+        smallest = self.min_train_size or max(self.rows, self.cols)
+        sides = np.arange(smallest, max(self.frame) + 1)
         if self.maze_family != "random":
             sides = sides[sides % 2 == 1]
         return int(np.random.default_rng([seed, 2]).choice(sides))

@@ -50,6 +50,7 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
         "min_train_size": Rule("int", 2, 255, optional=True),
         "final_min_train_size": Rule("int", 2, 255, optional=True),
         "curriculum_episodes": Rule("int", 0, MAX_EPISODE_STEPS),
+        "max_train_size": Rule("int", 2, 255, optional=True),
         "view": Rule("int", 1, 255, optional=True),
         "step_reward": Rule("number", optional=True),
         "goal_reward": NUMBER,

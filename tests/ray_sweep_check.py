@@ -89,7 +89,7 @@ def main(workdir: Path) -> int:
     cmd = [sys.executable, str(ROOT / "sweep.py")]
     log = (workdir / "sweep.log").open("w")  # a file: a full pipe would block the sweep
     proc = subprocess.Popen([*cmd, *SWEEP], cwd=workdir, stdout=log, stderr=subprocess.STDOUT)
-    wait_for(evaluating, 120, "a trial's first evaluation")
+    wait_for(evaluating, 240, "a trial's first evaluation")  # Ray starting on 2 busy cores
     killed = running_trial_worker(trials, complete)
     for pid in killed:
         os.kill(pid, signal.SIGKILL)

@@ -333,6 +333,37 @@ def test_a_curriculum_draws_smaller_mazes_into_the_full_frame():
         envs.make("mazes:perfect-15x15", min_train_size=17)
 
 
+def test_a_larger_training_frame_trains_on_larger_mazes_and_tests_the_same_mazes_padded():
+    small = envs.make("mazes:perfect-9x9", test_seeds=[0, 10]).unwrapped
+    env = envs.make("mazes:perfect-9x9", max_train_size=13, test_seeds=[0, 10])
+    assert env.observation_space.shape == (3, 13, 13)
+    for plain, padded in zip(small.test_mazes(), env.unwrapped.test_mazes(), strict=True):
+        # The same 9x9 test maze, walled into the 13x13 frame's top-left corner, and the same
+        # optimum from its start.
+        free = padded.grid.free
+        assert (free[:9, :9] == plain.grid.free).all() and not free[9:].any()
+        assert not free[:, 9:].any()
+        assert padded.distances[padded.model.starts[0]] == plain.distances[plain.model.starts[0]]
+    env.reset(seed=0)
+    sides = set()
+    for _ in range(120):
+        obs, info = env.reset()
+        free, agent, goal = cells_of(obs)
+        side = int(np.flatnonzero(free.any(1)).max()) + 1
+        sides.add(side)
+        assert (free[:side, :side] == perfect_maze(side, side, seed=info["maze_seed"])).all()
+        assert info["optimal_steps"] == bfs(free, goal)[agent]
+    assert sides == {9, 11, 13}  # from the test mazes' side (no min_train_size) to 13
+    with_min = envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=5,
+                         test_seeds=[0, 10]).unwrapped  # fmt: skip
+    assert {with_min._side(s) for s in range(TRAIN_START, TRAIN_START + 200)} == {5, 7, 9, 11, 13}
+    with pytest.raises(InputError, match="max_train_size=7: smaller than the mazes"):
+        envs.make("mazes:perfect-9x9", max_train_size=7)
+    envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=11, final_min_train_size=13)
+    with pytest.raises(InputError, match="final_min_train_size=15"):
+        envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=5, final_min_train_size=15)
+
+
 def test_a_growing_curriculum_ends_on_full_size_mazes_and_keeps_each_seeds_maze():
     kw = dict(min_train_size=5, test_seeds=[0, 10])
     grown = envs.make("mazes:perfect-15x15", final_min_train_size=13, curriculum_episodes=20, **kw)
