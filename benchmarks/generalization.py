@@ -6,15 +6,16 @@ overfitting study.
     python -m benchmarks.generalization --quick    # tiny budgets (a smoke test)
 
 Every run is `train.py --algo ALGO --env mazes:perfect-RxC` with the presets as a user gets
-them, plus only `--episodes N` (the table's budget) and the report split: run seeds 16-18 and
-the test mazes of seeds 50,000-50,099 (`--hp env.test_seeds=[50000, 50100]`), neither used
+them, plus only `--episodes N` (the table's budget) and the report split: run seeds 19-21 and
+the test mazes of seeds 60,000-60,099 (`--hp env.test_seeds=[60000, 60100]`), neither used
 while choosing the presets (run seeds 0 and 4-7, test seeds 0-1,099: envs/GENERALIZATION.md).
 Earlier splits were retired once the presets changed after their runs had been seen: run
 seeds 1-3 on test seeds 10,000-10,099 (the discount's instability; gamma then changed), run
 seeds 7-9 on test seeds 20,000-20,099 (a stalled seed; PPO's heads then split), run seeds
 10-12 on test seeds 30,000-30,099 (21x21 below target; the curriculum then changed) and run
 seeds 13-15 on test seeds 40,000-40,099 (a curriculum that was not kept: envs/GENERALIZATION.md,
-"Full-size training mazes"). The number reported
+"Full-size training mazes") and run seeds 16-18 on test seeds 50,000-50,099 (11x11 below target;
+its training frame then grew). The number reported
 for a run is its *final* policy's, at the end of its N episodes, on all 100 held-out mazes.
 The overfitting study trains on a fixed pool of 10 / 100 / 1,000 mazes or on all of them, and
 scores each final policy on its own training mazes (up to 100 of them) and on the held-out ones.
@@ -35,8 +36,8 @@ from pathlib import Path
 from benchmarks.common import RESULTS, Target, machine_lines, run_command, write_results
 from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 
-REPORT_TEST_SEEDS = [50000, 50100]
-SEEDS = (16, 17, 18)
+REPORT_TEST_SEEDS = [60000, 60100]
+SEEDS = (19, 20, 21)
 # DeepMaze (Andersen et al. 2018, the DVAE paper): PPO-D, performance in % of optimal at N
 # training episodes, as quoted by issue 18.
 DVAE = {"11x11": (99.35, 2453), "21x21": (96.41, 2904)}
@@ -100,13 +101,12 @@ def pool_score(run_dir: Path, extra: tuple) -> float | None:
         return None
     import envs
     from envs.evaluation import world_evaluator
-    from envs.maze_family import TRAIN_START
     from evaluate import load_run
 
     config, _, learner = load_run(run_dir)
-    # The pool's mazes as a test set (training seeds elsewhere, so the split stays disjoint).
-    own = [TRAIN_START, TRAIN_START + min(pools[0], 100)]
-    world = envs.make(config["env"], test_seeds=own, train_seeds=[0, 1000])
+    # The run's own world (its pool, frame and curriculum), its pool's mazes made the test set.
+    world = envs.make(config["env"], **config["env_kwargs"])
+    world.unwrapped.score_on_training_mazes(min(pools[0], 100))
     return world_evaluator(world)(learner.policy())["optimality_ratio"]
 
 

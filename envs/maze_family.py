@@ -316,6 +316,14 @@ class MazesEnv(gym.Env):
             self._test = [self.maze(s) for s in range(*self.test_seeds)]
         return self._test
 
+    def score_on_training_mazes(self, n: int) -> None:
+        """Make the first `n` training seeds' mazes, as training draws them (sizes included),
+        the test set: to score a run on its own pool of training mazes. For a scoring copy of
+        the world only; it no longer has a held-out test set."""
+        lo = self.train_seeds[0]
+        self.test_seeds = (lo, lo + n)
+        self._test = [self.maze(seed) for seed in range(lo, lo + n)]
+
     def draw(self, rng: np.random.Generator) -> tuple[int, DrawnMaze]:
         """A training seed and its maze, whose layout is none of the test mazes'."""
         smallest = self.smallest_side()

@@ -90,6 +90,19 @@ mazes:
   vf_coef: 1.0
   policy_kwargs: {net_arch: []}
   env_kwargs: {step_reward: -1, goal_reward: 0}
+# Smaller mazes: train on larger ones. The learned map makes a wall cost a number of free steps
+# that settles just above the detours the training mazes show (envs/GENERALIZATION.md), and an
+# 11x11 maze trained on 11x11 mazes alone settled at 57-69: run seed 4 failed 1 of 1,000 tuning
+# mazes (test seeds 100-1,099), and every report seed failed the one held-out maze of split
+# 16-18/50,000 whose way round a wall was 57 steps (11x11 mazes' longest detours: median 46,
+# max 62 over test seeds 100-399). Training mazes of 5 to rows + 4 cells a side in a
+# (rows + 4)-square frame (the test mazes walled into its top-left corner): run seeds 0, 4, 5,
+# 6, 7 fail none of the 1,000, the wall at 81-95 free steps. Without the small sides (11-15)
+# seed 4 stalled (0.05-0.20 for 1,200 episodes); a curriculum growing the smallest side from 5
+# to 11 did as well as sides 5-15 throughout and was not kept. 15 measured for 11x11 only: the
+# margin for other sizes is a guess.
+mazes where rows < 15:
+  env_kwargs: {min_train_size: 5, max_train_size: =rows + 4}
 # Larger mazes: a curriculum. A random walk rarely finds the goal of a 21x21 maze within its
 # 964-step cap, so from scratch PPO (4 epochs) had 0.00 held-out after 150 episodes of 21x21 and
 # was stopped; training mazes of 5 to 21 cells a side, each walled into the 21x21 frame (the

@@ -347,9 +347,10 @@ def test_controller_needs_neither_torch_nor_sb3(runs):
 # Tiny runs on a new maze per episode: the default value-propagation net (traced with all its
 # rounds), the CNN, the CNN on a 5 x 5 view, and DQN's Q-network on value propagation. (A
 # learning rate of 1e-5 keeps the CNN near its varied initial policy: at the default one update
-# already makes it answer one action everywhere, which would make the comparison weak.)
+# already makes it answer one action everywhere, which would make the comparison weak; so does
+# the preset's 11 x 11 frame of 5 to 11-cell mazes, so these runs train on 7 x 7 mazes only.)
 MAZES_BASE = ["--env", "mazes:perfect-7x7", "--seed", "0", "--hp", "n_envs=2", "n_steps=128",
-              "batch_size=64"]  # fmt: skip
+              "batch_size=64", "env.min_train_size=7", "env.max_train_size=7"]  # fmt: skip
 MAZES_RUNS = {
     "ppo-mazes-vprop": ["--algo", "ppo", "--timesteps", "256", *MAZES_BASE],
     "ppo-mazes-cnn": ["--algo", "ppo", "--timesteps", "256", *MAZES_BASE, "image_net=cnn",

@@ -224,6 +224,9 @@ def test_train_and_evaluate_on_a_maze_family(tmp_path: Path, capsys):
     assert config["split"]["test_seeds"] == [0, 10]
     assert config["split"]["train_seeds"][0] >= 10
     assert config["hyperparams"]["image_net"] == "vprop"  # the preset for maze families
+    # and its frame for small mazes: training mazes of 5 to 11 a side, the 7x7 tests walled in
+    assert config["env_kwargs"]["min_train_size"] == 5
+    assert config["env_kwargs"]["max_train_size"] == 11
     capsys.readouterr()
     assert evaluate.main([str(run_dir), "--json"]) == 0
     metrics = json.loads(capsys.readouterr().out)
@@ -232,6 +235,9 @@ def test_train_and_evaluate_on_a_maze_family(tmp_path: Path, capsys):
     png = tmp_path / "policy.png"
     assert evaluate.main([str(run_dir), "--render", str(png)]) == 0
     assert png.read_bytes()[:4] == b"\x89PNG"
+    assert evaluate.main([str(run_dir), "--export", str(tmp_path / "export")]) == 0
+    meta = json.loads((tmp_path / "export" / "policy.json").read_text())
+    assert (meta["observation"]["type"], meta["observation"]["shape"]) == ("image", [3, 11, 11])
 
 
 @pytest.mark.parametrize(
@@ -357,6 +363,15 @@ def test_a_larger_training_frame_trains_on_larger_mazes_and_tests_the_same_mazes
     with_min = envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=5,
                          test_seeds=[0, 10]).unwrapped  # fmt: skip
     assert {with_min._side(s) for s in range(TRAIN_START, TRAIN_START + 200)} == {5, 7, 9, 11, 13}
+    # A pool run scored on its own mazes: each as training drew it, its size included.
+    pool = envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=5, train_seeds=6,
+                     test_seeds=[0, 10]).unwrapped  # fmt: skip
+    drawn = {pool.reset()[1]["maze_seed"]: pool.world.grid.free.copy() for _ in range(60)}
+    assert sorted(drawn) == list(range(TRAIN_START, TRAIN_START + 6))
+    pool.score_on_training_mazes(6)
+    assert all((m.grid.free == drawn[TRAIN_START + i]).all()
+               for i, m in enumerate(pool.test_mazes()))  # fmt: skip
+    assert len(world_optimum(pool)["optimal_steps"]) == 6
     with pytest.raises(InputError, match="max_train_size=7: smaller than the mazes"):
         envs.make("mazes:perfect-9x9", max_train_size=7)
     envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=11, final_min_train_size=13)
