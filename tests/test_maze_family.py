@@ -317,22 +317,27 @@ def test_value_propagation_reuses_its_rounds_only_for_the_same_map():
     assert not torch.equal(changed, first)
 
 
-def test_a_curriculum_draws_smaller_mazes_into_the_full_frame():
-    env = envs.make("mazes:perfect-15x15", min_train_size=5, test_seeds=[0, 10])
+def drawn_sides(env, n: int) -> set[int]:
+    """The sides of `n` training draws, each checked to be its seed's perfect maze of that size
+    walled into the frame's top-left corner, with the BFS optimum from its start."""
     env.reset(seed=0)
     sides = set()
-    for _ in range(200):
+    for _ in range(n):
         obs, info = env.reset()
         free, agent, goal = cells_of(obs)
         rows = int(np.flatnonzero(free.any(1)).max()) + 1
         cols = int(np.flatnonzero(free.any(0)).max()) + 1
         side = max(rows, cols)
         sides.add(side)
-        # The maze of its seed and size, walled into the top-left corner of the frame.
         assert (free[:side, :side] == perfect_maze(side, side, seed=info["maze_seed"])).all()
         assert not free[side:].any() and not free[:, side:].any()
         assert info["optimal_steps"] == bfs(free, goal)[agent]
-    assert sides == {5, 7, 9, 11, 13, 15}
+    return sides
+
+
+def test_a_curriculum_draws_smaller_mazes_into_the_full_frame():
+    env = envs.make("mazes:perfect-15x15", min_train_size=5, test_seeds=[0, 10])
+    assert drawn_sides(env, 200) == {5, 7, 9, 11, 13, 15}
     assert all(m.grid.free.shape == (15, 15) and m.grid.free[14].any()
                for m in env.unwrapped.test_mazes())  # fmt: skip
     with pytest.raises(InputError, match="larger than the mazes"):
@@ -350,16 +355,7 @@ def test_a_larger_training_frame_trains_on_larger_mazes_and_tests_the_same_mazes
         assert (free[:9, :9] == plain.grid.free).all() and not free[9:].any()
         assert not free[:, 9:].any()
         assert padded.distances[padded.model.starts[0]] == plain.distances[plain.model.starts[0]]
-    env.reset(seed=0)
-    sides = set()
-    for _ in range(120):
-        obs, info = env.reset()
-        free, agent, goal = cells_of(obs)
-        side = int(np.flatnonzero(free.any(1)).max()) + 1
-        sides.add(side)
-        assert (free[:side, :side] == perfect_maze(side, side, seed=info["maze_seed"])).all()
-        assert info["optimal_steps"] == bfs(free, goal)[agent]
-    assert sides == {9, 11, 13}  # from the test mazes' side (no min_train_size) to 13
+    assert drawn_sides(env, 120) == {9, 11, 13}  # from the test mazes' side (no min_train_size)
     with_min = envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=5,
                          test_seeds=[0, 10]).unwrapped  # fmt: skip
     assert {with_min._side(s) for s in range(TRAIN_START, TRAIN_START + 200)} == {5, 7, 9, 11, 13}
