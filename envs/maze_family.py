@@ -421,7 +421,8 @@ def mosaic(env, policy: Policy | None = None, n: int = 16) -> np.ndarray:
         else:
             actions = np.asarray(policy(np.stack([world.observe(maze, s) for s in states])))
         arrows = {maze.model.cell(s): int(a) for s, a in zip(states, actions, strict=True)}
-        tiles.append(grid_rgb(maze.grid, arrows=arrows, cell_px=16))
+        tile = grid_rgb(maze.grid, arrows=arrows, cell_px=16)
+        tiles.append(tile[: world.rows * 16, : world.cols * 16])  # the maze, not the frame
     gap = 8
     per_row = min(4, len(tiles))
     h, w, _ = tiles[0].shape

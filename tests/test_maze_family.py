@@ -19,7 +19,7 @@ from agents.value_propagation import ValuePropagation
 from envs.evaluation import world_evaluator, world_optimum
 from envs.generators import perfect_maze
 from envs.grid import DELTAS
-from envs.maze_family import TRAIN_START
+from envs.maze_family import TRAIN_START, mosaic
 from safeio.errors import InputError
 from tests.conftest import run_here
 
@@ -356,6 +356,8 @@ def test_a_larger_training_frame_trains_on_larger_mazes_and_tests_the_same_mazes
         assert not free[:, 9:].any()
         assert padded.distances[padded.model.starts[0]] == plain.distances[plain.model.starts[0]]
     assert drawn_sides(env, 120) == {9, 11, 13}  # from the test mazes' side (no min_train_size)
+    # `--render` draws the test mazes, not the frame around them.
+    assert np.array_equal(mosaic(env, n=4), mosaic(small, n=4))
     with_min = envs.make("mazes:perfect-9x9", max_train_size=13, min_train_size=5,
                          test_seeds=[0, 10]).unwrapped  # fmt: skip
     assert {with_min._side(s) for s in range(TRAIN_START, TRAIN_START + 200)} == {5, 7, 9, 11, 13}
