@@ -218,7 +218,8 @@ class MazesEnv(gym.Env):
         if min_train_size is not None and min_train_size > largest:
             raise InputError(
                 f"--hp env.min_train_size={min_train_size}: larger than the mazes "
-                f"({self.rows}x{self.cols}) and max_train_size"
+                f"({self.rows}x{self.cols})"
+                + (f" and max_train_size={max_train_size}" if max_train_size else "")
             )
         if final_min_train_size is not None and not (
             min_train_size is not None and min_train_size <= final_min_train_size <= largest
@@ -413,7 +414,7 @@ def mosaic(env, policy: Policy | None = None, n: int = 16) -> np.ndarray:
     from envs.render import grid_rgb
 
     world = getattr(env, "unwrapped", env)
-    tiles = []
+    tiles, px = [], 16  # pixels per cell
     for maze in world.test_mazes()[:n]:
         states = np.arange(maze.model.n_states)
         if policy is None:
@@ -421,8 +422,8 @@ def mosaic(env, policy: Policy | None = None, n: int = 16) -> np.ndarray:
         else:
             actions = np.asarray(policy(np.stack([world.observe(maze, s) for s in states])))
         arrows = {maze.model.cell(s): int(a) for s, a in zip(states, actions, strict=True)}
-        tile = grid_rgb(maze.grid, arrows=arrows, cell_px=16)
-        tiles.append(tile[: world.rows * 16, : world.cols * 16])  # the maze, not the frame
+        tile = grid_rgb(maze.grid, arrows=arrows, cell_px=px)
+        tiles.append(tile[: world.rows * px, : world.cols * px])  # the maze, not the frame
     gap = 8
     per_row = min(4, len(tiles))
     h, w, _ = tiles[0].shape
