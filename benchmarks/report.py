@@ -34,6 +34,7 @@ BENCHMARKS = [
     ("hostile", "Hostile input", "every hostile case ends in success or one clean error"),
     ("faults", "Faults", "kill -9 and Ctrl-C at random moments, then --resume"),
     ("sweeps", "Sweeps on Ray", "a sweep's best.yml against the preset, and Ray's overhead"),
+    ("controller_latency", "Controller latency", "p50/p99 of the exported controller's act()"),
 ]  # fmt: skip
 SEED001_LEARNERS = ["q", "bqsa", "dqn", "ppo"]
 
