@@ -1,0 +1,76 @@
+"""The robot in the loop (issue 35): the simulator and the exported controller as two processes
+in real time give the episode of the same policy run offline with its commands applied late,
+where no command is late. A real-time test: 5-second episodes, so it waits about 5 s of wall
+clock per case; nothing in it is timed (a late command skips the comparison instead)."""
+
+from __future__ import annotations
+
+import pytest
+
+import swingmaze_controller as controller
+from benchmarks.robot_common import exported_world, policy_argv, train_and_export
+from benchmarks.robot_loop import compare, run_loop
+from envs.swing import SwingEnv
+from tests.conftest import run_cli
+
+SECONDS = 5.0
+DEADLINE_S = 0.045  # generous: a reply within 45 ms of its boundary (it takes about 1 ms)
+
+pytestmark = pytest.mark.realtime
+
+
+@pytest.fixture(scope="module")
+def table_export(tmp_path_factory):
+    """A tiny bqsa run on the seated swing, exported as its Q-table (phase states)."""
+    root = tmp_path_factory.mktemp("robot-loop")
+    return train_and_export((policy_argv("bqsa (table)", "rotational", quick=True), str(root)))
+
+
+def late_by_hand(export_dir: str, n: int, seed: int = 0) -> list:
+    """The half swings of the policy driving the env with the command decided on observation k
+    applied at decision k + n, action 0 before the first: a plain list, independent of the
+    loop's bookkeeping."""
+    policy = controller.load(export_dir)
+    mode, options = exported_world(export_dir)
+    env = SwingEnv(mode=mode, **{**options, "episode_seconds": SECONDS})
+    obs, _ = env.reset(seed=seed)
+    decided = []
+    for k in range(env.max_steps):
+        decided.append(policy.act(obs))
+        obs, _, terminated, truncated, _ = env.step(decided[k - n] if k >= n else 0)
+        if terminated or truncated:
+            break
+    return env.world.half_swings()
+
+
+def skip_if_late(loop: dict) -> None:
+    if loop["late_commands"]:
+        pytest.skip(f"{loop['late_commands']} commands late on a loaded machine: not comparable")
+
+
+def test_two_processes_give_the_offline_run_without_delay(table_export):
+    result = compare(table_export, 0.0, SECONDS, seed=0, deadline_s=DEADLINE_S)
+    skip_if_late(result["loop"])
+    assert result["loop"]["steps"] == round(SECONDS / 0.05)
+    assert result["identical"] and result["amplitude_ratio"] == 1.0
+    assert result["loop"]["amplitude_deg"] > 0
+
+
+def test_a_delayed_loop_applies_each_command_n_decisions_late(table_export):
+    loop = run_loop(table_export, 0.1, SECONDS, seed=1, deadline_s=DEADLINE_S)
+    skip_if_late(loop)
+    assert loop["half_swings"] == late_by_hand(table_export, 2, seed=1)
+    assert loop["half_swings"] != late_by_hand(table_export, 0, seed=1)  # the delay shows
+
+
+def test_bad_input_is_one_error_line(table_export, tmp_path):
+    for argv, message in (
+        ([str(tmp_path)], "no policy.json"),
+        ([table_export, "--delay-ms", "70"], "whole number of decisions"),
+        ([table_export, "--delay-ms", "-50"], "whole number of decisions"),
+        ([table_export, "--hp", "env.mass"], "expected KEY=VALUE"),
+    ):
+        proc = run_cli("-m", "benchmarks.robot_loop", *argv, "--seconds", "1")
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: "), proc.stderr
+        assert message in proc.stderr
