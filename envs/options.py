@@ -21,6 +21,20 @@ MAX_EPISODE_STEPS = 2**31 - 1
 MAX_GRID_STATES = 1 << 20  # the swing's `grid`: as many states as the largest maze has cells
 MAX_SUBSTEPS = 10_000  # physics steps per swing decision (decision_dt / physics_dt)
 
+# The swing's robot-model options (envs/swing/robot.py's ROBOT_OPTIONS; a test checks they
+# agree), named here so the swing's options are checked without importing the swing.
+SWING_ROBOT_OPTIONS = (
+    "robot",
+    "action_delay_s",
+    "delay_jitter_s",
+    "delay_jitter",
+    "angle_noise_deg",
+    "rate_noise_deg_s",
+    "mass_scale",
+    "rod_length_scale",
+    "geometry_scale",
+    "damping_scale",
+)
 FLAG = Rule("bool")
 NUMBER = Rule("number")
 STEP_CAP = Rule("int", 1, MAX_EPISODE_STEPS, optional=True)  # null: the world's default
@@ -77,6 +91,9 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
         "random_start_min_deg": Rule("number", 0.0, 180.0),
         "eval_seconds": Rule("number", 0.0, 86400.0, low_open=True),
         "render_mode": Rule("str", choices=("rgb_array",), optional=True),
+        # The robot model: checked by envs/swing/robot.py's robot_settings (ranges, profiles
+        # with a "did you mean"), which SwingEnv calls before it builds anything.
+        **{name: Rule("any", optional=True) for name in SWING_ROBOT_OPTIONS},
     },
 }
 
@@ -100,6 +117,11 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
             check_damping(options["damping"], prefix)
         if "grid" in options:
             check_grid(options["grid"], prefix)
+        robot = {k: options[k] for k in SWING_ROBOT_OPTIONS if k in options}
+        if robot:  # imported only then: envs.swing brings pymunk
+            from envs.swing.robot import robot_settings
+
+            robot_settings(robot, prefix)
 
 
 # The swing's damping coefficients and presets (the keys of envs/swing/params.py's

@@ -10,6 +10,7 @@ The package's rooms, each importing only rooms above it:
 * ``world``: ``SwingWorld``, the bodies, joints, actuators and damping, the physics loop in
   Python (the reference the compiled one follows) and the turning points;
 * ``render``: ``render_rgb``, the picture of a world;
+* ``robot``: the robot model (commands applied late, sensor noise, model error, profiles);
 * ``env``: ``SwingEnv``, the Gymnasium env;
 * ``control``: the reference controllers and the evaluation of swing policies against them;
 * ``animation``: GIFs of episodes (Pillow; import it as ``envs.swing.animation``).
@@ -107,6 +108,13 @@ from envs.swing.params import (
     damping_coefficients,
 )
 from envs.swing.render import render_rgb
+from envs.swing.robot import (
+    NAO_PROFILE,
+    ROBOT_OPTIONS,
+    ROBOT_PROFILES,
+    RobotSettings,
+    robot_settings,
+)
 from envs.swing.world import STATE_OFFSETS, SwingWorld, passive, servo
 
 __all__ = [
@@ -171,6 +179,12 @@ __all__ = [
     "servo",
     # render
     "render_rgb",
+    # robot
+    "NAO_PROFILE",
+    "ROBOT_OPTIONS",
+    "ROBOT_PROFILES",
+    "RobotSettings",
+    "robot_settings",
     # env
     "DEFAULT_PUSH_DEG",
     "DISCRETE_STATES",

@@ -33,17 +33,17 @@ from envs.swing.params import (
     damping_coefficients,
 )
 from envs.swing.render import render_rgb
+from envs.swing.robot import ROBOT_OPTIONS, DelayedCommands, robot_settings
+from envs.swing.states import (  # noqa: F401 - re-exported: envs.swing.env's public names
+    DISCRETE_STATES,
+    _bin,
+    discrete_state,
+    harmonics,
+    phase_state,
+)
 from envs.swing.world import STATE_OFFSETS, SwingWorld
 from safeio.errors import InputError
 
-# The study's four states (seed 002, section 2.4.1), in its order, which is also the order in
-# which a swing passes through them.
-DISCRETE_STATES = (
-    "positive angle, positive velocity",
-    "positive angle, negative velocity",
-    "negative angle, negative velocity",
-    "negative angle, positive velocity",
-)
 # Default starting angles. Standing pumping does not start from rest: under the default bearings
 # it needs a swing of about 2 deg to outpump their friction (dry bushings, ``damping="plain"``:
 # about 20 deg; SWING.md). The push is to 30 deg, as one gives a child. Seated pumping is asked
@@ -69,39 +69,6 @@ PHASE_POSTURE_WEIGHTS = {
 # amplitude from 323 s on; benchmarks/results/swing_bearings.md), so a score is the settled
 # amplitude, not a snapshot of the build-up.
 EVAL_SECONDS = 600.0
-
-
-def phase_state(offset: float, angular_velocity: float, omega: float, bins: int) -> int:
-    """The bin, of ``bins`` equal ones, of the swing's phase ``atan2(offset, rate / omega)``
-    taken in [0, 2 pi): ``offset`` is the angle from where the swing hangs at rest in the current
-    posture. Bin 0 starts where the swing passes its centre going forward, and the bins follow
-    in the order the swing passes through them; with 4 bins they are the study's states."""
-    phase = math.atan2(offset, angular_velocity / omega) % (2 * math.pi)
-    return min(int(phase * bins / (2 * math.pi)), bins - 1)
-
-
-def harmonics(offset: float, angular_velocity: float, omega: float) -> list[float]:
-    """The swing's phase p = ``atan2(offset, rate / omega)`` (as `phase_state`) as its first two
-    harmonics, ``[cos p, sin p, cos 2p, sin 2p]``; all 0 at rest. Switching a fixed time before
-    each turning point (or each pass of the bottom) is the sign of a weighted sum of these (``a
-    cos kp + b sin kp = R sin(kp + c)``), so a linear policy holds the reference controllers'
-    families; like the phase states, it does not depend on the amplitude."""
-    x, y = angular_velocity / omega, offset  # p = atan2(y, x)
-    r = math.hypot(x, y)
-    if r == 0.0:
-        return [0.0] * 4
-    c, s = x / r, y / r
-    return [c, s, c * c - s * s, 2.0 * c * s]
-
-
-def discrete_state(angle: float, angular_velocity: float) -> int:
-    """The study's state: 0 (+angle, +velocity), 1 (+, -), 2 (-, -), 3 (-, +).
-
-    The study does not say where zero belongs; here zero counts as positive for both.
-    """
-    if angle >= 0.0:
-        return 0 if angular_velocity >= 0.0 else 1
-    return 2 if angular_velocity < 0.0 else 3
 
 
 class SwingEnv(gym.Env):
@@ -242,6 +209,10 @@ class SwingEnv(gym.Env):
     * ``random_start``, ``random_start_deg``, ``random_start_min_deg``: exploring starts (above,
       Starting State).
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
+    * ``robot``, ``action_delay_s``, ``delay_jitter_s``, ``delay_jitter``, ``angle_noise_deg``,
+      ``rate_noise_deg_s``, ``mass_scale``, ``rod_length_scale``, ``geometry_scale``,
+      ``damping_scale``: the robot model (``envs/swing/robot.py``): commands applied late,
+      sensor noise, a body unlike the model; ``robot="nao"`` a NAO-like set. All off by default.
 
     ## Info
 
@@ -277,6 +248,16 @@ class SwingEnv(gym.Env):
         random_start_min_deg: float = 0.0,
         eval_seconds: float = EVAL_SECONDS,
         render_mode: str | None = None,
+        robot: str = "ideal",
+        action_delay_s: float | None = None,
+        delay_jitter_s: float | None = None,
+        delay_jitter: str | None = None,
+        angle_noise_deg: float | None = None,
+        rate_noise_deg_s: float | None = None,
+        mass_scale: float | list[float] | None = None,
+        rod_length_scale: float | list[float] | None = None,
+        geometry_scale: float | list[float] | None = None,
+        damping_scale: float | list[float] | None = None,
     ):
         # Types and ranges of every option first (envs/options.py): InputError, never a
         # TypeError or a silently truncated value from below.
@@ -309,6 +290,11 @@ class SwingEnv(gym.Env):
                 f"({random_start_deg})"
             )
         damping_coefficients(damping)  # checks it now, not at the first reset
+        # The robot model (envs/swing/robot.py): None when every option is off (today's world).
+        robot_options = {k: options[k] for k in ROBOT_OPTIONS}
+        settings = robot_settings(robot_options)
+        self.robot = None if settings.ideal else settings
+        self._commands: DelayedCommands | None = None
         self.mode = mode
         self.reward = reward
         self.hold_until_change = hold_until_change
@@ -426,11 +412,17 @@ class SwingEnv(gym.Env):
             )
         # A fresh space each episode: nothing (solver warm starts included) carries over, so a
         # seed gives the same trajectory bit for bit.
+        robot, body = self.robot, {}
+        if robot is not None and robot.model_error:  # the episode's body, after the start
+            body["scales"], body["damping_scale"] = robot.draw_scales(self.np_random)
         self.world = SwingWorld(
             angle=math.radians(start_deg),
             damping=self.damping,
             physics_dt=self.physics_dt,
+            **body,
         )
+        if robot is not None and robot.delayed:
+            self._commands = DelayedCommands(self.world, robot, self.np_random, self.physics_dt)
         self._steps = 0
         state = self.world.read_state()
         self._energy = self.world.energy(state)
@@ -440,7 +432,11 @@ class SwingEnv(gym.Env):
 
     def step(self, action):
         world = self._world
-        world.set_targets(*self._action_targets[self._action_index(action)])
+        targets = self._action_targets[self._action_index(action)]
+        if self._commands is None:
+            world.set_targets(*targets)
+        else:  # applied action_delay_s later
+            self._commands.send(targets, world.steps)
         state, energy, obs, over, truncated = self._hold(world)
         self._obs = obs
         self._energy = energy
@@ -469,6 +465,8 @@ class SwingEnv(gym.Env):
         discrete state changes. Returns ``(state, energy, obs, terminated, truncated)``."""
         held = 0
         advance_read, substeps, max_angle = world.advance_read, self.substeps, self.max_angle
+        if self._commands is not None:
+            advance_read = self._commands.advance_read
         while True:
             # One read of every body serves the energy, the observation and the info.
             state, energy = advance_read(substeps)
@@ -488,6 +486,8 @@ class SwingEnv(gym.Env):
         # Keep the angle in [-pi, pi) when the swing may loop over the top.
         angle = (state[rod] + math.pi) % (2 * math.pi) - math.pi
         w = state[rod + _W]
+        if self.robot is not None and self.robot.noisy:  # what the robot's sensors read
+            angle, w = self._sensed(angle, w)
         seat = self._seat_angle
         if self.observation == "phase":
             posture = self._posture_index(state[seat] - state[rod], world.lift)
@@ -508,6 +508,12 @@ class SwingEnv(gym.Env):
         top = MAX_ANGULAR_VELOCITY
         values = [angle, top if w > top else (-top if w < -top else w)]
         return np.array(values + self._posture_values(state), dtype=np.float32)
+
+    def _sensed(self, angle: float, w: float) -> tuple[float, float]:
+        """The angle and rate with the robot's sensor noise (Gaussian, from the env's RNG)."""
+        noise = self.np_random.standard_normal(2)
+        angle += math.radians(self.robot.angle_noise_deg) * float(noise[0])
+        return angle, w + math.radians(self.robot.rate_noise_deg_s) * float(noise[1])
 
     def _posture_values(self, state: list[float]) -> list[float]:
         """The actuator positions, each from 0 (seated, lowered) to 1 (extended, raised)."""
@@ -555,9 +561,3 @@ class SwingEnv(gym.Env):
             "time": world.time,
             "over_the_top": over,
         }
-
-
-def _bin(value: float, half_range: float, n: int) -> int:
-    """Index of ``value`` among ``n`` equal bins over [-half_range, half_range], clipped."""
-    i = int((value + half_range) / (2 * half_range) * n)
-    return min(max(i, 0), n - 1)

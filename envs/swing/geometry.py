@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import NamedTuple
 
 from envs.swing.params import (
     GRAVITY,
@@ -39,26 +40,60 @@ def _rotate(point: tuple[float, float], angle: float) -> tuple[float, float]:
     return (c * point[0] - s * point[1], s * point[0] + c * point[1])
 
 
+class BodyScales(NamedTuple):
+    """A body that differs from the model (issue 35's model error, ``envs.swing.robot``): the
+    robot's masses, the rod's length (pivot to hinge; its mass stays) and the seat's and robot's
+    lengths (seat width, hip height and offset, torso, thigh and lower leg), each times a factor.
+    ``NOMINAL`` is the model itself; every number then is the unscaled one, bit for bit (x * 1.0
+    is x)."""
+
+    mass: float = 1.0
+    rod_length: float = 1.0
+    geometry: float = 1.0
+
+
+NOMINAL = BodyScales()
+
+
+def body_inertia(scales: BodyScales = NOMINAL) -> dict[str, tuple[float, float]]:
+    """Mass and moment of inertia about the centre of mass of each body, for ``scales``."""
+    m, rod, g = scales
+    return {
+        "rod": (ROD_MASS, ROD_MASS * (SWING_LENGTH * rod) ** 2 / 12.0),
+        "seat": (SEAT_MASS, SEAT_MASS * (SEAT_WIDTH * g) ** 2 / 12.0),
+        "torso": (
+            UPPER_BODY_MASS * m,
+            _box_moment(UPPER_BODY_MASS * m, TORSO_HEIGHT * g, TORSO_DEPTH * g),
+        ),
+        "thigh": (
+            UPPER_LEG_MASS * m,
+            _box_moment(UPPER_LEG_MASS * m, THIGH_LENGTH * g, THIGH_THICKNESS * g),
+        ),
+        "shank": (
+            LOWER_LEG_MASS * m,
+            _box_moment(LOWER_LEG_MASS * m, LOWER_LEG_LENGTH * g, LEG_THICKNESS * g),
+        ),
+    }
+
+
 # Mass and moment of inertia about the centre of mass of each body.
-BODY_INERTIA = {
-    "rod": (ROD_MASS, ROD_MASS * SWING_LENGTH**2 / 12.0),
-    "seat": (SEAT_MASS, SEAT_MASS * SEAT_WIDTH**2 / 12.0),
-    "torso": (UPPER_BODY_MASS, _box_moment(UPPER_BODY_MASS, TORSO_HEIGHT, TORSO_DEPTH)),
-    "thigh": (UPPER_LEG_MASS, _box_moment(UPPER_LEG_MASS, THIGH_LENGTH, THIGH_THICKNESS)),
-    "shank": (LOWER_LEG_MASS, _box_moment(LOWER_LEG_MASS, LOWER_LEG_LENGTH, LEG_THICKNESS)),
-}
+BODY_INERTIA = body_inertia()
 
 
 def layout(
-    lean: float = 0.0, knee: float = 0.0, lift: float = 0.0
+    lean: float = 0.0, knee: float = 0.0, lift: float = 0.0, scales: BodyScales = NOMINAL
 ) -> dict[str, tuple[tuple[float, float], float]]:
     """Where each body's centre of mass is, and its angle, for a posture, with the rod hanging
     straight down from the pivot at the origin: ``{name: ((x, y), angle)}``.
 
     Also gives the seat-frame points the joints use: ``"hip"``, ``"knee"`` (the knee's pin on
-    the seat) and ``"hinge"``.
+    the seat) and ``"hinge"``. ``scales``: a body that differs from the model (`BodyScales`;
+    the lift's stroke is the actuator's and stays).
     """
-    hinge = (0.0, -SWING_LENGTH)
+    _, rod_scale, g = scales
+    length = SWING_LENGTH * rod_scale
+    hip_x, hip_height, thigh_length = HIP_X * g, HIP_HEIGHT * g, THIGH_LENGTH * g
+    hinge = (0.0, -length)
     c, s = math.cos(lean), math.sin(lean)
 
     def seat_point(p: tuple[float, float]) -> tuple[float, float]:
@@ -67,14 +102,14 @@ def layout(
         return (hinge[0] + x, hinge[1] + y)
 
     # Points in the seat's frame (origin at the hinge), moved up by the lift.
-    hip = (HIP_X, HIP_HEIGHT + LIFT_FRACTIONS["torso"] * lift)
-    thigh = (HIP_X + THIGH_LENGTH / 2, HIP_HEIGHT + LIFT_FRACTIONS["thigh"] * lift)
-    knee_pin = (HIP_X + THIGH_LENGTH, HIP_HEIGHT + LIFT_FRACTIONS["shank"] * lift)
-    torso = (hip[0], hip[1] + TORSO_COM_HEIGHT)
-    shin = _rotate((0.0, -LOWER_LEG_LENGTH / 2), knee)
+    hip = (hip_x, hip_height + LIFT_FRACTIONS["torso"] * lift)
+    thigh = (hip_x + thigh_length / 2, hip_height + LIFT_FRACTIONS["thigh"] * lift)
+    knee_pin = (hip_x + thigh_length, hip_height + LIFT_FRACTIONS["shank"] * lift)
+    torso = (hip[0], hip[1] + TORSO_COM_HEIGHT * g)
+    shin = _rotate((0.0, -LOWER_LEG_LENGTH * g / 2), knee)
     shank = (knee_pin[0] + shin[0], knee_pin[1] + shin[1])
     return {
-        "rod": ((0.0, -SWING_LENGTH / 2), 0.0),
+        "rod": ((0.0, -length / 2), 0.0),
         "seat": (hinge, lean),
         "torso": (seat_point(torso), lean),
         "thigh": (seat_point(thigh), lean),
@@ -120,16 +155,19 @@ def resting_energy(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> f
     return -GRAVITY * math.hypot(x, y)
 
 
-def small_oscillation_omega(lean: float = 0.0, knee: float = 0.0, lift: float = 0.0) -> float:
+def small_oscillation_omega(
+    lean: float = 0.0, knee: float = 0.0, lift: float = 0.0, scales: BodyScales = NOMINAL
+) -> float:
     """Small-oscillation angular frequency (rad/s) of the swing held in a posture: a rigid
-    compound pendulum, w = sqrt(m g d / I_pivot)."""
-    places = layout(lean, knee, lift)
+    compound pendulum, w = sqrt(m g d / I_pivot); ``scales``: of a body unlike the model."""
+    places = layout(lean, knee, lift, scales)
+    inertia = BODY_INERTIA if scales == NOMINAL else body_inertia(scales)
     moment = 0.0
-    for name, (m, i_cm) in BODY_INERTIA.items():
+    for name, (m, i_cm) in inertia.items():
         (x, y), _ = places[name]
         moment += i_cm + m * (x * x + y * y)
-    x = sum(m * places[name][0][0] for name, (m, _) in BODY_INERTIA.items())
-    y = sum(m * places[name][0][1] for name, (m, _) in BODY_INERTIA.items())
+    x = sum(m * places[name][0][0] for name, (m, _) in inertia.items())
+    y = sum(m * places[name][0][1] for name, (m, _) in inertia.items())
     return math.sqrt(GRAVITY * math.hypot(x, y) / moment)
 
 

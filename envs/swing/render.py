@@ -44,7 +44,7 @@ def render_rgb(world: SwingWorld, size: int = 400) -> np.ndarray:
     def at(name: str, local: tuple[float, float]):
         return tuple(world.bodies[name].local_to_world(local))
 
-    hinge = at("rod", (0.0, -SWING_LENGTH / 2))
+    hinge = at("rod", (0.0, -getattr(world, "rod_length", SWING_LENGTH) / 2))
     segment((0.0, 0.0), hinge, 0.03, (90, 90, 90))
     plank = (at("seat", (-SEAT_WIDTH / 2, 0.0)), at("seat", (SEAT_WIDTH / 2, 0.0)))
     segment(*plank, 0.04, (150, 100, 50))

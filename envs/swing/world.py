@@ -10,7 +10,7 @@ from typing import Any
 import pymunk
 
 from envs.swing.chipmunk import _STRIDE, _VX, _VY, _W, _Y, _Chipmunk
-from envs.swing.geometry import BODY_INERTIA, _rotate, layout
+from envs.swing.geometry import BODY_INERTIA, NOMINAL, BodyScales, _rotate, body_inertia, layout
 from envs.swing.params import (
     AIR_DENSITY,
     GRAVITY,
@@ -69,6 +69,9 @@ class SwingWorld:
 
     ``damping``: True for ``DEFAULT_DAMPING``, False for none, or a dict overriding some of its
     keys (bearing friction torques in N m, the rods' total width and the robot's drag area).
+    ``scales`` and ``damping_scale``: a body unlike the model (``geometry.BodyScales``) and
+    every damping coefficient times a factor (issue 35's model error, ``envs.swing.robot``);
+    the defaults are the model, bit for bit.
 
     The physics loop runs compiled (``envs.swing.loop``), on the bodies' C structs once their
     fields are checked (``_Chipmunk``). Flags on the class pick the slower paths, which give the
@@ -90,8 +93,15 @@ class SwingWorld:
         angle: float = 0.0,
         damping: bool | str | dict[str, float] = True,
         physics_dt: float = PHYSICS_DT,
+        scales: BodyScales = NOMINAL,
+        damping_scale: float = 1.0,
     ):
-        self.damping = coefficients = damping_coefficients(damping)
+        coefficients = damping_coefficients(damping)
+        if damping_scale != 1.0:
+            coefficients = {key: value * damping_scale for key, value in coefficients.items()}
+        self.damping = coefficients
+        self.scales = scales = BodyScales(*scales)
+        self.rod_length = SWING_LENGTH * scales.rod_length
         self.dt = physics_dt
         self.steps = 0
         space = pymunk.Space()
@@ -100,9 +110,10 @@ class SwingWorld:
 
         # Build hanging straight down with every actuator at zero, then turn the whole swing
         # about the pivot to the starting angle (all bodies at rest).
-        places = layout()
+        places = layout(scales=scales)
+        inertia = BODY_INERTIA if scales == NOMINAL else body_inertia(scales)
         self.bodies: dict[str, pymunk.Body] = {}
-        for name, (mass, moment) in BODY_INERTIA.items():
+        for name, (mass, moment) in inertia.items():
             body = pymunk.Body(mass, moment)
             body.position = places[name][0]
             self.bodies[name] = body
@@ -167,7 +178,7 @@ class SwingWorld:
             * AIR_DENSITY
             * ROD_DRAG_COEFFICIENT
             * coefficients["rod_drag_width"]
-            * SWING_LENGTH**4
+            * self.rod_length**4
             / 4
         )
         # The robot and seat as one bluff body; its force acts at the upper body's centre.

@@ -1,0 +1,261 @@
+"""The robot model of ``Swing-v0`` (issue 35): a robot is not the simulator it was trained in.
+
+Every option is off by default, and then the world is today's, bit for bit (no random number is
+drawn, no command is queued). The options, as ``--hp env.NAME=value``, ``envs.make("swing:
+rotational", NAME=value)`` or ``gym.make("Swing-v0", NAME=value)``:
+
+* ``robot``: a named profile, ``"ideal"`` (today's world, every option off) or ``"nao"``
+  (`NAO_PROFILE`, a NAO-like set; each number's source is beside it). Options given
+  explicitly override the profile's.
+* ``action_delay_s`` (0 to 1 s): a command takes effect that long after it was decided, at the
+  nearest physics step (1/200 s): with 0.05 s decisions, a delay of k * 0.05 s applies a command
+  exactly k decisions late, at the start of that decision. ``delay_jitter_s`` (>= 0) spreads
+  each command's delay, ``delay_jitter="uniform"`` (within +-jitter) or ``"normal"`` (standard
+  deviation jitter), clipped to 0..1 s. Commands take effect in the order they were sent (a
+  robot's motion API queues them), so a command never overtakes an earlier one.
+* ``angle_noise_deg``, ``rate_noise_deg_s``: Gaussian noise (standard deviation, deg and deg/s)
+  on the swing angle and rate the policy observes, every observation, from the env's RNG (the
+  reset seed). The discrete and phase states are computed from the noisy values; the info and
+  the amplitude are the true swing's.
+* model error, each a number (fixed) or ``[low, high]`` (drawn uniformly per episode from the
+  env's RNG, at reset, after the start angle): ``mass_scale`` (the robot's three segments),
+  ``rod_length_scale`` (pivot to hinge; the rod's mass stays), ``geometry_scale`` (the seat's
+  and the robot's lengths: seat width, hip height and offset, torso, thigh, lower leg) and
+  ``damping_scale`` (every bearing friction and drag coefficient). The policy's phase estimate
+  (the phase observation's centres and frequency) stays the model's: the robot believes the
+  model, the swing is the body.
+
+The delay-aware reference controllers (item 2's strong baseline) are
+``envs.swing.control.ReferenceController(mode, delay_s=...)``, which act early by the known
+delay; ``envs.swing.control.delay_aware_policy(mode, delay_s)`` builds one, and
+``reference_amplitude(mode, delay_aware=True, **env_kwargs)`` scores it with the world's own
+``action_delay_s``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+from envs.swing.geometry import BodyScales
+from safeio.errors import InputError
+
+MAX_DELAY_S = 1.0
+JITTERS = ("uniform", "normal")
+SCALE_OPTIONS = ("mass_scale", "rod_length_scale", "geometry_scale", "damping_scale")
+# The env's options of the robot model, in SwingEnv's order (None: the profile's value).
+ROBOT_OPTIONS = (
+    "robot",
+    "action_delay_s",
+    "delay_jitter_s",
+    "delay_jitter",
+    "angle_noise_deg",
+    "rate_noise_deg_s",
+    *SCALE_OPTIONS,
+)
+MAX_SCALE = 10.0  # a body ten times the model's is no longer the model's robot
+
+# The NAO-like profile (``robot="nao"``). Sources:
+# * action_delay_s 0.2: an explicit assumption. Seed 002 (section 2.5.2) blames "a delayed
+#   response time from the robot" for reaching 10 deg where 13 were expected, but gives no figure;
+#   issue 35 puts a robot motion API's latency "of that order" (200 ms), and this is the delay
+#   at which the seated reference controller loses its pumping (envs/ROBOT.md).
+# * delay_jitter_s 0.02, uniform: an assumption of two cycles of NAOqi's motion loop (ALMotion
+#   and the DCM run on a 10-20 ms cycle, NAOqi documentation, "DCM" and "ALMotion"): a command
+#   waits for the next cycle, and a second one when the robot's CPU is busy.
+# * angle_noise_deg 0.5: the angle comes from the torso's inertial unit, whose accelerometer is
+#   given to 1 % precision (NAO H25 datasheet, "Inertial unit"): asin(0.01) = 0.57 deg of tilt.
+# * rate_noise_deg_s 2.0: the gyrometer's 5 % precision (same datasheet) at the peak rate of a
+#   13 deg swing (13 deg x 2.52 rad/s = 33 deg/s): 1.6 deg/s, rounded up.
+# * mass_scale +-10 %: NAO H25 is given as 5.3-5.5 kg across versions (Aldebaran datasheets), and
+#   this model's robot is 5.13 kg; an assumption of +-10 %.
+# * rod_length_scale +-5 %: an assumption; seed 002 gives "a 1.80 m rod", a tape measure's
+#   figure, but where the seat's hinge sits on it is not stated.
+# * geometry_scale +-20 %: seed 002, section 2.6: "the centre of masses used did not reflect
+#   their exact positions in the swinging system in the laboratory".
+# * damping_scale +-20 %: seed 002, section 2.6: "the damping coefficient used was in the
+#   incorrect form"; this model's bearings are an assumption already (envs/SWING.md).
+NAO_PROFILE: dict[str, Any] = {
+    "action_delay_s": 0.2,
+    "delay_jitter_s": 0.02,
+    "delay_jitter": "uniform",
+    "angle_noise_deg": 0.5,
+    "rate_noise_deg_s": 2.0,
+    "mass_scale": [0.9, 1.1],
+    "rod_length_scale": [0.95, 1.05],
+    "geometry_scale": [0.8, 1.2],
+    "damping_scale": [0.8, 1.2],
+}
+ROBOT_PROFILES: dict[str, dict[str, Any]] = {"ideal": {}, "nao": NAO_PROFILE}
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """The robot model's settings (the module docstring); the defaults are the ideal robot.
+    A scale is a number or a ``(low, high)`` pair."""
+
+    action_delay_s: float = 0.0
+    delay_jitter_s: float = 0.0
+    delay_jitter: str = "uniform"
+    angle_noise_deg: float = 0.0
+    rate_noise_deg_s: float = 0.0
+    mass_scale: float | tuple[float, float] = 1.0
+    rod_length_scale: float | tuple[float, float] = 1.0
+    geometry_scale: float | tuple[float, float] = 1.0
+    damping_scale: float | tuple[float, float] = 1.0
+
+    @property
+    def ideal(self) -> bool:
+        """True when every option is off: the world is today's, bit for bit."""
+        return self == RobotSettings(delay_jitter=self.delay_jitter)
+
+    @property
+    def delayed(self) -> bool:
+        return self.action_delay_s > 0.0 or self.delay_jitter_s > 0.0
+
+    @property
+    def noisy(self) -> bool:
+        return self.angle_noise_deg > 0.0 or self.rate_noise_deg_s > 0.0
+
+    @property
+    def model_error(self) -> bool:
+        return any(getattr(self, name) != 1.0 for name in SCALE_OPTIONS)
+
+    def draw_scales(self, rng) -> tuple[BodyScales, float]:
+        """The episode's body (`BodyScales`) and damping factor: fixed ones as they are, ranges
+        drawn uniformly from ``rng`` in the order of `SCALE_OPTIONS`."""
+        values = []
+        for name in SCALE_OPTIONS:
+            value = getattr(self, name)
+            if isinstance(value, tuple):
+                low, high = value
+                value = low + (high - low) * float(rng.random())
+            values.append(float(value))
+        mass, rod, geometry, damping = values
+        return BodyScales(mass, rod, geometry), damping
+
+
+def _suggest(name: str, known) -> str:
+    """"; did you mean 'x'?" for the nearest of ``known`` (difflib, ignoring case), or ""."""
+    lowered = {k.lower(): k for k in known}
+    close = difflib.get_close_matches(name.lower(), list(lowered), n=1, cutoff=0.4)
+    return f"; did you mean {lowered[close[0]]!r}?" if close else ""
+
+
+def _number(where: str, value: Any, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputError(f"{where}={value!r}: must be a number")
+    if not low <= value <= high:
+        raise InputError(f"{where}={value!r}: must be in [{low:g}, {high:g}]")
+    return float(value)
+
+
+def _scale(where: str, value: Any) -> float | tuple[float, float]:
+    """A positive factor, or a [low, high] range of them (low <= high)."""
+    if isinstance(value, list | tuple):
+        if len(value) != 2:
+            raise InputError(f"{where}={list(value)!r}: a range must be [low, high]")
+        low = _scale_number(f"{where}[0]", value[0])
+        high = _scale_number(f"{where}[1]", value[1])
+        if low > high:
+            raise InputError(f"{where}=[{low:g}, {high:g}]: the range is reversed (low > high)")
+        return low if low == high else (low, high)
+    return _scale_number(where, value)
+
+
+def _scale_number(where: str, value: Any) -> float:
+    value = _number(where, value, 0.0, MAX_SCALE)
+    if value <= 0.0:
+        raise InputError(f"{where}={value!r}: must be positive")
+    return value
+
+
+def robot_settings(options: Mapping[str, Any], prefix: str = "") -> RobotSettings:
+    """The settings for ``options`` (``robot`` and the options the module docstring lists;
+    ``None`` values are left out): the profile's values, then the explicit ones. Bad values
+    raise `InputError` with one line naming the option (``prefix`` goes before its name)."""
+    options = {k: v for k, v in options.items() if v is not None}
+    profile = options.pop("robot", "ideal")
+    if not isinstance(profile, str) or profile not in ROBOT_PROFILES:
+        raise InputError(
+            f"{prefix}robot={profile!r}: unknown robot profile (known: "
+            f"{', '.join(ROBOT_PROFILES)}){_suggest(str(profile), ROBOT_PROFILES)}"
+        )
+    merged = {**ROBOT_PROFILES[profile], **options}
+    known = {f.name for f in fields(RobotSettings)}
+    values: dict[str, Any] = {}
+    for key, value in merged.items():
+        where = f"{prefix}{key}"
+        if key not in known:
+            raise InputError(f"{where}: not a robot option{_suggest(key, known)}")
+        if key == "action_delay_s":
+            if isinstance(value, int | float) and not isinstance(value, bool) and value < 0:
+                raise InputError(f"{where}={value!r}: a delay cannot be negative")
+            values[key] = _number(where, value, 0.0, MAX_DELAY_S)
+        elif key == "delay_jitter":
+            if value not in JITTERS:
+                raise InputError(
+                    f"{where}={value!r}: must be one of {', '.join(JITTERS)}"
+                    f"{_suggest(str(value), JITTERS)}"
+                )
+            values[key] = value
+        elif key in SCALE_OPTIONS:
+            values[key] = _scale(where, value)
+        else:  # the jitter and the noises: >= 0
+            values[key] = _number(where, value, 0.0, MAX_DELAY_S if "jitter" in key else 1e4)
+    return RobotSettings(**values)
+
+
+class DelayedCommands:
+    """The commands sent but not yet applied, for one episode of one world.
+
+    ``send(targets, now)`` queues the actuator targets decided at physics step ``now``, to take
+    effect ``delay`` later (rounded to a physics step; jittered per command); ``advance_read(n)``
+    runs ``n`` physics steps, applying each command at its step, and reads the state as
+    ``SwingWorld.advance_read`` does. ``pending()`` is what is in flight."""
+
+    def __init__(self, world, settings: RobotSettings, rng, physics_dt: float):
+        self.world = world
+        self.settings = settings
+        self.rng = rng
+        self.dt = physics_dt
+        self._queue: deque[tuple[int, tuple[float, float, float]]] = deque()
+        self._last_due = 0
+
+    def delay_steps(self) -> int:
+        """The physics steps the next command waits (a jitter draw from the RNG if jittered)."""
+        s = self.settings
+        delay = s.action_delay_s
+        if s.delay_jitter_s > 0.0:
+            if s.delay_jitter == "normal":
+                delay += s.delay_jitter_s * float(self.rng.standard_normal())
+            else:
+                delay += s.delay_jitter_s * float(self.rng.uniform(-1.0, 1.0))
+            delay = min(max(delay, 0.0), MAX_DELAY_S)
+        return round(delay / self.dt)
+
+    def send(self, targets: tuple[float, float, float], now: int) -> None:
+        due = max(now + self.delay_steps(), self._last_due)  # in order, never overtaking
+        self._last_due = due
+        if due <= now and not self._queue:
+            self.world.set_targets(*targets)
+        else:
+            self._queue.append((due, targets))
+
+    def pending(self) -> list[tuple[float, float, float]]:
+        return [targets for _, targets in self._queue]
+
+    def advance_read(self, steps: int):
+        world, queue = self.world, self._queue
+        end = world.steps + steps
+        while queue and queue[0][0] < end:  # one due at the end waits for the next decision
+            due, targets = queue[0]
+            if due > world.steps:
+                world.advance(due - world.steps)
+            world.set_targets(*targets)
+            queue.popleft()
+        return world.advance_read(end - world.steps)

@@ -1,0 +1,185 @@
+"""The swing's robot model (issue 35, envs/swing/robot.py): commands applied late, sensor
+noise, a body unlike the model, the profiles and their checks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import envs
+from envs.options import SWING_ROBOT_OPTIONS
+from envs.swing import SwingEnv, small_oscillation_omega
+from envs.swing.geometry import BodyScales
+from envs.swing.robot import NAO_PROFILE, ROBOT_OPTIONS, robot_settings
+from safeio.errors import InputError
+from tests.conftest import run_here
+
+
+def _episode(env, actions, seed=0):
+    obs, _ = env.reset(seed=seed)
+    out = [np.asarray(obs).copy()]
+    for a in actions:
+        obs, *_ = env.step(a)
+        out.append(np.asarray(obs).copy())
+    return out
+
+
+def test_the_option_table_names_the_robot_options():
+    assert SWING_ROBOT_OPTIONS == ROBOT_OPTIONS
+
+
+def test_options_left_at_their_defaults_are_the_ideal_world():
+    env = SwingEnv(robot="ideal", action_delay_s=0.0, mass_scale=1.0, damping_scale=[1.0, 1.0])
+    assert env.robot is None  # today's code path: no queue, no draw, no noise
+    # and with the model's scales passed explicitly to a world, every body is the model's
+    from envs.swing.geometry import BODY_INERTIA, body_inertia
+
+    assert body_inertia(BodyScales(1.0, 1.0, 1.0)) == BODY_INERTIA
+
+
+@pytest.mark.parametrize("k", [1, 4, 6])
+def test_a_delayed_command_takes_effect_exactly_k_decisions_later(k):
+    """A delay of k decisions is the ideal world driven by the same commands k decisions later
+    (the first k decisions hold the starting posture, action 0), bit for bit."""
+    rng = np.random.default_rng(k)
+    actions = [int(a) for a in rng.integers(0, 2, 80)]
+    delayed = SwingEnv(action_delay_s=k * 0.05, episode_seconds=10)
+    ideal = SwingEnv(episode_seconds=10)
+    got = _episode(delayed, actions)
+    want = _episode(ideal, [0] * k + actions[:-k])
+    assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+    # and during decision j the world's targets are those of the command sent at j - k
+    delayed.reset(seed=0)
+    lean = delayed._action_targets[1][0]
+    for j, a in enumerate(actions[:20]):
+        delayed.step(a)
+        applied = actions[j - k] if j >= k else 0
+        assert delayed.world.targets["lean"] == (lean if applied else 0.0)
+        assert len(delayed._commands.pending()) == min(j + 1, k)
+
+
+def test_a_delay_between_decisions_lands_at_its_physics_step():
+    env = SwingEnv(action_delay_s=0.12)  # 24 physics steps: within the third decision
+    env.reset(seed=0)
+    env.step(1)
+    env.step(1)
+    assert env.world.targets["lean"] == 0.0 and env.world.steps == 20
+    env.step(1)  # steps 21-30: the first command lands at step 24
+    assert env.world.targets["lean"] > 0.0
+
+
+def test_jittered_commands_keep_their_order_and_spread_as_asked():
+    env = SwingEnv(action_delay_s=0.2, delay_jitter_s=0.03)
+    env.reset(seed=5)
+    queue = env._commands
+    dues, last = [], 0
+    for n in range(400):
+        queue.send((0.0, 0.0, 0.0), n * 10)
+        due = queue._queue[-1][0] if queue._queue else n * 10
+        dues.append(due - n * 10)
+        assert due >= last
+        last = due
+    # Uniform +-0.03 s around 0.2 s: 34 to 46 physics steps once no earlier one holds it back.
+    free = dues[:1] + [d for d, prev in zip(dues[1:], dues, strict=False) if d >= prev - 10]
+    assert 34 <= min(free) and max(dues) <= 46
+    assert len(set(dues)) > 5
+
+
+def test_the_sensor_noise_is_seeded_and_has_the_asked_spread():
+    kwargs = dict(angle_noise_deg=0.5, rate_noise_deg_s=2.0, episode_seconds=30)
+    a = _episode(SwingEnv(**kwargs), [0] * 300, seed=1)
+    b = _episode(SwingEnv(**kwargs), [0] * 300, seed=1)
+    c = _episode(SwingEnv(**kwargs), [0] * 300, seed=2)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c, strict=True))
+    # The true swing (a seated robot, from rest plus 0.05 deg) stays within 0.05 deg of zero, so
+    # what is observed is the noise: standard deviations 0.5 deg and 2 deg/s.
+    obs = np.array(a[1:])
+    assert np.degrees(obs[:, 0].std()) == pytest.approx(0.5, rel=0.15)
+    assert np.degrees(obs[:, 1].std()) == pytest.approx(2.0, rel=0.15)
+
+
+def _period(scales: dict, seconds: float = 20.0) -> float:
+    env = SwingEnv(damping=False, initial_push_deg=1.0, initial_noise_deg=0.0, **scales)
+    env.reset(seed=0)
+    for _ in range(round(seconds / env.decision_dt)):
+        env.step(0)
+    ex = env.world.extremes
+    return 2 * (ex[-1][0] - ex[1][0]) / (len(ex) - 2)
+
+
+def test_a_fixed_scale_moves_the_small_oscillation_period_as_computed_by_hand():
+    """Every length times s (rod and geometry): the pendulum's distance d to the centre of mass
+    grows by s and its moment of inertia by s^2, so w = sqrt(m g d / I) falls by sqrt(s) and the
+    period grows by sqrt(1.21) = 1.1."""
+    omega0 = small_oscillation_omega()
+    scaled = BodyScales(1.0, 1.21, 1.21)
+    assert small_oscillation_omega(scales=scaled) == pytest.approx(omega0 / 1.1, rel=1e-12)
+    nominal = _period({})
+    longer = _period({"rod_length_scale": 1.21, "geometry_scale": 1.21})
+    assert nominal == pytest.approx(2 * math.pi / omega0, rel=5e-3)
+    assert longer / nominal == pytest.approx(1.1, rel=5e-3)
+
+
+def test_the_damping_scale_scales_every_coefficient_and_ranges_are_drawn_per_episode():
+    base = SwingEnv()
+    base.reset(seed=0)
+    env = SwingEnv(damping_scale=1.5, mass_scale=[0.8, 1.2])
+    env.reset(seed=0)
+    for key, value in base.world.damping.items():
+        assert env.world.damping[key] == pytest.approx(1.5 * value)
+    first = env.world.scales.mass
+    env.reset(seed=1)
+    assert 0.8 <= first <= 1.2 and 0.8 <= env.world.scales.mass <= 1.2
+    assert env.world.scales.mass != first
+    env.reset(seed=0)
+    assert env.world.scales.mass == first
+    robot_mass = sum(env.world.bodies[n].mass for n in ("torso", "thigh", "shank"))
+    nominal = sum(base.world.bodies[n].mass for n in ("torso", "thigh", "shank"))
+    assert robot_mass == pytest.approx(first * nominal)
+
+
+def test_the_nao_profile_and_explicit_options_over_it():
+    settings = robot_settings({"robot": "nao", "action_delay_s": 0.3, "mass_scale": 1.0})
+    assert settings.action_delay_s == 0.3 and settings.mass_scale == 1.0
+    assert settings.delay_jitter_s == NAO_PROFILE["delay_jitter_s"]
+    assert settings.geometry_scale == tuple(NAO_PROFILE["geometry_scale"])
+    env = envs.make("swing:rotational", robot="nao")
+    assert env.unwrapped.robot.action_delay_s == NAO_PROFILE["action_delay_s"]
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"robot": "nau"}, "did you mean 'nao'?"),
+        ({"action_delay_s": -0.05}, "cannot be negative"),
+        ({"action_delay_s": 1.5}, "must be in [0, 1]"),
+        ({"mass_scale": [1.2, 0.8]}, "reversed"),
+        ({"delay_jitter": "gauss"}, "uniform, normal"),
+        ({"delay_jitter_s": -1}, "must be in"),
+        ({"rod_length_scale": 0}, "must be positive"),
+        ({"geometry_scale": "big"}, "must be a number"),
+    ],
+)
+def test_bad_robot_options_are_refused_by_name(options, message):
+    with pytest.raises(InputError) as info:
+        envs.make("swing:rotational", **options)
+    assert message in str(info.value) and str(next(iter(options))) in str(info.value)
+
+
+def test_train_refuses_an_unknown_profile_with_one_line_and_exit_2(capsys, tmp_path):
+    import train
+
+    run = tmp_path / "run"
+    out = run_here(
+        train.main, capsys, "--algo", "bqsa", "--env", "swing:rotational", "--episodes", "1",
+        "--run-dir", str(run), "--hp", "env.robot=NAO",
+    )
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "error: --hp env.robot='NAO': unknown robot profile (known: ideal, nao); "
+        "did you mean 'nao'?"
+    ]
+    assert not run.exists()
