@@ -9,7 +9,7 @@ import pytest
 
 import swingmaze_controller as controller
 from benchmarks.robot_common import exported_world, policy_argv, train_and_export
-from benchmarks.robot_loop import compare, run_loop
+from benchmarks.robot_loop import compare, offline_run, run_loop
 from envs.swing import SwingEnv
 from tests.conftest import run_cli
 
@@ -26,13 +26,17 @@ def table_export(tmp_path_factory):
     return train_and_export((policy_argv("bqsa (table)", "rotational", quick=True), str(root)))
 
 
+# Model error drawn per episode and sensor noise: the same draws in both runs (the reset seed).
+WORLD = {"mass_scale": [0.8, 1.2], "damping_scale": [0.8, 1.2], "angle_noise_deg": 0.5}
+
+
 def late_by_hand(export_dir: str, n: int, seed: int = 0) -> list:
     """The half swings of the policy driving the env with the command decided on observation k
-    applied at decision k + n, action 0 before the first: a plain list, independent of the
-    loop's bookkeeping."""
+    applied at decision k + n, action 0 (the rest posture) before the first: a plain list,
+    independent of the loop's bookkeeping and of Swing-v0's own delay."""
     policy = controller.load(export_dir)
     mode, options = exported_world(export_dir)
-    env = SwingEnv(mode=mode, **{**options, "episode_seconds": SECONDS})
+    env = SwingEnv(mode=mode, **{**options, **WORLD, "episode_seconds": SECONDS})
     obs, _ = env.reset(seed=seed)
     decided = []
     for k in range(env.max_steps):
@@ -57,9 +61,12 @@ def test_two_processes_give_the_offline_run_without_delay(table_export):
 
 
 def test_a_delayed_loop_applies_each_command_n_decisions_late(table_export):
-    loop = run_loop(table_export, 0.1, SECONDS, seed=1, deadline_s=DEADLINE_S)
+    """100 ms late on a body 20 % off the model, with a noisy angle: the two-process run is
+    Swing-v0's own delayed run (action_delay_s) and the by-hand late loop, bit for bit."""
+    loop = run_loop(table_export, 0.1, SECONDS, seed=1, deadline_s=DEADLINE_S, world=WORLD)
     skip_if_late(loop)
     assert loop["half_swings"] == late_by_hand(table_export, 2, seed=1)
+    assert loop["half_swings"] == offline_run(table_export, 0.1, SECONDS, 1, WORLD)["half_swings"]
     assert loop["half_swings"] != late_by_hand(table_export, 0, seed=1)  # the delay shows
 
 
