@@ -57,10 +57,10 @@ QUICK_BUDGET: dict[str, tuple[list[str], list[str]]] = {
 QUICK_WORLD = ["env.episode_seconds=5", "env.eval_seconds=5"]
 
 
-def policy_argv(label: str, mode: str, quick: bool, seed: int = 0) -> list[str]:
-    """`train.py` arguments of the run behind policy `label` on `swing:MODE` (the preset's
-    budget, or a tiny one with `quick`)."""
-    algo, flags = POLICY_KINDS[label]
+def policy_argv(label: str, mode: str, quick: bool, seed: int = 0, kinds=POLICY_KINDS) -> list[str]:
+    """`train.py` arguments of the run behind policy `label` (of `kinds`) on `swing:MODE` (the
+    preset's budget, or a tiny one with `quick`)."""
+    algo, flags = kinds[label]
     argv = ["--algo", algo, "--env", f"swing:{mode}", "--seed", str(seed), *flags]
     if quick:
         budget, hp = QUICK_BUDGET[algo]

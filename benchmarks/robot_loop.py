@@ -257,7 +257,10 @@ def compare(export_dir: str, delay_s: float, seconds: float, seed: int = 0,
     the half swings agree bit for bit."""
     loop = run_loop(export_dir, delay_s, seconds, seed, deadline_s, world)
     offline = offline_run(export_dir, delay_s, seconds, seed, world)
-    ratio = loop["amplitude_deg"] / offline["amplitude_deg"] if offline["amplitude_deg"] else None
+    if offline["amplitude_deg"]:
+        ratio = loop["amplitude_deg"] / offline["amplitude_deg"]
+    else:  # a policy that does not swing at all: 1 if the loop does not either
+        ratio = None if loop["amplitude_deg"] else 1.0
     return {
         "export": str(export_dir),
         "delay_ms": delay_s * 1000,
