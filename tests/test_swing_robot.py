@@ -183,3 +183,24 @@ def test_train_refuses_an_unknown_profile_with_one_line_and_exit_2(capsys, tmp_p
         "did you mean 'nao'?"
     ]
     assert not run.exists()
+
+
+def test_the_delay_aware_reference_pumps_through_a_delay_that_stops_the_plain_one():
+    """Commands 300 ms late: the plain rotational reference is stuck below 1 deg, the
+    delay-aware one (acting 300 ms early, starting open loop) settles within 2 % of what the
+    plain one reaches with no delay."""
+    from envs.swing import ReferenceController, delay_aware_policy, reference_amplitude, rollout
+
+    ideal = rollout(ReferenceController("rotational"), "rotational", episode_seconds=600)
+    plain = rollout(
+        ReferenceController("rotational"), "rotational", episode_seconds=600, action_delay_s=0.3
+    )
+    aware = rollout(
+        delay_aware_policy("rotational", 0.3), "rotational", episode_seconds=600,
+        action_delay_s=0.3,
+    )
+    assert plain["amplitude_deg"] < 1.0
+    assert aware["amplitude_deg"] == pytest.approx(ideal["amplitude_deg"], rel=0.02)
+    # the evaluator's reference in a delayed world is the delay-aware one
+    ref = reference_amplitude("rotational", action_delay_s=0.3)
+    assert ref["reference_amplitude_deg"] == aware["amplitude_deg"] and ref["delay_s"] == 0.3

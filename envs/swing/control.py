@@ -33,6 +33,7 @@ from envs import REWARD_OPTIONS, TRAINING_ONLY_OPTIONS
 from envs.swing.env import EVAL_SECONDS, SwingEnv
 from envs.swing.geometry import resting_angle, small_oscillation_omega
 from envs.swing.params import KNEE_RANGE, LEAN_RANGE, LIFT_SPEED, LIFT_STROKE, MODES, POSTURE_NAMES
+from envs.swing.robot import ROBOT_OPTIONS, robot_settings
 
 ROTATIONAL_LEAD_S = 0.25  # s, the study's best kick time before the peak
 # Half the stand-up time: the move then straddles the bottom (and the crouch the turning point).
@@ -41,10 +42,22 @@ PARAMETRIC_LEAD_S = 0.5 * LIFT_STROKE / LIFT_SPEED
 # to the other posture (a seated robot leans back), which starts the swing from rest.
 START_AMPLITUDE = math.radians(0.01)
 AMPLITUDE_WINDOW_S = 10.0
+# A delay-aware controller (``delay_s`` > 0) starts the swing open loop, switching posture every
+# half period of the swing's small-oscillation frequency (seed 002's self-start: "pumping the
+# swing at the system's fundamental frequency"), until its phase estimate sees a swing this
+# large: above the 1.2 deg by which leaning back moves the swing's centre, which a phase rule
+# acting late takes for a swing of its own (envs/ROBOT.md).
+DELAYED_START_AMPLITUDE = math.radians(2.0)
 
 
 class ReferenceController:
-    """``policy(obs) -> action`` for ``SwingEnv``'s Box observation in ``mode``."""
+    """``policy(obs) -> action`` for ``SwingEnv``'s Box observation in ``mode``.
+
+    ``delay_s`` > 0 is the delay-aware variant for a robot whose commands take effect
+    ``delay_s`` late (``action_delay_s``): it acts early by the known delay (each lead grows by
+    it) and starts the swing open loop (``DELAYED_START_AMPLITUDE``), counting its own calls,
+    one per ``decision_dt``; ``reset()`` at the start of each episode. ``delay_s=0`` is the
+    reference controller as it always was, stateless."""
 
     def __init__(
         self,
@@ -52,18 +65,33 @@ class ReferenceController:
         lead_s: float = ROTATIONAL_LEAD_S,
         lift_lead_s: float = PARAMETRIC_LEAD_S,
         omega: float | None = None,
+        delay_s: float = 0.0,
+        decision_dt: float = 0.05,
     ):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
+        if not 0.0 <= delay_s <= 1.0 or decision_dt <= 0.0:
+            raise ValueError(f"need 0 <= delay_s <= 1, decision_dt > 0: {delay_s}, {decision_dt}")
         self.mode = mode
-        self.lead_s = lead_s
-        self.lift_lead_s = lift_lead_s
+        self.delay_s = float(delay_s)
+        self.decision_dt = float(decision_dt)
+        self.lead_s = lead_s + self.delay_s
+        self.lift_lead_s = lift_lead_s + self.delay_s
         self.omega = small_oscillation_omega() if omega is None else omega
         self._names = POSTURE_NAMES[mode]
+        self.reset()
+
+    def reset(self) -> None:
+        """A new episode: the open-loop start begins again (delay-aware only)."""
+        self._calls = 0
+        self._started = self.delay_s == 0.0
 
     def settings(self) -> dict[str, Any]:
         """The controller's settings, for reports."""
         out: dict[str, Any] = {"controller": f"bang-bang {self.mode}", "omega": self.omega}
+        if self.delay_s:
+            out["controller"] += ", delay-aware"
+            out["delay_s"] = self.delay_s
         if self.mode != "parametric":
             out["lead_s"] = self.lead_s
         if self.mode != "rotational":
@@ -86,8 +114,15 @@ class ReferenceController:
         small = math.hypot(offset, rate / self.omega) < START_AMPLITUDE
 
         extended = 0
+        if not self._started:  # delay-aware: open loop at the swing's own frequency
+            self._calls += 1
+            self._started = math.hypot(offset, rate / self.omega) >= DELAYED_START_AMPLITUDE
+            small = not self._started
         if self.mode != "parametric":
-            if small:
+            if small and self.delay_s:
+                half_periods = (self._calls - 1) * self.decision_dt * self.omega / math.pi
+                extended = 1 - int(half_periods) % 2
+            elif small:
                 extended = 1 if posture["lean"] < 0.5 else 0
             else:
                 # Extended while the swing will be moving forward lead_s from now.
@@ -117,6 +152,19 @@ def parametric_policy(obs) -> int:
 def combined_policy(obs) -> int:
     """The combined reference controller with its default settings."""
     return _DEFAULT["combined"](obs)
+
+
+def delay_aware_policy(mode: str, delay_s: float, decision_dt: float = 0.05) -> ReferenceController:
+    """The delay-aware reference controller of ``mode`` for commands applied ``delay_s`` late
+    (issue 35's strong baseline; ``reset()`` it at each episode's start)."""
+    return ReferenceController(mode, delay_s=delay_s, decision_dt=decision_dt)
+
+
+def world_delay_s(env_kwargs: dict[str, Any]) -> float:
+    """The command delay (s) of the world built from ``env_kwargs``: its ``action_delay_s``,
+    or its robot profile's (0 for the ideal robot)."""
+    robot = {k: env_kwargs[k] for k in ROBOT_OPTIONS if k in env_kwargs}
+    return robot_settings(robot).action_delay_s if robot else 0.0
 
 
 _DEFAULT = {mode: ReferenceController(mode) for mode in MODES}
@@ -151,6 +199,8 @@ def rollout(
     """
     env = SwingEnv(mode=mode, **env_kwargs)
     obs, _ = env.reset(seed=seed)
+    if callable(getattr(policy, "reset", None)):  # a controller that keeps a history
+        policy.reset()
     episode_return = 0.0
     steps = 0
     over = False
@@ -199,11 +249,13 @@ def reference_amplitude(
     lift_lead_s: float = PARAMETRIC_LEAD_S,
     seed: int = 0,
     window_s: float = AMPLITUDE_WINDOW_S,
+    delay_aware: bool = True,
     **env_kwargs: Any,
 ) -> dict[str, Any]:
     """The settled amplitude of the reference controller of ``mode`` in the env built from
     ``env_kwargs`` (its observation is always the Box one; a discrete learner's env kwargs can be
-    passed as they are).
+    passed as they are). In a world whose commands are applied late (``action_delay_s``, or
+    ``robot="nao"``'s), the delay-aware controller for that delay unless ``delay_aware=False``.
 
     Returns ``reference_amplitude_deg`` with the controller's settings (``controller``,
     ``omega``, ``lead_s`` and/or ``lift_lead_s``), ``mode``, ``seed``, ``window_s``,
@@ -213,9 +265,16 @@ def reference_amplitude(
     discrete_only = ("observation", "grid", "phase_bins", "hold_until_change")
     env_kwargs = {k: v for k, v in judged_kwargs(env_kwargs).items() if k not in discrete_only}
     env_kwargs.pop("render_mode", None)
-    key = repr((mode, lead_s, lift_lead_s, seed, window_s, sorted(env_kwargs.items())))
+    delay_s = world_delay_s(env_kwargs) if delay_aware else 0.0
+    key = repr((mode, lead_s, lift_lead_s, seed, window_s, delay_s, sorted(env_kwargs.items())))
     if key not in _REFERENCE_CACHE:
-        controller = ReferenceController(mode, lead_s=lead_s, lift_lead_s=lift_lead_s)
+        controller = ReferenceController(
+            mode,
+            lead_s=lead_s,
+            lift_lead_s=lift_lead_s,
+            delay_s=delay_s,
+            decision_dt=env_kwargs.get("decision_dt", 0.05),
+        )
         result = rollout(controller, mode, seed=seed, window_s=window_s, **env_kwargs)
         _REFERENCE_CACHE[key] = {
             "reference_amplitude_deg": result["amplitude_deg"],
