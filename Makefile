@@ -48,7 +48,7 @@ format: $(STAMP)
 # benchmarks/RESULTS.md. Their runs are Ray tasks (benchmarks/engine.py: a local Ray, or the
 # cluster of RAY_ADDRESS). bench-quick does the same on tiny budgets with plain processes
 # (RESULTS-quick.md, ignored).
-BENCHMARKS := holdout stats tabular scale seed000 deep generalization swing_learning swing_bearings evolution speed swing_speed hostile faults sweeps controller_latency
+BENCHMARKS := holdout stats tabular scale seed000 deep generalization swing_learning swing_bearings evolution speed swing_speed hostile faults sweeps controller_latency robot
 
 bench: $(STAMP)
 	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b"; $(PY) -m benchmarks.$$b || exit 1; done

@@ -35,6 +35,7 @@ BENCHMARKS = [
     ("faults", "Faults", "kill -9 and Ctrl-C at random moments, then --resume"),
     ("sweeps", "Sweeps on Ray", "a sweep's best.yml against the preset, and Ray's overhead"),
     ("controller_latency", "Controller latency", "p50/p99 of the exported controller's act()"),
+    ("robot", "The swing on a robot", "delay x model error x noise, and the robot in the loop"),
 ]  # fmt: skip
 SEED001_LEARNERS = ["q", "bqsa", "dqn", "ppo"]
 

@@ -279,8 +279,13 @@ def main(argv: list[str] | None = None) -> int:
         f"deg/s). One {episode:g}-s episode per cell and seed ({seeds} seed"
         f"{'s' * (seeds > 1)}: the reset seed, so the start and every draw), amplitude = the "
         "settled amplitude of its last 10 s; cells give the median [min, max] over seeds. "
-        "Policies were trained on their presets' budgets (training seed 0); `trained "
-        "robot=nao` with `--hp env.robot=nao`.",
+        + (
+            "Policies from tiny runs (a smoke test: their numbers mean nothing). "
+            if quick
+            else "Policies trained with their presets' budgets (training seed 0). "
+        )
+        + "`trained robot=nao`: with `--hp env.robot=nao` (`envs/swing/robot.py`'s NAO-like "
+        "profile); the commands are in `robot.json` (`train_commands`).",
         "",
         "![amplitude against delay](robot" + ("-quick" if quick else "") + ".png)",
     ]

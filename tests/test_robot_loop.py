@@ -8,9 +8,10 @@ from __future__ import annotations
 import pytest
 
 import swingmaze_controller as controller
+from benchmarks import robot
 from benchmarks.robot_common import exported_world, policy_argv, train_and_export
 from benchmarks.robot_loop import compare, offline_run, run_loop
-from envs.swing import SwingEnv
+from envs.swing import SwingEnv, settled_amplitude_deg
 from tests.conftest import run_cli
 
 SECONDS = 5.0
@@ -30,13 +31,13 @@ def table_export(tmp_path_factory):
 WORLD = {"mass_scale": [0.8, 1.2], "damping_scale": [0.8, 1.2], "angle_noise_deg": 0.5}
 
 
-def late_by_hand(export_dir: str, n: int, seed: int = 0) -> list:
+def late_by_hand(export_dir: str, n: int, seed: int = 0, world: dict = WORLD) -> list:
     """The half swings of the policy driving the env with the command decided on observation k
     applied at decision k + n, action 0 (the rest posture) before the first: a plain list,
     independent of the loop's bookkeeping and of Swing-v0's own delay."""
     policy = controller.load(export_dir)
     mode, options = exported_world(export_dir)
-    env = SwingEnv(mode=mode, **{**options, **WORLD, "episode_seconds": SECONDS})
+    env = SwingEnv(mode=mode, **{**options, **world, "episode_seconds": SECONDS})
     obs, _ = env.reset(seed=seed)
     decided = []
     for k in range(env.max_steps):
@@ -45,6 +46,16 @@ def late_by_hand(export_dir: str, n: int, seed: int = 0) -> list:
         if terminated or truncated:
             break
     return env.world.half_swings()
+
+
+def test_a_robot_benchmark_cell_is_the_late_loop(table_export):
+    """benchmarks.robot's cell (100 ms, every scale drawn from [0.8, 1.2], the NAO profile's
+    noise) scores the by-hand late loop in that world."""
+    world = {**{s: [0.8, 1.2] for s in robot.SCALES}, **robot.NOISE}
+    half_swings = late_by_hand(table_export, 2, seed=3, world=world)
+    by_hand = settled_amplitude_deg(half_swings, SECONDS)
+    cell = robot.evaluate_cell(("t", "rotational", table_export, 100, 0.2, True, 3, SECONDS))
+    assert cell == by_hand and by_hand > 0
 
 
 def skip_if_late(loop: dict) -> None:
