@@ -7,10 +7,12 @@ table policy and for ONNX policies, as a robot calls it (issue 35: p99 <= 1 ms f
 
 Writes benchmarks/results/controller_latency.md and .json (-quick with --quick), with the
 machine named. The policies are exported from tiny runs of `train.py` on `swing:rotational`
-(`benchmarks.robot_common.POLICY_KINDS`, their presets' observations and network sizes, which is
-what the latency depends on; what they learnt does not matter here): bqsa's Q-table on the phase
-states (`kind: table`, numpy), ppo's and dqn's networks on the one-hot phase states and es's
-linear policy on them (`kind: onnx`, onnxruntime, one thread). Each is loaded by
+(`benchmarks.robot.POLICIES`, their presets' observations and network sizes, which is what the
+latency depends on; what they learnt does not matter here): bqsa's Q-table on the phase states
+(`kind: table`, numpy), ppo's and dqn's networks on the one-hot phase states and es's linear
+policy on them (`kind: onnx`, onnxruntime, one thread), and bqsa, ppo and es trained on the
+NAO-like profile (`--hp env.robot=nao`: whatever history of commands in flight their state
+keeps, the controller keeps too). Each is loaded by
 `swingmaze_controller.load` and called one observation at a time with the raw Box vectors
 `[angle, rate, lean, knee]` of one reference-controller episode (a real trajectory: the
 table and the networks discretize each one, as on the robot); the table also with state
@@ -29,7 +31,8 @@ import time
 import numpy as np
 
 from benchmarks.common import Target, machine_lines, write_results
-from benchmarks.robot_common import POLICY_KINDS, RUNS, policy_argv, train_and_export
+from benchmarks.robot import POLICIES
+from benchmarks.robot_common import RUNS, policy_argv, train_and_export
 
 TARGET_MS = {"table": 1.0, "onnx": 2.0}  # p99, issue 35
 MODE = "rotational"
@@ -52,24 +55,27 @@ def trajectory(n: int) -> np.ndarray:
     return np.array(rows, dtype=np.float32)
 
 
-def time_calls(act, observations) -> np.ndarray:
-    """Each call's wall time (ns) of `act(o)` for o in `observations`, after WARMUP calls."""
+def time_calls(act, observations) -> tuple[np.ndarray, np.ndarray]:
+    """Each call's wall time and this thread's CPU time (ns) of `act(o)` for o in
+    `observations`, after WARMUP calls."""
     for o in observations[:WARMUP]:
         act(o)
-    clock = time.perf_counter_ns
-    out = np.empty(len(observations), dtype=np.int64)
+    clock, cpu = time.perf_counter_ns, time.thread_time_ns
+    wall = np.empty(len(observations), dtype=np.int64)
+    used = np.empty(len(observations), dtype=np.int64)
     for i, o in enumerate(observations):
-        start = clock()
+        start, start_cpu = clock(), cpu()
         act(o)
-        out[i] = clock() - start
-    return out
+        wall[i], used[i] = clock() - start, cpu() - start_cpu
+    return wall, used
 
 
-def summary(ns: np.ndarray) -> dict[str, float]:
-    ms = ns / 1e6
+def summary(wall: np.ndarray, used: np.ndarray) -> dict[str, float]:
+    ms = wall / 1e6
     p50, p99, p999 = np.percentile(ms, [50, 99, 99.9])
     return {"calls": len(ms), "mean_ms": float(ms.mean()), "p50_ms": float(p50),
-            "p99_ms": float(p99), "p99.9_ms": float(p999), "max_ms": float(ms.max())}  # fmt: skip
+            "p99_ms": float(p99), "p99.9_ms": float(p999), "max_ms": float(ms.max()),
+            "cpu_p99_ms": float(np.percentile(used / 1e6, 99))}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,8 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     observations = trajectory(calls)
     rows = []
     where = RUNS / ("latency-quick" if args.quick else "latency")
-    for label in POLICY_KINDS:
-        export = train_and_export((policy_argv(label, MODE, quick=True), str(where / label[:4])))
+    for i, label in enumerate(POLICIES):
+        argv = policy_argv(label, MODE, quick=True, kinds=POLICIES)
+        export = train_and_export((argv, str(where / str(i))))
         policy = controller.load(export)
         kind = policy.meta["kind"]
         inputs = [("raw Box vector [angle, rate, lean, knee]", list(observations))]
@@ -92,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
             states = policy.states(observations)[0]
             inputs.append(("state index", [int(s) for s in states]))
         for what, obs in inputs:
-            stats = summary(time_calls(policy.act, obs))
+            stats = summary(*time_calls(policy.act, obs))
             rows.append({"policy": label, "kind": kind, "input": what, **stats})
-            print(f"{label:14} {what:42} p50 {stats['p50_ms']:.4f} ms  p99 "
+            print(f"{label:32} {what:42} p50 {stats['p50_ms']:.4f} ms  p99 "
                   f"{stats['p99_ms']:.4f} ms", file=sys.stderr)  # fmt: skip
 
     targets = []
@@ -120,18 +127,22 @@ def main(argv: list[str] | None = None) -> int:
         f"episode's raw Box vectors on `swing:{MODE}`. Policies exported from tiny runs "
         "(their presets' observations and network sizes: `benchmarks/robot_common.py`).",
         "",
-        "| policy | kind | input | p50 (ms) | p99 (ms) | p99.9 (ms) | max (ms) | mean (ms) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| policy | kind | input | p50 (ms) | p99 (ms) | p99.9 (ms) | max (ms) | mean (ms) | "
+        "CPU p99 (ms) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(f"| {r['policy']} | {r['kind']} | {r['input']} | {r['p50_ms']:.4f} | "
                      f"{r['p99_ms']:.4f} | {r['p99.9_ms']:.4f} | {r['max_ms']:.3f} | "
-                     f"{r['mean_ms']:.4f} |")  # fmt: skip
+                     f"{r['mean_ms']:.4f} | {r['cpu_p99_ms']:.4f} |")  # fmt: skip
     lines += ["", "## Targets", "", "| what | target | measured | met |", "|---|---|---|---|"]
     lines += [f"| {t.what} | {t.target} | {t.measured} | {'yes' if t.met else '**no**'} |"
               for t in targets]  # fmt: skip
-    lines += ["", f"The max is one call in {calls:,}: the machine's other processes and the "
-              "garbage collector show there first."]  # fmt: skip
+    lines += ["", "The times are wall clock (what a robot's loop waits); the targets are judged "
+              "on them. CPU p99 is the calling thread's own CPU time per call "
+              "(`time.thread_time_ns`): what the controller costs without the time the "
+              f"machine's other processes took the core away. The max is one call in {calls:,}: "
+              "those processes and the garbage collector show there first."]  # fmt: skip
     path = write_results("controller_latency", args.quick, "\n".join(lines), targets, command,
                          seconds, rows=rows)  # fmt: skip
     print(f"wrote {path}")
