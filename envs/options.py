@@ -94,6 +94,7 @@ WORLD_OPTIONS: dict[str, dict[str, Rule]] = {
         # The robot model: checked by envs/swing/robot.py's robot_settings (ranges, profiles
         # with a "did you mean"), which SwingEnv calls before it builds anything.
         **{name: Rule("any", optional=True) for name in SWING_ROBOT_OPTIONS},
+        "in_flight": Rule("str", choices=("none", "predicted", "history")),
     },
 }
 

@@ -204,3 +204,39 @@ def test_the_delay_aware_reference_pumps_through_a_delay_that_stops_the_plain_on
     # the evaluator's reference in a delayed world is the delay-aware one
     ref = reference_amplitude("rotational", action_delay_s=0.3)
     assert ref["reference_amplitude_deg"] == aware["amplitude_deg"] and ref["delay_s"] == 0.3
+
+
+def test_the_in_flight_states_hold_the_commands_not_yet_applied():
+    """history: the last k = ceil(0.12 / 0.05) = 3 commands, oldest first; predicted: the
+    phase 0.2 s on (omega0 * 0.2 rad) and the posture last asked for."""
+    from envs.swing.states import phase_state
+
+    actions = [1, 1, 0, 1, 0, 0, 1]
+    box = SwingEnv(action_delay_s=0.12, in_flight="history")
+    assert box.observation_space.shape == (7,)
+    box.reset(seed=0)
+    table = SwingEnv(action_delay_s=0.12, in_flight="history", observation="phase")
+    assert table.observation_space.n == 16 * 8
+    table.reset(seed=0)
+    plain = SwingEnv(action_delay_s=0.12, observation="phase")
+    plain.reset(seed=0)
+    sent = [0, 0, 0]
+    for a in actions:
+        sent = sent[1:] + [a]
+        obs, *_ = box.step(a)
+        assert obs[4:].tolist() == sent
+        state, *_ = table.step(a)
+        base, *_ = plain.step(a)
+        assert state == base * 8 + sent[0] + 2 * sent[1] + 4 * sent[2]
+    predicted = SwingEnv(action_delay_s=0.2, in_flight="predicted", observation="phase")
+    predicted.reset(seed=0)
+    omega = small_oscillation_omega()
+    for a in [1] * 30 + [0] * 7:
+        state, *_ = predicted.step(a)
+        world = predicted.world
+        posture = 1 if world.lean > predicted._action_targets[1][0] / 2 else 0
+        offset = world.angle - predicted.phase_centres[posture]
+        want = phase_state(offset, world.angular_velocity, omega, 8, omega * 0.2)
+        assert state == want * 2 + a
+    with pytest.raises(InputError, match="phase only"):
+        SwingEnv(in_flight="predicted")

@@ -42,12 +42,6 @@ PARAMETRIC_LEAD_S = 0.5 * LIFT_STROKE / LIFT_SPEED
 # to the other posture (a seated robot leans back), which starts the swing from rest.
 START_AMPLITUDE = math.radians(0.01)
 AMPLITUDE_WINDOW_S = 10.0
-# A delay-aware controller (``delay_s`` > 0) starts the swing open loop, switching posture every
-# half period of the swing's small-oscillation frequency (seed 002's self-start: "pumping the
-# swing at the system's fundamental frequency"), until its phase estimate sees a swing this
-# large: above the 1.2 deg by which leaning back moves the swing's centre, which a phase rule
-# acting late takes for a swing of its own (envs/ROBOT.md).
-DELAYED_START_AMPLITUDE = math.radians(2.0)
 
 
 class ReferenceController:
@@ -55,9 +49,11 @@ class ReferenceController:
 
     ``delay_s`` > 0 is the delay-aware variant for a robot whose commands take effect
     ``delay_s`` late (``action_delay_s``): it acts early by the known delay (each lead grows by
-    it) and starts the swing open loop (``DELAYED_START_AMPLITUDE``), counting its own calls,
-    one per ``decision_dt``; ``reset()`` at the start of each episode. ``delay_s=0`` is the
-    reference controller as it always was, stateless."""
+    it), and it measures the swing from the centre of the posture it last asked for, not the
+    one the robot is still in (leaning back moves the centre by 1.2 deg, which a controller
+    acting late otherwise takes for a swing of its own); it remembers that command, so
+    ``reset()`` it at the start of each episode. ``delay_s=0`` is the reference controller as
+    it always was, stateless. (``decision_dt`` is kept for reports.)"""
 
     def __init__(
         self,
@@ -82,9 +78,8 @@ class ReferenceController:
         self.reset()
 
     def reset(self) -> None:
-        """A new episode: the open-loop start begins again (delay-aware only)."""
-        self._calls = 0
-        self._started = self.delay_s == 0.0
+        """A new episode: the robot starts seated and lowered (action 0)."""
+        self._last = 0
 
     def settings(self) -> dict[str, Any]:
         """The controller's settings, for reports."""
@@ -105,6 +100,14 @@ class ReferenceController:
         # Python floats: the same doubles as numpy's, and several times faster to compute with.
         angle, rate, *values = obs.tolist()
         posture = dict(zip(self._names, values, strict=True))
+        if self.delay_s:  # the posture last asked for, which the robot is moving to
+            extended = self._last % 2 if self.mode == "combined" else self._last
+            raised = self._last // 2 if self.mode == "combined" else self._last
+            posture = {
+                "lean": float(extended if self.mode != "parametric" else 0),
+                "knee": float(extended if self.mode != "parametric" else 0),
+                "lift": float(raised if self.mode != "rotational" else 0),
+            }
         lean = posture.get("lean", 0.0) * LEAN_RANGE
         knee = posture.get("knee", 0.0) * KNEE_RANGE
         lift = posture.get("lift", 0.0) * LIFT_STROKE
@@ -114,15 +117,8 @@ class ReferenceController:
         small = math.hypot(offset, rate / self.omega) < START_AMPLITUDE
 
         extended = 0
-        if not self._started:  # delay-aware: open loop at the swing's own frequency
-            self._calls += 1
-            self._started = math.hypot(offset, rate / self.omega) >= DELAYED_START_AMPLITUDE
-            small = not self._started
         if self.mode != "parametric":
-            if small and self.delay_s:
-                half_periods = (self._calls - 1) * self.decision_dt * self.omega / math.pi
-                extended = 1 - int(half_periods) % 2
-            elif small:
+            if small:
                 extended = 1 if posture["lean"] < 0.5 else 0
             else:
                 # Extended while the swing will be moving forward lead_s from now.
@@ -133,10 +129,13 @@ class ReferenceController:
             # angle * rate = -(A^2 w / 2) sin 2p > 0.
             raised = int(math.sin(2.0 * (phase + self.omega * self.lift_lead_s)) < 0.0)
         if self.mode == "rotational":
-            return extended
-        if self.mode == "parametric":
-            return raised
-        return extended + 2 * raised
+            action = extended
+        elif self.mode == "parametric":
+            action = raised
+        else:
+            action = extended + 2 * raised
+        self._last = action
+        return action
 
 
 def rotational_policy(obs) -> int:
@@ -262,7 +261,7 @@ def reference_amplitude(
     ``episode_return``, ``over_the_top`` and the ``env`` kwargs it ran with.
     """
     # The controller reads the Box observation and decides every decision_dt.
-    discrete_only = ("observation", "grid", "phase_bins", "hold_until_change")
+    discrete_only = ("observation", "grid", "phase_bins", "hold_until_change", "in_flight")
     env_kwargs = {k: v for k, v in judged_kwargs(env_kwargs).items() if k not in discrete_only}
     env_kwargs.pop("render_mode", None)
     delay_s = world_delay_s(env_kwargs) if delay_aware else 0.0

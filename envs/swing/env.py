@@ -33,7 +33,7 @@ from envs.swing.params import (
     damping_coefficients,
 )
 from envs.swing.render import render_rgb
-from envs.swing.robot import ROBOT_OPTIONS, DelayedCommands, robot_settings
+from envs.swing.robot import IN_FLIGHT, ROBOT_OPTIONS, DelayedCommands, InFlight, robot_settings
 from envs.swing.states import (  # noqa: F401 - re-exported: envs.swing.env's public names
     DISCRETE_STATES,
     _bin,
@@ -258,6 +258,7 @@ class SwingEnv(gym.Env):
         rod_length_scale: float | list[float] | None = None,
         geometry_scale: float | list[float] | None = None,
         damping_scale: float | list[float] | None = None,
+        in_flight: str = "none",
     ):
         # Types and ranges of every option first (envs/options.py): InputError, never a
         # TypeError or a silently truncated value from below.
@@ -295,6 +296,8 @@ class SwingEnv(gym.Env):
         settings = robot_settings(robot_options)
         self.robot = None if settings.ideal else settings
         self._commands: DelayedCommands | None = None
+        if in_flight not in IN_FLIGHT or in_flight == "predicted" and observation != "phase":
+            raise InputError(f"in_flight must be one of {IN_FLIGHT} ('predicted': phase only)")
         self.mode = mode
         self.reward = reward
         self.hold_until_change = hold_until_change
@@ -324,6 +327,7 @@ class SwingEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / decision_dt))}
 
         self.action_space = spaces.Discrete(4 if mode == "combined" else 2)
+        self._n_actions = int(self.action_space.n)
         self.action_names = ACTION_NAMES[mode]
         self.posture_names = POSTURE_NAMES[mode]
         if observation == "box":
@@ -343,8 +347,14 @@ class SwingEnv(gym.Env):
         else:
             self.observation_space = spaces.Discrete(self.grid[0] * self.grid[1])
         self._omega0 = small_oscillation_omega()
+        self._in_flight = None  # what the state knows of the commands in flight (robot.py)
+        if in_flight != "none":
+            delay = settings.action_delay_s
+            flight = InFlight(in_flight, delay, decision_dt, self._n_actions, self._omega0)
+            self._in_flight = self._widen_space(flight)
+            if flight.kind == "history":  # the plain one stays as fast as it was
+                self._observe_now, self._observe = self._observe, self._observe_with_history
         # Per action: the actuator targets (lean, knee, lift).
-        self._n_actions = int(self.action_space.n)
         self._action_targets = []
         for action in range(self._n_actions):
             if mode == "rotational":
@@ -424,6 +434,8 @@ class SwingEnv(gym.Env):
         if robot is not None and robot.delayed:
             self._commands = DelayedCommands(self.world, robot, self.np_random, self.physics_dt)
         self._steps = 0
+        if self._in_flight is not None:
+            self._in_flight.reset()
         state = self.world.read_state()
         self._energy = self.world.energy(state)
         self._rewarded = self._rewarded_energy(state)
@@ -432,7 +444,8 @@ class SwingEnv(gym.Env):
 
     def step(self, action):
         world = self._world
-        targets = self._action_targets[self._action_index(action)]
+        self._sent = index = self._action_index(action)
+        targets = self._action_targets[index]
         if self._commands is None:
             world.set_targets(*targets)
         else:  # applied action_delay_s later
@@ -470,6 +483,8 @@ class SwingEnv(gym.Env):
         while True:
             # One read of every body serves the energy, the observation and the info.
             state, energy = advance_read(substeps)
+            if self._in_flight is not None:  # one command a decision, as a robot sends them
+                self._in_flight.push(self._sent)
             self._steps += 1
             held += 1
             over = max_angle is not None and abs(state[self._rod_angle]) > max_angle
@@ -477,6 +492,23 @@ class SwingEnv(gym.Env):
             obs = self._observe(state)
             if over or truncated or held >= self._max_hold or obs != self._obs:
                 return state, energy, obs, over, truncated
+
+    def _observe_with_history(self, state: list[float] | None = None):
+        obs, flight = self._observe_now(state), self._in_flight
+        if isinstance(obs, np.ndarray):
+            return np.concatenate([obs, np.array(flight.values(), dtype=np.float32)])
+        return obs * flight.n_codes + flight.code()
+
+    def _widen_space(self, flight: InFlight) -> InFlight:
+        """The observation space with room for the commands in flight (``in_flight``)."""
+        space = self.observation_space
+        if flight.kind == "history" and isinstance(space, spaces.Box):
+            low = np.concatenate([space.low, np.zeros(flight.k, dtype=np.float32)])
+            high = np.concatenate([space.high, np.ones(flight.k, dtype=np.float32)])
+            self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        elif flight.kind == "history":
+            self.observation_space = spaces.Discrete(int(space.n) * flight.n_codes)
+        return flight
 
     def _observe(self, state: list[float] | None = None):
         world = self._world
@@ -492,6 +524,10 @@ class SwingEnv(gym.Env):
         if self.observation == "phase":
             posture = self._posture_index(state[seat] - state[rod], world.lift)
             offset = angle - self.phase_centres[posture]
+            flight = self._in_flight
+            if flight is not None and flight.kind == "predicted":  # when a command sent lands
+                bin_ = phase_state(offset, w, self._omega0, self.phase_bins, flight.shift)
+                return bin_ * self._n_actions + flight.last
             return phase_state(offset, w, self._omega0, self.phase_bins) * self._n_actions + posture
         if self.observation == "harmonics":
             posture = self._posture_index(state[seat] - state[rod], world.lift)

@@ -41,11 +41,12 @@ def _rotate(point: tuple[float, float], angle: float) -> tuple[float, float]:
 
 
 class BodyScales(NamedTuple):
-    """A body that differs from the model (issue 35's model error, ``envs.swing.robot``): the
-    robot's masses, the rod's length (pivot to hinge; its mass stays) and the seat's and robot's
-    lengths (seat width, hip height and offset, torso, thigh and lower leg), each times a factor.
-    ``NOMINAL`` is the model itself; every number then is the unscaled one, bit for bit (x * 1.0
-    is x)."""
+    """A body that differs from the model (issue 35's model error, ``envs.swing.robot``), each
+    part times a factor: the robot's masses, with the seat's (a heavier robot on the same 0.5 kg
+    seat makes Chipmunk's solver pump energy in, seated: 14 J a minute at +10 %, envs/ROBOT.md);
+    the rod's length (pivot to hinge; its mass stays); the seat's and the robot's lengths (seat
+    width, hip height and offset, torso, thigh and lower leg). ``NOMINAL`` is the model itself;
+    every number then is the unscaled one, bit for bit (x * 1.0 is x)."""
 
     mass: float = 1.0
     rod_length: float = 1.0
@@ -60,7 +61,7 @@ def body_inertia(scales: BodyScales = NOMINAL) -> dict[str, tuple[float, float]]
     m, rod, g = scales
     return {
         "rod": (ROD_MASS, ROD_MASS * (SWING_LENGTH * rod) ** 2 / 12.0),
-        "seat": (SEAT_MASS, SEAT_MASS * (SEAT_WIDTH * g) ** 2 / 12.0),
+        "seat": (SEAT_MASS * m, SEAT_MASS * m * (SEAT_WIDTH * g) ** 2 / 12.0),
         "torso": (
             UPPER_BODY_MASS * m,
             _box_moment(UPPER_BODY_MASS * m, TORSO_HEIGHT * g, TORSO_DEPTH * g),

@@ -18,7 +18,8 @@ rotational", NAME=value)`` or ``gym.make("Swing-v0", NAME=value)``:
   reset seed). The discrete and phase states are computed from the noisy values; the info and
   the amplitude are the true swing's.
 * model error, each a number (fixed) or ``[low, high]`` (drawn uniformly per episode from the
-  env's RNG, at reset, after the start angle): ``mass_scale`` (the robot's three segments),
+  env's RNG, at reset, after the start angle): ``mass_scale`` (the robot's three segments and
+  the seat they sit on),
   ``rod_length_scale`` (pivot to hinge; the rod's mass stays), ``geometry_scale`` (the seat's
   and the robot's lengths: seat width, hip height and offset, torso, thigh, lower leg) and
   ``damping_scale`` (every bearing friction and drag coefficient). The policy's phase estimate
@@ -259,3 +260,55 @@ class DelayedCommands:
             world.set_targets(*targets)
             queue.popleft()
         return world.advance_read(end - world.steps)
+
+
+# --- a state that knows what is in flight ------------------------------------------------------
+# ``SwingEnv(in_flight=...)`` (envs/ROBOT.md says which works how well):
+# * "none": the observation as it always was;
+# * "predicted" (phase observation): the phase advanced by omega * action_delay_s, where the
+#   swing will be when a command sent now lands, and the posture the robot's last command asks
+#   for rather than the one it is in (seed 002's states "right before the movement is supposed to
+#   change"); the table keeps its size;
+# * "history": the last k = ceil(action_delay_s / decision_dt) commands, oldest first, appended
+#   to a Box observation (each action / (n_actions - 1), 0 to 1) or folded into a discrete or
+#   phase state (state * n_actions^k + sum(a_i * n_actions^i)).
+# The exported controller keeps the same history itself (swingmaze_controller: ``reset()`` at an
+# episode's start, then ``act(observation)`` once per decision).
+IN_FLIGHT = ("none", "predicted", "history")
+
+
+def in_flight_commands(delay_s: float, decision_dt: float) -> int:
+    """k = ceil(delay / decision step): the commands a delay keeps in flight."""
+    return max(0, math.ceil(delay_s / decision_dt - 1e-9))
+
+
+class InFlight:
+    """The commands the policy has sent, as far back as its state needs them (the module's
+    ``in_flight`` notes): ``push(action)`` once per decision, ``reset()`` per episode."""
+
+    def __init__(self, kind: str, delay_s: float, decision_dt: float, n_actions: int, omega):
+        self.kind = kind
+        self.n = n_actions
+        self.k = in_flight_commands(delay_s, decision_dt) if kind == "history" else 1
+        self.shift = omega * delay_s if kind == "predicted" else 0.0
+        self.n_codes = n_actions**self.k if kind == "history" else 1
+        self.reset()
+
+    def reset(self) -> None:
+        self.sent: deque[int] = deque([0] * self.k, maxlen=self.k)  # the start: action 0
+
+    def push(self, action: int) -> None:
+        if self.k:
+            self.sent.append(action)
+
+    @property
+    def last(self) -> int:
+        return self.sent[-1] if self.k else 0
+
+    def code(self) -> int:
+        """The history as one number, oldest command first: sum(a_i * n^i)."""
+        return sum(a * self.n**i for i, a in enumerate(self.sent))
+
+    def values(self) -> list[float]:
+        """The history as Box entries, oldest first, each 0 to 1."""
+        return [a / (self.n - 1) for a in self.sent]

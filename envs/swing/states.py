@@ -15,12 +15,15 @@ DISCRETE_STATES = (
 )
 
 
-def phase_state(offset: float, angular_velocity: float, omega: float, bins: int) -> int:
+def phase_state(
+    offset: float, angular_velocity: float, omega: float, bins: int, shift: float = 0.0
+) -> int:
     """The bin, of ``bins`` equal ones, of the swing's phase ``atan2(offset, rate / omega)``
     taken in [0, 2 pi): ``offset`` is the angle from where the swing hangs at rest in the current
     posture. Bin 0 starts where the swing passes its centre going forward, and the bins follow
-    in the order the swing passes through them; with 4 bins they are the study's states."""
-    phase = math.atan2(offset, angular_velocity / omega) % (2 * math.pi)
+    in the order the swing passes through them; with 4 bins they are the study's states.
+    ``shift``: the phase that much later (rad; the swing's phase grows at omega)."""
+    phase = (math.atan2(offset, angular_velocity / omega) + shift) % (2 * math.pi)
     return min(int(phase * bins / (2 * math.pi)), bins - 1)
 
 
