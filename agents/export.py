@@ -129,6 +129,27 @@ SWING_RAW = ("angle (rad)", "angular_velocity (rad/s)")  # what a swing discreti
 
 
 def observation_description(env: gym.Env, encoding: str | None) -> dict:
+    obs = _observation_description(env, encoding)
+    flight = getattr(env.unwrapped, "_in_flight", None)
+    if flight is not None:  # the swing's commands in flight, which the controller keeps itself
+        obs["in_flight"] = in_flight_description(env.unwrapped, flight)
+        if obs["type"] == "box" and flight.kind == "history":  # the shape counts them already
+            obs["quantities"] = obs["quantities"] + [
+                f"command[t-{flight.k - i}]" for i in range(flight.k)
+            ]
+            obs["units"] = obs["units"] + ["action / (n_actions - 1)"] * flight.k
+    return obs
+
+
+def in_flight_description(world, flight) -> dict:
+    """How the swingmaze_controller keeps the commands in flight (its memory.py)."""
+    delay = world.robot.action_delay_s if world.robot is not None else 0.0
+    if flight.kind == "predicted":
+        return {"kind": "predicted", "delay_s": delay, "shift": flight.shift}
+    return {"kind": "history", "commands": flight.k, "delay_s": delay}
+
+
+def _observation_description(env: gym.Env, encoding: str | None) -> dict:
     space = env.observation_space
     world = env.unwrapped
     if getattr(world, "image_observation", False):

@@ -33,7 +33,7 @@ from envs import REWARD_OPTIONS, TRAINING_ONLY_OPTIONS
 from envs.swing.env import EVAL_SECONDS, SwingEnv
 from envs.swing.geometry import resting_angle, small_oscillation_omega
 from envs.swing.params import KNEE_RANGE, LEAN_RANGE, LIFT_SPEED, LIFT_STROKE, MODES, POSTURE_NAMES
-from envs.swing.robot import ROBOT_OPTIONS, robot_settings
+from envs.swing.robot import ROBOT_OPTIONS, SCALE_OPTIONS, robot_settings
 
 ROTATIONAL_LEAD_S = 0.25  # s, the study's best kick time before the peak
 # Half the stand-up time: the move then straddles the bottom (and the crouch the turning point).
@@ -235,10 +235,19 @@ _REFERENCE_CACHE: dict[str, dict[str, Any]] = {}
 def judged_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """The env options a policy is judged with: training-only ones (exploring starts) and reward
     shaping dropped, as `envs.make_for_evaluation` drops them, and the episode as long as
-    ``eval_seconds`` (default ``EVAL_SECONDS``), whatever length the training episodes have."""
+    ``eval_seconds`` (default ``EVAL_SECONDS``), whatever length the training episodes have.
+    A model-error range (``mass_scale=[0.9, 1.1]``, or a robot profile's) is domain
+    randomization, for training: the judge's body is the range's middle (envs/ROBOT.md)."""
     dropped = TRAINING_ONLY_OPTIONS + REWARD_OPTIONS
     judged = {k: v for k, v in env_kwargs.items() if k not in dropped}
     judged["episode_seconds"] = judged.pop("eval_seconds", EVAL_SECONDS)
+    robot = {k: judged[k] for k in ROBOT_OPTIONS if k in judged}
+    if robot:
+        settings = robot_settings(robot)
+        for name in SCALE_OPTIONS:
+            value = getattr(settings, name)
+            if isinstance(value, tuple):
+                judged[name] = (value[0] + value[1]) / 2
     return judged
 
 

@@ -1,0 +1,125 @@
+"""The commands an exported swing policy has sent and the robot has not yet carried out.
+
+A policy trained with ``in_flight`` (envs/swing/robot.py, issue 35) decides from a state that
+knows what is in flight; on the robot only the controller knows, so it keeps that history
+itself. `policy.json`'s ``observation.in_flight`` says what it keeps:
+
+- ``{"kind": "predicted", "delay_s": d, "shift": omega * d}`` (a phase table): the state is the
+  swing's phase advanced by ``shift`` rad, times the posture of the controller's own last
+  command (not the posture the robot reports);
+- ``{"kind": "history", "commands": k, "delay_s": d}``: the controller's last k commands, oldest
+  first, appended to a Box observation (each action / (n_actions - 1)) or folded into a table's
+  state (state * n_actions^k + sum(a_i * n_actions^i)).
+
+The robot calls ``reset()`` at the start of an episode (the robot seated and lowered, action 0)
+and ``act(observation)`` once per decision, with the observation as the world gives it
+(a raw ``[angle, angular_velocity, *posture]`` vector); such a policy acts on one observation at
+a time. An observation that already holds the history (the training world's own, with the
+commands appended, or its state index) is taken as it is.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from swingmaze_controller.swing import _phase_plane, discretize, harmonics
+
+KINDS = ("predicted", "history")
+MAX_COMMANDS = 20  # 1 s of 0.05 s decisions: the robot model's longest delay
+
+
+class CommandMemory:
+    """The last commands of one controller, as ``observation.in_flight`` asks."""
+
+    def __init__(self, spec: Any, n_actions: int, where, error: type[Exception]):
+        if not isinstance(spec, dict) or spec.get("kind") not in KINDS:
+            raise error(f"{where}: observation.in_flight: kind must be one of {', '.join(KINDS)}")
+        self.kind = spec["kind"]
+        self.n = n_actions
+        if self.kind == "history":
+            k = spec.get("commands")
+            if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= MAX_COMMANDS:
+                raise error(f"{where}: observation.in_flight.commands must be 0..{MAX_COMMANDS}")
+            self.k, self.shift = k, 0.0
+        else:
+            shift = spec.get("shift")
+            if isinstance(shift, bool) or not isinstance(shift, int | float):
+                raise error(f"{where}: observation.in_flight.shift must be a number (rad)")
+            if not math.isfinite(shift):
+                raise error(f"{where}: observation.in_flight.shift must be finite")
+            self.k, self.shift = 1, float(shift)
+        self.n_codes = n_actions**self.k if self.kind == "history" else 1
+        self.error = error
+        self.reset()
+
+    def reset(self) -> None:
+        self.sent: deque[int] = deque([0] * self.k, maxlen=self.k)
+
+    def remember(self, action: int) -> int:
+        if self.k:
+            self.sent.append(int(action))
+        return int(action)
+
+    @property
+    def last(self) -> int:
+        return self.sent[-1] if self.k else 0
+
+    def code(self) -> int:
+        return sum(a * self.n**i for i, a in enumerate(self.sent))
+
+    def values(self) -> list[float]:
+        return [a / (self.n - 1) for a in self.sent]
+
+    # --- what act() does with it ----------------------------------------------------------------
+    def table_state(self, policy, obs: np.ndarray) -> int:
+        """The table's state for one observation: a state index as it is, or a raw vector's
+        state with the history."""
+        from swingmaze_controller import state_indices
+
+        if obs.ndim == 0:
+            return int(state_indices(obs.reshape(1), len(policy.greedy_action))[0])
+        d = policy.discretization
+        if d is None or obs.ndim != 1 or obs.shape[0] < 2:
+            raise self.error(
+                f"observation of shape {list(obs.shape)}: a policy that keeps its commands acts on "
+                "one state index or one raw [angle, angular_velocity, *posture] vector at a time"
+            )
+        row = obs.astype(np.float64).tolist()
+        needs = 1 + max((p["index"] for p in d.get("posture", ())), default=1)
+        if len(row) < needs or not all(math.isfinite(x) for x in row):
+            raise self.error(f"observation {row!r}: needs {needs} finite values")
+        if self.kind == "predicted":  # the phase when a command sent now lands
+            angle = (row[0] + math.pi) % (2 * math.pi) - math.pi
+            offset, _ = _phase_plane(d, angle, row)
+            phase = (math.atan2(offset, row[1] / float(d["omega"])) + self.shift) % (2 * math.pi)
+            bins = int(d["bins"])
+            phase_bin = min(int(phase * bins / (2 * math.pi)), bins - 1)
+            return phase_bin * len(d["centres"]) + self.last
+        return discretize(d, row[0], row[1], row) * self.n_codes + self.code()
+
+    def box(self, policy, obs: np.ndarray) -> np.ndarray:
+        """A network's input for one observation: the world's own (history included) as it is,
+        else the observation (raw, or its harmonics) with the history appended."""
+        size = policy.obs_size
+        if obs.ndim != 1:
+            raise self.error(
+                f"observation of shape {list(obs.shape)}: a policy that keeps its commands acts "
+                "on one observation at a time"
+            )
+        if obs.shape[0] == size:
+            return obs
+        row = obs.astype(np.float64).tolist()
+        if policy.features is not None and len(row) == size - self.k - 2:
+            if not all(math.isfinite(x) for x in row):
+                raise self.error(f"observation {row!r}: NaN or infinite")
+            row = harmonics(policy.features, row)
+        if len(row) != size - self.k:
+            raise self.error(
+                f"observation of {len(row)} values: expected {size - self.k} (the world's, "
+                f"without the {self.k} commands this controller appends) or {size}"
+            )
+        return np.array(row + self.values(), dtype=np.float64)
