@@ -1,6 +1,6 @@
 """Score runs against their world's optimum, print a world's optimum, compare runs.
 
-python evaluate.py RUN_DIR [--json] [--render FILE.png]
+python evaluate.py RUN_DIR [--json] [--render FILE.png] [--env maze:FILE]
 python evaluate.py --optimum --env ENV [--json] [--render FILE.png]
 python evaluate.py --compare RUN_DIR... [--plot FILE.png]
 python evaluate.py RUN_DIR --export DIR [--format json|onnx]
@@ -51,7 +51,9 @@ def build_parser() -> Parser:
     p.add_argument("run_dir", nargs="?", type=Path, help="a run directory written by train.py")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--optimum", action="store_true", help="print the optimum of --env")
-    p.add_argument("--env", help="world spec for --optimum")
+    p.add_argument(
+        "--env", help="world spec for --optimum; with a RUN_DIR: play the run on that maze"
+    )
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN_DIR", help="compare runs")
     p.add_argument("--plot", type=Path, help="with --compare: write the curves to a PNG")
     p.add_argument(
@@ -163,11 +165,19 @@ def cmd_export(args) -> int:
 
 def cmd_score(args) -> int:
     config, env, learner = load_run(args.run_dir, args.best)
-    metrics = world_evaluator(env)(learner.policy())
-    if args.render:
-        render(args.render, config, env, learner.policy())
+    if args.env:  # zero-shot on another maze (agents/play_maze.py), or refused
+        from agents.play_maze import play_elsewhere
+
+        metrics, world, policy = play_elsewhere(config, learner, args.env)
+        if args.render and world is not None:
+            render(args.render, {"env": args.env}, world, policy)
+    else:
+        metrics = world_evaluator(env)(learner.policy())
+        if args.render:
+            render(args.render, config, env, learner.policy())
     if not args.json:
-        print(f"{args.run_dir}: {config['algo']} on {config['env']} (seed {config['seed']})")
+        on = f" played on {args.env}" if args.env else ""
+        print(f"{args.run_dir}: {config['algo']} on {config['env']} (seed {config['seed']}){on}")
     show(metrics, args.json)
     return 0
 
@@ -334,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
     check_output("--plot", args.plot)
     if args.best and (args.compare or args.optimum):
         raise InputError("--best goes with a RUN_DIR (its best policy), not --compare or --optimum")
+    if args.env and (args.export or args.compare):
+        raise InputError("--env goes with --optimum or a RUN_DIR to score, not --export/--compare")
     if args.compare:
         return cmd_compare(args)
     if args.optimum:

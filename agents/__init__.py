@@ -22,6 +22,7 @@ _ALGO_PATHS = {
     "dqn": "agents.sb3:DQNLearner",
     "ppo": "agents.sb3:PPOLearner",
     "es": "agents.evolution:Evolution",
+    "planner": "agents.maze_planner:MazePlanner",
 }
 
 
