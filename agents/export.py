@@ -57,6 +57,10 @@ IMAGE_CHANNELS = ("wall", "goal", "agent")
 
 def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt: str | None):
     """Write the run's policy into `out_dir`; returns the paths written."""
+    if getattr(learner, "plays_any_maze", False):  # the maze planner: its log_p, any size
+        from agents.maze_planner import export_meta
+
+        return write_files(out_dir, {POLICY_FILE: dump_json(export_meta(config, learner, fmt))})
     tabular = isinstance(learner, QTableAgent)
     fmt = fmt or ("json" if tabular else "onnx")
     if fmt not in FORMATS:
@@ -90,10 +94,18 @@ def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt:
         meta["onnx"] = {"input": ONNX_INPUT, "output": ONNX_OUTPUT, "opset": OPSET}
         files[ONNX_FILE] = onnx_bytes
     files[POLICY_FILE] = dump_json(meta).encode()
+    return write_files(out_dir, files)
+
+
+def write_files(out_dir: Path, files: dict[str, bytes | str]) -> list[Path]:
+    """Each file atomically, in order (policy.json last: it vouches for the others)."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--export {out_dir}: exists and is not a directory")
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, data in files.items():  # policy.json last: it vouches for the others
-        atomic.write_bytes(out_dir / name, data)
+    for name, data in files.items():
+        atomic.write_bytes(out_dir / name, data.encode() if isinstance(data, str) else data)
         written.append(out_dir / name)
     return written
 

@@ -39,7 +39,8 @@ from envs.grid import Grid
 from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
-from swingmaze_controller.planner import free_moves, greedy_actions, log_values
+from swingmaze_controller import FORMAT, VERSION
+from swingmaze_controller.planner import CHANNELS, KIND, free_moves, greedy_actions, log_values
 
 PLANNER_FILE, BEST_FILE = "planner.json", "best_planner.json"
 MAX_FILE_BYTES = 4096  # {"log_p": ...}: tens of bytes
@@ -205,3 +206,30 @@ class MazePlanner(Learner):
 
     def load_best(self, run_dir: Path) -> None:
         self._read(Path(run_dir) / BEST_FILE)
+
+
+def export_meta(config: dict, learner: MazePlanner, fmt: str | None) -> dict:
+    """The planner's `policy.json` (`kind: "planner"`): its log_p; the controller runs the
+    propagation (swingmaze_controller/planner.py) on an image of any rows x cols."""
+    if fmt not in (None, "json"):
+        raise InputError(f"--format {fmt}: a planner exports as json (its log_p; any maze size)")
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "kind": KIND,
+        "algo": learner.algo,
+        "seed": int(config["seed"]),
+        "world": {"env": config["env"], "family": learner.env.unwrapped.family},
+        "observation": {
+            "type": "image",
+            "shape": [len(CHANNELS), None, None],
+            "channels": list(CHANNELS),
+            "view": None,
+            "description": "one maze of any rows x cols: 1 = wall / goal / the agent's cell",
+        },
+        "actions": list(learner.env.unwrapped.action_names),
+        "planner": {
+            "log_p": learner.log_p,
+            "propagation": "swingmaze_controller/planner.py: log_values, greedy_actions",
+        },
+    }

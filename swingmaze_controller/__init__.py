@@ -9,8 +9,9 @@ the robot's code. `evaluate.py RUN_DIR --export DIR` writes what it loads:
 
 - `policy.json` (every learner): the format name and version, the world, the observation's
   definition, the action names; for tabular learners also the Q-table and the greedy action per
-  state (`kind: "table"`); for networks the name and SHA-256 of the ONNX file (`kind: "onnx"`).
-  `policy.schema.json` beside this file is its JSON Schema.
+  state (`kind: "table"`); for networks the name and SHA-256 of the ONNX file (`kind: "onnx"`);
+  for the maze planner its `log_p` (`kind: "planner"`: mazes of any size, planner.py). Its JSON
+  Schema: `policy.schema.json` beside this file.
 - `policy.onnx` (DQN, PPO, evolved nets): input `obs` (float32, shape [batch, obs_size], or
   [batch, C, H, W] for an image observation), output `action` (int64, [batch]); the observation
   preprocessing (one-hot, coordinates or image of a maze state) is inside the graph, so it takes
@@ -88,7 +89,7 @@ class ControllerError(ValueError):
     """A policy file or an observation that cannot be used, with what is wrong and where."""
 
 
-def load(path: str | Path) -> TablePolicy | OnnxPolicy:
+def load(path: str | Path) -> Policy:
     """The policy in `path`: an export directory, its `policy.json`, or a `policy.onnx`."""
     path = Path(path)
     if path.is_dir():
@@ -98,10 +99,12 @@ def load(path: str | Path) -> TablePolicy | OnnxPolicy:
     if path.suffix == ".onnx":
         return OnnxPolicy.from_onnx(path)
     meta = parse_json(read_capped(path, MAX_POLICY_BYTES), path)
+    if isinstance(meta, dict) and meta.get("kind") == "planner":  # any size: planner.py
+        from swingmaze_controller.planner import PlannerPolicy
+
+        return PlannerPolicy(meta, path)
     check_header(meta, path)
-    if meta["kind"] == "table":
-        return TablePolicy(meta, path)
-    return OnnxPolicy(meta, path)
+    return (TablePolicy if meta["kind"] == "table" else OnnxPolicy)(meta, path)
 
 
 def read_capped(path: Path, cap: int) -> bytes:
