@@ -19,7 +19,7 @@ help:
 	@echo "make bench-quick  every benchmark on a tiny budget (a smoke test, part of make test)"
 	@echo "make mazes   regenerate the bundled mazes from their recipes"
 	@echo "make docs    redraw the pictures in docs/"
-	@echo "make clean   remove checkpoints/ runs (keeps .venv)"
+	@echo "make clean   remove checkpoints/ runs (keeps .venv and checkpoints/pretrained)"
 
 setup: $(STAMP)
 
@@ -48,7 +48,7 @@ format: $(STAMP)
 # benchmarks/RESULTS.md. Their runs are Ray tasks (benchmarks/engine.py: a local Ray, or the
 # cluster of RAY_ADDRESS). bench-quick does the same on tiny budgets with plain processes
 # (RESULTS-quick.md, ignored).
-BENCHMARKS := holdout stats tabular scale seed000 deep generalization swing_learning swing_bearings evolution speed swing_speed hostile faults sweeps
+BENCHMARKS := holdout stats tabular scale seed000 deep generalization planner swing_learning swing_bearings evolution speed swing_speed hostile faults sweeps
 
 bench: $(STAMP)
 	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b"; $(PY) -m benchmarks.$$b || exit 1; done
@@ -74,4 +74,4 @@ docs: $(STAMP)
 	$(PY) evaluate.py --optimum --env compound --render docs/compound.png > /dev/null
 
 clean:
-	find checkpoints -mindepth 1 ! -name .gitkeep -exec rm -rf {} +
+	find checkpoints -mindepth 1 -maxdepth 1 ! -name .gitkeep ! -name pretrained -exec rm -rf {} +

@@ -60,8 +60,8 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = "swingmaze-policy"
-VERSION = 1
+from swingmaze_controller.format import FORMAT, VERSION, ControllerError
+
 POLICY_FILE = "policy.json"
 SCHEMA_FILE = Path(__file__).with_name("policy.schema.json")
 ONNX_INPUT, ONNX_OUTPUT = "obs", "action"
@@ -83,10 +83,6 @@ MAX_ONNX_STATES = 2**24
 # The largest image a world gives is a 255 x 255 maze family's 3 x 255 x 255 (195,075 values);
 # 2^20 values (4 MiB of float32 per image) leaves room and bounds what a hostile file asks for.
 MAX_IMAGE_VALUES = 2**20
-
-
-class ControllerError(ValueError):
-    """A policy file or an observation that cannot be used, with what is wrong and where."""
 
 
 def load(path: str | Path) -> Policy:

@@ -31,14 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swingmaze_controller import (
-    FORMAT,
-    VERSION,
-    ControllerError,
-    Policy,
-    _numbers,
-    _shape_error,
-)
+from swingmaze_controller.format import FORMAT, VERSION, ControllerError
 
 KIND = "planner"
 DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))  # (row, col) change of N, E, S, W
@@ -119,11 +112,34 @@ def check_log_p(value, where) -> float:
     return float(value)
 
 
-class PlannerPolicy(Policy):
+def _image(observation) -> np.ndarray:
+    """One maze image [3, rows, cols] or a batch [batch, 3, rows, cols] of 0s and 1s."""
+    try:
+        obs = np.asarray(observation)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise ControllerError(f"observation: not an array ({exc})") from None
+    if obs.dtype.kind not in "iuf":
+        raise ControllerError(f"observation of {obs.dtype} values: not real numbers")
+    if obs.ndim not in (3, 4) or obs.shape[-3] != len(CHANNELS) or 0 in obs.shape:
+        raise ControllerError(
+            f"observation of shape {list(obs.shape)}: expected an image [3, rows, cols] or a "
+            "batch [batch, 3, rows, cols]"
+        )
+    rows, cols = obs.shape[-2:]
+    if rows * cols > MAX_CELLS:
+        raise ControllerError(f"image of {rows}x{cols} cells: over the limit {MAX_CELLS}")
+    if not np.isin(obs, (0, 1)).all():
+        raise ControllerError("image values must be 0 or 1 (wall, goal, agent channels)")
+    return obs
+
+
+class PlannerPolicy:
     """An exported planner: `act(image)` plans the maze of the image (channels wall, goal,
     agent as `observation.channels`; any rows x cols from 1 x 1 up to MAX_CELLS cells) and
-    returns the action at the agent's cell. The plan of the last maze is kept, so a robot that
-    asks at every step of one maze plans once."""
+    returns the action at the agent's cell (an int; an int64 array for a batch). The plan of
+    the last maze is kept, so a robot that asks at every step of one maze plans once. Any image
+    it cannot act on (another shape, values other than 0 and 1, no agent or two, the agent on a
+    wall, no goal, no path from the agent to a goal) raises ControllerError."""
 
     def __init__(self, meta: dict, where: Path):
         if meta.get("format") != FORMAT or meta.get("version") != VERSION:
@@ -137,7 +153,9 @@ class PlannerPolicy(Policy):
             raise ControllerError(f"{where}: a planner's actions are NORTH, EAST, SOUTH, WEST")
         if not isinstance(planner, dict):
             raise ControllerError(f"{where}: missing or malformed 'planner'")
-        super().__init__(meta, where)
+        self.meta, self.where = meta, where
+        self.actions: list[str] = meta["actions"]
+        self.observation: dict = obs
         self.log_p = check_log_p(planner.get("log_p"), where)
         self._last: tuple[bytes, tuple, np.ndarray, np.ndarray] | None = None
 
@@ -149,14 +167,8 @@ class PlannerPolicy(Policy):
         return self._last[2], self._last[3]
 
     def act(self, observation):
-        obs = _numbers(observation)
-        if obs.ndim not in (3, 4) or obs.shape[-3] != len(CHANNELS) or 0 in obs.shape:
-            raise _shape_error(obs, "an image [3, rows, cols] or a batch [batch, 3, rows, cols]")
+        obs = _image(observation)
         rows, cols = obs.shape[-2:]
-        if rows * cols > MAX_CELLS:
-            raise ControllerError(f"image of {rows}x{cols} cells: over the limit {MAX_CELLS}")
-        if not np.isin(obs, (0, 1)).all():
-            raise ControllerError("image values must be 0 or 1 (wall, goal, agent channels)")
         images = obs.reshape(-1, 3, rows, cols) != 0
         actions = np.empty(len(images), dtype=np.int64)
         for i, (wall, goal, agent) in enumerate(images):

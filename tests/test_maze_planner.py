@@ -219,3 +219,31 @@ def test_the_export_plays_as_the_run_at_two_sizes(tmp_path, capsys, planner_run,
     assert np.array_equal(policy.act(images), expected)
     with pytest.raises(swingmaze_controller.ControllerError, match="expected an image"):
         policy.act(images[:, :2])
+
+
+def test_the_controller_refuses_bad_images_and_bad_planner_files(tmp_path, capsys, planner_run):
+    out = tmp_path / "export"
+    assert run_here(evaluate.main, capsys, str(planner_run), "--export", str(out)).returncode == 0
+    policy = swingmaze_controller.load(out)
+    good = np.zeros((3, 3, 4), dtype=np.float32)  # a 3x4 maze: goal (2, 3), agent (0, 0)
+    good[1, 2, 3] = good[2, 0, 0] = 1
+    assert policy.act(good) in (1, 2)  # east or south: both start a shortest path
+    walled = good.copy()
+    walled[0, :, 2] = 1  # a wall down column 2: no path
+    nan, two, on_wall, no_goal = good.copy(), good.copy(), good.copy(), good.copy()
+    nan[0, 1, 1] = np.nan
+    two[2, 1, 1] = 1
+    on_wall[0, 0, 0] = 1
+    no_goal[1] = 0
+    for bad, says in [
+        (walled, "no goal can be reached"), (nan, "0 or 1"), (two, "one free cell"),
+        (on_wall, "one free cell"), (no_goal, "no goal"), (good[:2], "expected an image"),
+        (good[None, None], "expected an image"), (good > 0, "not real numbers"),
+    ]:  # fmt: skip
+        with pytest.raises(swingmaze_controller.ControllerError, match=says):
+            policy.act(bad)
+    meta = json.loads((out / "policy.json").read_text())
+    for log_p in (0.0, "x", None, float("inf")):
+        (out / "policy.json").write_text(json.dumps({**meta, "planner": {"log_p": log_p}}))
+        with pytest.raises(swingmaze_controller.ControllerError, match="log_p"):
+            swingmaze_controller.load(out)
