@@ -178,9 +178,29 @@ KINDS = {
 
 
 def make(kind: str, n: int, seed: int) -> Maze:
-    """The `kind` maze of side n for `seed` (the same maze for the same three)."""
+    """The `kind` maze of side n for `seed` (the same maze for the same three). `spiral` and
+    `corridors` are one layout per n, turned and mirrored by the seed (8 orientations; seed 0:
+    as drawn)."""
     rng = np.random.default_rng([seed, n, list(KINDS).index(kind)])
-    return KINDS[kind](n, rng)
+    free, starts, goals = KINDS[kind](n, rng)
+    if kind in ("spiral", "corridors") and seed:
+        free, starts, goals = oriented(free, starts, goals, int(rng.integers(8)))
+    return free, starts, goals
+
+
+def oriented(free: np.ndarray, starts, goals, k: int) -> Maze:
+    """The square maze turned by k % 4 quarter turns, then mirrored left-right if k >= 4."""
+    n = free.shape[0]
+
+    def move(cell):
+        r, c = cell
+        for _ in range(k % 4):  # np.rot90: (r, c) -> (n - 1 - c, r)
+            r, c = n - 1 - c, r
+        return (r, n - 1 - c) if k >= 4 else (r, c)
+
+    free = np.rot90(free, k % 4)
+    free = free[:, ::-1] if k >= 4 else free
+    return np.ascontiguousarray(free), [move(s) for s in starts], [move(g) for g in goals]
 
 
 def marked_csv(free: np.ndarray, starts, goals) -> str:

@@ -18,10 +18,10 @@ the open neighbour of the highest `v`, the first of equals in the order N, E, S,
 Why it is exact at any size (docs/PLANNER.md): with one `log_p < 0` on every free cell, the
 value of a cell d moves from the nearest goal is `0 + log_p + ... + log_p` (d additions, in the
 same order whatever the path), so equal distances give bit-identical floats (exact ties) and a
-farther cell a strictly lower one (float64 keeps `d * log_p` exact to ~1e-16 relative: a 5,000-
-move detour with log_p = -0.01 is -50 +- 1e-14, steps 0.01 apart). In linear space the value
-would be 0.99^5000 = 1.5e-22 (float64 still holds it; float32's 1e-38 floor is reached at 8,700
-moves): the logs need no floor at all.
+farther cell a strictly lower one: each addition rounds by at most half a unit in the last
+place of |v| <= d |log_p|, under 2^-33 of a step for d <= 2^20 cells, whatever `log_p`. In linear
+space the value would be 0.99^5000 = 1.5e-22 (float64 still holds it; float32's normal range
+ends at ~8,700 moves): the logs need no floor at all.
 """
 
 from __future__ import annotations
