@@ -9,8 +9,9 @@ the robot's code. `evaluate.py RUN_DIR --export DIR` writes what it loads:
 
 - `policy.json` (every learner): the format name and version, the world, the observation's
   definition, the action names; for tabular learners also the Q-table and the greedy action per
-  state (`kind: "table"`); for networks the name and SHA-256 of the ONNX file (`kind: "onnx"`).
-  `policy.schema.json` beside this file is its JSON Schema.
+  state (`kind: "table"`); for networks the name and SHA-256 of the ONNX file (`kind: "onnx"`);
+  for the maze planner its `log_p` (`kind: "planner"`: mazes of any size, planner.py). Its JSON
+  Schema: `policy.schema.json` beside this file.
 - `policy.onnx` (DQN, PPO, evolved nets): input `obs` (float32, shape [batch, obs_size], or
   [batch, C, H, W] for an image observation), output `action` (int64, [batch]); the observation
   preprocessing (one-hot, coordinates or image of a maze state) is inside the graph, so it takes
@@ -60,6 +61,7 @@ from typing import Any
 import numpy as np
 
 from swingmaze_controller.errors import ControllerError, _is_int
+from swingmaze_controller.format import FORMAT, VERSION
 from swingmaze_controller.memory import CommandMemory
 from swingmaze_controller.swing import (
     _check_discretization,
@@ -69,8 +71,6 @@ from swingmaze_controller.swing import (
     harmonics,
 )
 
-FORMAT = "swingmaze-policy"
-VERSION = 1
 POLICY_FILE = "policy.json"
 SCHEMA_FILE = Path(__file__).with_name("policy.schema.json")
 ONNX_INPUT, ONNX_OUTPUT = "obs", "action"
@@ -94,7 +94,7 @@ MAX_ONNX_STATES = 2**24
 MAX_IMAGE_VALUES = 2**20
 
 
-def load(path: str | Path) -> TablePolicy | OnnxPolicy:
+def load(path: str | Path) -> Policy:
     """The policy in `path`: an export directory, its `policy.json`, or a `policy.onnx`."""
     path = Path(path)
     if path.is_dir():
@@ -104,10 +104,12 @@ def load(path: str | Path) -> TablePolicy | OnnxPolicy:
     if path.suffix == ".onnx":
         return OnnxPolicy.from_onnx(path)
     meta = parse_json(read_capped(path, MAX_POLICY_BYTES), path)
+    if isinstance(meta, dict) and meta.get("kind") == "planner":  # any size: planner.py
+        from swingmaze_controller.planner import PlannerPolicy
+
+        return PlannerPolicy(meta, path)
     check_header(meta, path)
-    if meta["kind"] == "table":
-        return TablePolicy(meta, path)
-    return OnnxPolicy(meta, path)
+    return (TablePolicy if meta["kind"] == "table" else OnnxPolicy)(meta, path)
 
 
 def read_capped(path: Path, cap: int) -> bytes:
