@@ -28,6 +28,7 @@ from rich.text import Text
 import envs
 from agents import ALGOS
 from agents.cli import Parser, print_metrics, run_script
+from agents.resume import MAX_PROGRESS_BYTES
 from agents.run_config import EVAL_FILE, read_config
 from agents.training import build_learner
 from envs.evaluation import (
@@ -41,6 +42,7 @@ from envs.evaluation import (
 from envs.render import grid_rgb
 from safeio import atomic
 from safeio.errors import InputError
+from safeio.reading import check_regular
 
 CURVE_METRICS = ("eval/optimality_ratio", "eval/mean_reward", "eval/amplitude_deg")
 X_KEY = "time/total_timesteps"
@@ -207,8 +209,7 @@ def shown(value) -> str:
 def read_curves(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
     """The evaluation curves of a run's progress.csv; InputError if it is not such a file."""
     path = Path(run_dir) / "progress.csv"
-    if not path.is_file():
-        raise InputError(f"{path}: missing (not a run directory?)")
+    check_regular(path, MAX_PROGRESS_BYTES, missing="missing (not a run directory?)")
     curves: dict[str, list[tuple[float, float]]] = {}
     try:
         with path.open(newline="", encoding="utf-8-sig") as f:
@@ -240,9 +241,8 @@ MAX_EVAL_BYTES = 16 * 2**20  # an eval.json holds one evaluation's metrics: kilo
 def read_eval(run_dir: Path) -> dict:
     """A run's eval.json: a JSON object (of at most MAX_EVAL_BYTES)."""
     path = Path(run_dir) / EVAL_FILE
+    check_regular(path, MAX_EVAL_BYTES)
     try:
-        if not path.is_file() or path.stat().st_size > MAX_EVAL_BYTES:
-            raise OSError
         result = json.loads(path.read_bytes())
     except (OSError, ValueError, RecursionError):
         raise InputError(f"{path}: missing or corrupt") from None
@@ -258,6 +258,11 @@ def cmd_compare(args) -> int:
         result = read_eval(run_dir)
         rows.append((str(run_dir), config["algo"], config["env"], config["seed"], result))
         curves[str(run_dir)] = read_curves(run_dir)
+        if args.plot and not curves[str(run_dir)]:
+            raise InputError(
+                f"{Path(run_dir) / 'progress.csv'}: no rows with {X_KEY} and an evaluation "
+                "metric to plot"
+            )
     keys = [
         k
         for k in (

@@ -12,6 +12,7 @@ value checked where it is used (`InputError` naming the file).
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +52,8 @@ def from_json_bytes(raw: bytes, where: Path | str) -> dict[str, Any]:
         value = field(state["monitor"], key, int, where)
         if not 0 <= value <= MAX_COUNT:
             raise InputError(f"{where}: checkpoint's {key} {value} out of range")
+    # every episode takes one step at least: more episodes than steps no run could have written
+    counter(state["monitor"], "episodes", where, state["monitor"]["timesteps"])
     return state
 
 
@@ -75,6 +78,23 @@ def restore_generator(rng: np.random.Generator, state: Any, where: Path | str) -
         rng.bit_generator.state = state
     except (TypeError, ValueError, KeyError, OverflowError) as exc:
         raise InputError(f"{where}: bad generator state ({exc.__class__.__name__})") from None
+
+
+def counter(section: dict[str, Any], key: str, where: Path | str, high: int = MAX_COUNT) -> int:
+    """`section[key]`, an int from 0 to `high` (what the run could have counted: a learner's
+    episodes no more than the monitor's, ...); else an InputError naming the field."""
+    value = field(section, key, int, where)
+    if not 0 <= value <= high:
+        raise InputError(f"{where}: checkpoint field {key} {value} out of range (0 to {high})")
+    return value
+
+
+def finite(section: dict[str, Any], key: str, where: Path | str) -> float:
+    """`section[key]`, a finite number (JSON's Infinity and NaN parse, but no run wrote them)."""
+    value = float(field(section, key, (int, float), where))
+    if not math.isfinite(value):
+        raise InputError(f"{where}: checkpoint field {key} is {value}, not a finite number")
+    return value
 
 
 def field(section: dict[str, Any], key: str, kind: type | tuple, where: Path | str) -> Any:

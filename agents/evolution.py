@@ -47,6 +47,7 @@ from agents.schedules import KINDS, checked_decay, schedule_from
 from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
+from safeio.reading import check_regular
 
 FITNESS = ("return", "amplitude")
 SELECTIONS = ("truncation", "tournament")
@@ -271,8 +272,7 @@ class Evolution(Learner):
     def resume(self, run_dir: Path) -> dict:
         """The checkpoint's best genome, whole population, generator and counters."""
         path = Path(run_dir) / GENOME_FILE
-        if not path.is_file():
-            raise InputError(f"{path}: no genome in this run")
+        check_regular(path, missing="no genome in this run")
         arrays = load_npz(path, MAX_GENOME_BYTES, "genome")  # read once: genome and state
         self.load(run_dir, arrays=arrays)
         state = checkpoint.from_array(arrays.get(checkpoint.NPZ_KEY), path)
@@ -288,8 +288,10 @@ class Evolution(Learner):
         self.genomes = population.copy()
         learner = state["learner"]
         self.restore_training_state(learner, path)
-        self.env_steps = checkpoint.field(learner, "env_steps", int, path)
-        self.mean_fitness = float(checkpoint.field(learner, "mean_fitness", (int, float), path))
+        self.env_steps = checkpoint.counter(
+            learner, "env_steps", path, state["monitor"]["timesteps"]
+        )
+        self.mean_fitness = checkpoint.finite(learner, "mean_fitness", path)
         return state
 
     # -- internals --------------------------------------------------------------------------

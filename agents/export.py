@@ -55,6 +55,20 @@ OPSET = 17
 IMAGE_CHANNELS = ("wall", "goal", "agent")
 
 
+def check_folder_path(out_dir: Path) -> None:
+    """`out_dir` can be made: the nearest part of it that exists is a directory (not a
+    regular file, under which mkdir fails with NotADirectoryError)."""
+    for parent in out_dir.parents:
+        try:
+            if not parent.exists():
+                continue
+        except OSError:
+            continue
+        if not parent.is_dir():
+            raise InputError(f"--export {out_dir}: {parent} is not a directory")
+        return
+
+
 def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt: str | None):
     """Write the run's policy into `out_dir`; returns the paths written."""
     tabular = isinstance(learner, QTableAgent)
@@ -66,6 +80,7 @@ def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt:
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"--export {out_dir}: exists and is not a directory")
+    check_folder_path(out_dir)
     meta = {
         "format": FORMAT,
         "version": VERSION,
@@ -90,7 +105,10 @@ def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt:
         meta["onnx"] = {"input": ONNX_INPUT, "output": ONNX_OUTPUT, "opset": OPSET}
         files[ONNX_FILE] = onnx_bytes
     files[POLICY_FILE] = dump_json(meta).encode()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--export {out_dir}: cannot make it ({exc.strerror})") from None
     written = []
     for name, data in files.items():  # policy.json last: it vouches for the others
         atomic.write_bytes(out_dir / name, data)

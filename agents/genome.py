@@ -16,6 +16,7 @@ import numpy as np
 
 from agents.safe_load import load_npz
 from safeio.errors import InputError
+from safeio.reading import check_regular
 
 GENOME_FILE = "genome.npz"
 BEST_GENOME_FILE = "best_genome.npz"
@@ -206,8 +207,7 @@ def read_genome(path: Path, expected: Architecture | None = None, arrays: dict |
     architecture."""
     path = Path(path)
     if arrays is None:
-        if not path.is_file():
-            raise InputError(f"{path}: no genome in this run")
+        check_regular(path, missing="no genome in this run")
         arrays = load_npz(path, MAX_GENOME_BYTES, "genome")
     missing = [k for k in GENOME_KEYS if k not in arrays]
     if missing:

@@ -11,6 +11,7 @@ back when `train.py --resume` continues the run.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -81,6 +82,21 @@ def score_of(metrics: dict) -> tuple:
         "cost_ratio", metrics.get("optimality_ratio", metrics.get("amplitude_ratio", 0.0))
     )
     return (quality, metrics.get("mean_return", 0.0))
+
+
+def finite_numbers(values, key: str, where, low: float = -math.inf, high: float = math.inf):
+    """`values` as floats, each finite and within [low, high] (an InputError naming `key`)."""
+    numbers = []
+    for x in values:
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise TypeError(key)
+        if not (math.isfinite(x) and low <= x <= high):
+            bounds = f" from {low:g} to {high:g}" if math.isfinite(low + high) else ""
+            raise InputError(
+                f"{where}: checkpoint field {key} holds {x}, not a finite number{bounds}"
+            )
+        numbers.append(float(x))
+    return numbers
 
 
 class TrainingMonitor:
@@ -238,14 +254,29 @@ class TrainingMonitor:
         self.episodes = field(state, "episodes", int, where)
         self.timesteps = field(state, "timesteps", int, where)
         best, best_metrics = state.get("best_score"), state.get("best_metrics")
+        returns = field(state, "returns", list, where)
+        lengths = field(state, "lengths", list, where)
+        window = min(self.episodes, EPISODE_WINDOW)  # what record_episode kept
+        for key, values in (("returns", returns), ("lengths", lengths)):
+            if len(values) != window:
+                raise InputError(
+                    f"{where}: checkpoint field {key} holds {len(values)} episodes, "
+                    f"{window} expected (the last of {self.episodes})"
+                )
         try:
-            self.returns.extend(float(x) for x in field(state, "returns", list, where))
-            self.lengths.extend(int(x) for x in field(state, "lengths", list, where))
-            self.best_score = None if best is None else tuple(float(x) for x in best)
-        except (TypeError, ValueError):
+            self.returns.extend(finite_numbers(returns, "returns", where))
+            self.lengths.extend(
+                int(x) for x in finite_numbers(lengths, "lengths", where, 1, self.timesteps)
+            )
+            self.best_score = (
+                None if best is None else tuple(finite_numbers(best, "best_score", where))
+            )
+        except TypeError:
             raise InputError(
                 f"{where}: checkpoint's episode windows or best score corrupt"
             ) from None
+        if (best is None) != (best_metrics is None) or (best is not None and len(best) != 2):
+            raise InputError(f"{where}: checkpoint field best_score does not match best_metrics")
         if best_metrics is not None and not isinstance(best_metrics, dict):
             raise InputError(f"{where}: checkpoint's best_metrics is not a mapping")
         self.best_metrics = best_metrics
@@ -255,7 +286,6 @@ class TrainingMonitor:
             self.bar.update(self.episodes)
         else:
             self.bar.update(self.timesteps)
-
 
     def steps_to_next_eval(self) -> int:
         """Environment steps until the next evaluation is due (0: due now, or never done)."""

@@ -14,6 +14,7 @@ from pathlib import Path
 from agents.monitor import signal_safe_logger
 from safeio import atomic
 from safeio.errors import InputError
+from safeio.reading import check_regular, file_kind
 
 PROGRESS_FILE = "progress.csv"
 STEP_COLUMN = "time/total_timesteps"
@@ -23,10 +24,9 @@ MAX_PROGRESS_BYTES = 256 * 2**20
 def trim_progress(run_dir: Path, step: int) -> list[str]:
     """Keep the rows of `progress.csv` up to `step` (rewritten atomically); its header."""
     path = Path(run_dir) / PROGRESS_FILE
-    if not path.is_file():
+    if file_kind(path) == "missing":
         return []
-    if path.stat().st_size > MAX_PROGRESS_BYTES:
-        raise InputError(f"{path}: over {MAX_PROGRESS_BYTES} bytes")
+    check_regular(path, MAX_PROGRESS_BYTES)
     try:
         rows = list(csv.reader(io.StringIO(path.read_text())))
     except (UnicodeDecodeError, csv.Error) as exc:

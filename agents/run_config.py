@@ -16,7 +16,7 @@ from agents.base import Budget
 from agents.presets import evaluate_formulas, resolve_preset
 from envs.validate import Rule, check, shown
 from safeio.errors import InputError
-from safeio.reading import read_yaml
+from safeio.reading import check_regular, read_yaml
 
 CONFIG_FILE = "config.yml"
 EVAL_FILE = "eval.json"
@@ -230,8 +230,7 @@ def read_config(run_dir: Path) -> dict[str, Any]:
     path = Path(run_dir) / CONFIG_FILE
     if not Path(run_dir).is_dir():
         raise InputError(f"{run_dir}: no such run directory")
-    if not path.is_file():
-        raise InputError(f"{path}: missing (not a run directory?)")
+    check_regular(path, missing="missing (not a run directory?)")
     config = read_yaml(path, MAX_CONFIG_BYTES, "corrupt config")
     if not isinstance(config, dict) or not {"algo", "env", "seed"} <= set(config):
         raise InputError(f"{path}: corrupt config (needs algo, env, seed)")

@@ -31,6 +31,7 @@ import numpy as np
 
 from envs.grid import check_npy_header
 from safeio.errors import InputError
+from safeio.reading import check_regular
 
 if TYPE_CHECKING:
     import torch
@@ -57,10 +58,11 @@ def read_capped(path: Path, limit: int | None = None) -> bytes:
         raise InputError(
             f"{path}: cannot read ({exc.strerror or exc.__class__.__name__})"
         ) from None
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):  # (before fdopen, which refuses a directory itself)
+        os.close(fd)
+        raise InputError(f"{path}: not a regular file")
     with os.fdopen(fd, "rb") as file:
-        info = os.fstat(file.fileno())
-        if not stat.S_ISREG(info.st_mode):
-            raise InputError(f"{path}: not a regular file")
         if info.st_size > limit:
             raise InputError(f"{path}: {info.st_size} bytes, more than the {limit} allowed")
         blob = file.read(limit + 1)
@@ -109,8 +111,7 @@ def load_npz(path: Path, max_bytes: int, what: str = "file") -> dict[str, np.nda
     """Every array of the `.npz` at `path`, refusing pickled objects, a file or a decompressed
     total over `max_bytes` (a 2 MB zip may inflate to gigabytes), FIFOs and devices."""
     path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no {what} in this run")
+    check_regular(path, missing=f"no {what} in this run")
     blob = read_capped(path, max_bytes)
     try:
         with zipfile.ZipFile(io.BytesIO(blob)) as archive:

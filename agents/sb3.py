@@ -45,6 +45,7 @@ from envs.observations import CountBonus, EncodeObservation, encode
 from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
+from safeio.reading import check_regular
 
 MODEL_FILE = "model.zip"
 BEST_MODEL_FILE = "best_model.zip"
@@ -296,8 +297,8 @@ class SB3Learner(Learner):
         return {"num_timesteps": self.model.num_timesteps, "n_updates": self.model._n_updates}
 
     def restore_training_state(self, state: dict, where: Path | str) -> None:
-        self.model.num_timesteps = checkpoint.field(state, "num_timesteps", int, where)
-        self.model._n_updates = checkpoint.field(state, "n_updates", int, where)
+        self.model.num_timesteps = checkpoint.counter(state, "num_timesteps", where)
+        self.model._n_updates = checkpoint.counter(state, "n_updates", where)
         self.resumed_at = self.model.num_timesteps  # the next `learn` goes on from here
         if isinstance(self.model, DQN):
             # The replay buffer is not in the checkpoint (SB3 would pickle it): refill it for
@@ -310,6 +311,8 @@ class SB3Learner(Learner):
         members = self._read(path, (OPTIMIZER_MEMBER, checkpoint.ZIP_MEMBER))  # one read
         load_sb3_optimizer(self.model, path, members[OPTIMIZER_MEMBER])
         state = checkpoint.from_json_bytes(members[checkpoint.ZIP_MEMBER], path)
+        # SB3's step counter is the monitor's (it reports every step): no more
+        checkpoint.counter(state["learner"], "num_timesteps", path, state["monitor"]["timesteps"])
         self.restore_training_state(state["learner"], path)
         self.restore_world_progress(state["monitor"]["episodes"])
         return state
@@ -338,8 +341,7 @@ class SB3Learner(Learner):
         self._read(Path(run_dir) / BEST_MODEL_FILE)
 
     def _read(self, path: Path, extra: tuple[str, ...] = ()) -> dict[str, bytes]:
-        if not path.is_file():
-            raise InputError(f"{path}: no model in this run")
+        check_regular(path, missing="no model in this run")
         return load_sb3_weights(self.model, path, extra)
 
 

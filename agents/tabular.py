@@ -109,6 +109,8 @@ class QTableAgent(Learner):
         where = Path(run_dir) / QTABLE_FILE
         state = checkpoint.from_array(arrays.get(checkpoint.NPZ_KEY), where)
         self.Q = arrays["q"]
+        # the explorer counts the episodes the monitor counted: no more
+        checkpoint.counter(state["learner"], "episode", where, state["monitor"]["episodes"])
         self.restore_training_state(state["learner"], where)
         return state
 

@@ -138,7 +138,7 @@ def run_training(
             shutil.rmtree(run_dir, ignore_errors=True)
         raise
     if state is not None:
-        monitor.restore(state["monitor"], run_dir)
+        monitor.restore(state["monitor"], run_dir / learner.checkpoint_file)
     for hook in hooks:
         hook.on_start(learner, config, run_dir, resumed_at)
     return _learn(config, learner, monitor, run_dir, new_run=not resume)

@@ -328,7 +328,7 @@ def test_a_model_that_is_not_a_regular_file_is_refused(copy_run):
     run_dir = copy_run("dqn")
     (run_dir / "model.zip").unlink()
     (run_dir / "model.zip").mkdir()
-    with pytest.raises(InputError, match="no model in this run"):
+    with pytest.raises(InputError, match="model.zip: a directory, not a regular file"):
         evaluate.load_run(run_dir)
     with pytest.raises(InputError, match="not a regular file"):
         safe_load.read_capped(Path("/dev/null"))
