@@ -30,7 +30,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
-from agents import checkpoint
+from agents import checkpoint, memory
 from agents.args import setting
 from agents.base import Budget, Learner
 from agents.monitor import TrainingMonitor
@@ -180,6 +180,9 @@ class SB3Learner(Learner):
         if self.obs_kind == "image" or image_world:
             sb3_kwargs["policy_kwargs"] = self._image_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
         sb3_kwargs["policy_kwargs"] = self._own_policy_kwargs(sb3_kwargs.get("policy_kwargs"))
+        space = self.vec_env.observation_space
+        needs = memory.sb3_needs(self.algo, sb3_kwargs, space, env.action_space, args.n_envs)
+        memory.check_caps(needs, args.max_memory_mb, "--hp")  # before SB3 allocates any of it
         try:
             self.model = self.sb3_class(
                 self._policy(sb3_kwargs.get("policy_kwargs")),

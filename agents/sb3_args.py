@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, pass_through, setting
+from agents.memory import DEFAULT_MAX_MB
 from envs.observations import ENCODINGS
 from envs.validate import Rule, check, is_int, shown
 from safeio.errors import InputError
@@ -80,6 +81,8 @@ class SB3Args(Args):
     # grid worlds only; the swing's Box observation is used as it is
     obs: str = setting("onehot", Rule("str", choices=tuple(ENCODINGS)))
     n_envs: int = setting(1, positive_int(MAX_COPIES))  # copies of the world stepped together
+    # the cap on each part's memory (replay or rollout buffer, network), MiB (agents/memory.py)
+    max_memory_mb: int = setting(DEFAULT_MAX_MB, positive_int(2**40))
     count_bonus: float = setting(0.0, NON_NEGATIVE)  # beta of the bonus beta / sqrt(N(s')); 0 off
     # about 10% faster than the default for small MLPs on these CPUs
     torch_threads: int = setting(1, positive_int(MAX_COPIES))

@@ -26,6 +26,7 @@ from agents import checkpoint, td_kernels
 from agents.args import setting
 from agents.base import Budget, Learner
 from agents.exploration import EXPLORE, ExplorationArgs, make_explorer
+from agents.memory import DEFAULT_MAX_MB, check_table
 from agents.monitor import TrainingMonitor
 from agents.qtable import (
     BEST_QTABLE_FILE,
@@ -51,6 +52,8 @@ class TDArgs(ExplorationArgs):
     alpha: float = setting(0.5, STEP_SIZE, "must be in (0, 1]")  # step size
     gamma: float = setting(0.99, DISCOUNT, "must be in [0, 1]")  # discount
     q_init: float = 0.0  # every Q(s, a) at the start (seed 000: "arbitrarily")
+    # the cap on the Q-table's memory, MiB (agents/memory.py)
+    max_memory_mb: int = setting(DEFAULT_MAX_MB, Rule("int", 1, 2**40))
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,8 @@ class QTableAgent(Learner):
             )
         self.n_states = int(env.observation_space.n)
         self.n_actions = int(env.action_space.n)
+        cap = getattr(self.args, "max_memory_mb", DEFAULT_MAX_MB)
+        check_table(self.n_states, self.n_actions, cap)  # before the table is allocated
         self.Q = new_qtable(self.n_states, self.n_actions, self.initial_value())
 
     def initial_value(self) -> float:

@@ -12,15 +12,22 @@ import io
 import json
 import os
 import shutil
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
+import envs
 import evaluate
 import swingmaze_controller as controller
 import train
+from agents.training import build_learner
+from safeio.errors import InputError
+from tests.conftest import ROOT
 from tests.fuzzing import limits
 
 pytestmark = pytest.mark.hostile
@@ -32,7 +39,7 @@ RUNS = {
     "es": ["--algo", "es", "--env", "maze:regular-3x3", "--episodes", "20"],
 }  # fmt: skip
 MORE = {"q": ["--episodes", "60"], "dqn": ["--timesteps", "400"], "es": ["--episodes", "40"]}
-BOUND_S = 300  # a hang guard for one CLI call (on an idle machine: seconds)
+BOUND_S = 60  # a hang guard for one CLI call (x HANG_SCALE; on an idle machine: seconds)
 
 
 @pytest.fixture(scope="module")
@@ -218,3 +225,73 @@ def test_controller_refuses_greedy_actions_that_disagree_with_the_table(copy, tm
     with pytest.raises(controller.ControllerError, match=r"greedy_action\[0\] = 0") as info:
         load_with([0.0] * (m - 1) + [1.0], 0)  # whole, in range, but not the best
     assert str(policy) in str(info.value) and "q_table[0]" in str(info.value)
+
+
+# --- memory caps, decided before allocation -----------------------------------------------
+def sb3_learner(algo: str, **hp):
+    return build_learner(algo, hp, 0, envs.make("maze:regular-3x3"))
+
+
+N = 7  # maze:regular-3x3's free cells: the one-hot state's width (checked below)
+
+
+def hand_count_mlp(sizes: list[int]) -> int:
+    """Weights and biases of a chain of Linear layers of these widths."""
+    return sum(a * b + b for a, b in zip(sizes, sizes[1:], strict=False))
+
+
+@pytest.mark.parametrize(
+    ("algo", "hp", "setting", "mib"),
+    [
+        # one-hot of N cells -> 2048 -> 2048 -> 4 Q-values; 5 copies of 4-byte parameters
+        ("dqn", {"policy_kwargs": {"net_arch": [2048, 2048]}}, "policy_kwargs.net_arch",
+         hand_count_mlp([N, 2048, 2048, 4]) * 4 * 5),
+        # policy N -> 8192 -> 4 and value N -> 8192 -> 1; 4 copies
+        ("ppo", {"policy_kwargs": {"net_arch": [8192]}}, "policy_kwargs.net_arch",
+         (hand_count_mlp([N, 8192, 4]) + hand_count_mlp([N, 8192, 1])) * 4 * 4),
+        # a state index (int64) twice, an int64 action, three float32: 36 bytes a transition
+        ("dqn", {"buffer_size": 100_000}, "buffer_size", 100_000 * 36),
+        # 4 x (observation + action) + 24 bytes a step, float32
+        ("ppo", {"n_steps": 32_768, "n_envs": 4}, "n_steps", 32_768 * 4 * 32),
+    ],
+)  # fmt: skip
+def test_memory_caps_refuse_with_the_number_needed(algo, hp, setting, mib):
+    assert envs.make("maze:regular-3x3").observation_space.n == N
+    need = -(-mib // 2**20)  # MiB, rounded up
+    with pytest.raises(InputError, match=rf"--hp {setting}: .* needs {need:,} MiB, over the 1 MiB"):
+        sb3_learner(algo, **hp, max_memory_mb=1)
+    sb3_learner(algo, **hp, max_memory_mb=need)  # raised to what it needs: built
+
+
+def test_a_q_table_over_its_cap_is_refused(capfd, tmp_path):
+    # an open 300 x 300 maze: 90,000 cells x 4 actions x 8 bytes = 2,880,000 bytes: 3 MiB
+    maze = tmp_path / "open.csv"
+    maze.write_text("0" * 300 + "\n" + ("0" * 300 + "\n") * 299)
+    refused(capfd, train.main, "--algo", "q", "--env", f"maze:{maze}", "--episodes", "1",
+            "--hp", "max_memory_mb=2", "--run-dir", str(tmp_path / "run"),
+            names=("90,000 states x 4 actions needs 3 MiB", "2 MiB"))  # fmt: skip
+    assert not (tmp_path / "run").exists()
+
+
+def test_an_edited_network_size_is_refused_before_allocation(copy, tmp_path):
+    """The reproduced case: 4 x 16384 units in an edited config.yml were refused only when the
+    weights failed to load, after a 6.7 GB peak. A fresh interpreter (its peak is its own)
+    measures the refusal's peak resident memory: under 2 GB, and no traceback."""
+    run_dir = copy("dqn")
+    config = yaml.safe_load((run_dir / "config.yml").read_text())
+    config["hyperparams"]["policy_kwargs"] = {"net_arch": [16384] * 4}
+    (run_dir / "config.yml").write_text(yaml.safe_dump(config))
+    probe = (
+        "import resource, subprocess, sys\n"
+        "p = subprocess.run([sys.executable, 'evaluate.py', sys.argv[1]], capture_output=True,"
+        " text=True)\n"
+        "print(p.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n"
+        "sys.stderr.write(p.stderr)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", probe, str(run_dir)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=1800)  # fmt: skip
+    code, peak_kib = map(int, proc.stdout.split())
+    lines = proc.stderr.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    assert "policy_kwargs.net_arch" in lines[0] and "MiB" in lines[0]
+    assert peak_kib < 2 * 2**20, peak_kib
