@@ -14,6 +14,10 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 ANCHORS = ROOT.parent / "shared" / "anchors"
 MAZES = ROOT / "envs" / "mazes"
+# Every wall-clock limit in the tests is a hang guard, never a timing (issue 38): a subprocess
+# or a wait that runs past it is stuck, not slow. The suite must pass on a machine 4x slower
+# with 4 busy processes beside it, where a test that takes 30 s idle can take minutes.
+HANG_CEILING_S = 3600
 
 
 def anchor(relative: str) -> Path:
@@ -74,7 +78,7 @@ def bfs_gym_maze(cells: np.ndarray) -> int:
 
 def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=300
+        [sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=HANG_CEILING_S
     )
 
 
@@ -108,9 +112,10 @@ needs_loopback_namespace = pytest.mark.skipif(
 )
 
 
-def run_on_loopback(check: str, workdir: Path, timeout: int) -> dict:
+def run_on_loopback(check: str, workdir: Path, timeout: int = HANG_CEILING_S) -> dict:
     """`python tests/CHECK WORKDIR` in a network namespace with only loopback up (Ray binds to
-    127.0.0.1 there): the one JSON object it prints last."""
+    127.0.0.1 there): the one JSON object it prints last. The check's own waits are ceilings
+    too (HANG_CEILING_S in all)."""
     script = f"ip link set lo up; exec {sys.executable} {ROOT / 'tests' / check} {workdir}"
     proc = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True,
                           text=True, timeout=timeout, cwd=ROOT)  # fmt: skip

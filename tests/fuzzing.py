@@ -90,6 +90,9 @@ class Hang(Exception):  # noqa: N818 - the name says what happened
 
 
 REFUSED = object()  # what `attempt` returns for a clean refusal
+# The alarms' `seconds` are what an example takes on an idle machine with a wide margin; the
+# suite must pass on one 4x slower beside 4 busy processes (issue 38): 10x.
+HANG_SCALE = 10
 
 
 def event(name: str) -> None:
@@ -104,9 +107,11 @@ SILENT_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning,
 
 @contextlib.contextmanager
 def limits(seconds: float = 20.0, megabytes: int | None = 512):
-    """Fail with Hang after `seconds` (the alarm repeats each second, and Hang is raised at the
-    end even if the code under test caught it); with `megabytes`, fail when the process's peak
-    resident memory grew by more than that (memory really used, not merely reserved)."""
+    """Fail with Hang after `seconds` x HANG_SCALE (the alarm repeats each second, and Hang is
+    raised at the end even if the code under test caught it); with `megabytes`, fail when the
+    process's peak resident memory grew by more than that (memory really used, not merely
+    reserved). The alarm is a hang guard, not a timing: scaled for a loaded, slower machine."""
+    seconds *= HANG_SCALE
     fired = []
 
     def on_alarm(signum, frame):

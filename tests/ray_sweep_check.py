@@ -84,22 +84,23 @@ def main(workdir: Path) -> int:
         def check() -> bool:
             seen["sockets"].update(listening())
             return sum(complete(t) for t in trials.glob("trial-*")) >= n
+
         return check
 
     cmd = [sys.executable, str(ROOT / "sweep.py")]
     log = (workdir / "sweep.log").open("w")  # a file: a full pipe would block the sweep
     proc = subprocess.Popen([*cmd, *SWEEP], cwd=workdir, stdout=log, stderr=subprocess.STDOUT)
-    wait_for(evaluating, 240, "a trial's first evaluation")  # Ray starting on 2 busy cores
+    wait_for(evaluating, 900, "a trial's first evaluation")  # ceilings: Ray on 2 busy cores
     killed = running_trial_worker(trials, complete)
     for pid in killed:
         os.kill(pid, signal.SIGKILL)
-    wait_for(completed(2), 180, "two completed trials")  # the killed one rerun among them
+    wait_for(completed(2), 900, "two completed trials")  # the killed one rerun among them
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=120)
+    proc.wait(timeout=600)
     log.close()
     out = (workdir / "sweep.log").read_text()
     resumed = subprocess.run([*cmd, "--resume", "sweeps/faults", "--cpus", "2"], cwd=workdir,
-                             capture_output=True, text=True, timeout=300)  # fmt: skip
+                             capture_output=True, text=True, timeout=1080)  # fmt: skip
     print(json.dumps({
         "killed": killed,
         "first_exit": proc.returncode,

@@ -11,7 +11,7 @@ import time
 import pytest
 
 from benchmarks.report import BENCHMARKS, demoted
-from tests.conftest import ROOT
+from tests.conftest import HANG_CEILING_S, ROOT
 
 RESULTS = ROOT / "benchmarks" / "results"
 
@@ -19,7 +19,11 @@ RESULTS = ROOT / "benchmarks" / "results"
 def test_bench_quick_runs_every_benchmark_and_gathers_them():
     started = time.time()
     result = subprocess.run(
-        ["make", "-s", "bench-quick"], cwd=ROOT, capture_output=True, text=True, timeout=600
+        ["make", "-s", "bench-quick"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=HANG_CEILING_S,
     )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     report = (ROOT / "benchmarks" / "RESULTS-quick.md").read_text()

@@ -18,7 +18,7 @@ import yaml
 import evaluate
 import train
 from envs.generators import BUNDLED
-from tests.conftest import ROOT, anchor, run_cli, run_here
+from tests.conftest import HANG_CEILING_S, ROOT, anchor, run_cli, run_here
 
 DESIGN_TAGS = {
     "rollout/ep_rew_mean",
@@ -277,12 +277,12 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_checkpoint(tmp_path, capsys, sig):
         # A crash (CI once saw SIGSEGV here: envs/jit.py) prints where it was to stderr.
         env={**os.environ, "PYTHONFAULTHANDLER": "1"},
     )
-    deadline = time.time() + 120
+    deadline = time.time() + HANG_CEILING_S  # (a hang guard)
     while not (run_dir / "qtable.npz").exists() and time.time() < deadline:
         time.sleep(0.2)
     time.sleep(0.3)
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=120)
+    out, err = proc.communicate(timeout=HANG_CEILING_S)
     assert proc.returncode == 130, err[-3000:]
     assert "Traceback" not in err
     assert "interrupted" in out and out.strip().splitlines()[-1] == f"run: {run_dir}"

@@ -51,10 +51,11 @@ def test_full_runs_default_to_ray_and_quick_ones_to_processes(
     assert engine.start_engine(args, "benchmarks.x") == chosen == engine.ENGINE
 
 
+@pytest.mark.ray
 @needs_loopback_namespace
 def test_on_ray_a_dead_worker_is_retried_and_a_failed_run_reported(tmp_path):
     """tests/ray_engine_check.py runs the jobs on a local Ray with only loopback up."""
-    seen = run_on_loopback("ray_engine_check.py", tmp_path, 300)
+    seen = run_on_loopback("ray_engine_check.py", tmp_path)
     assert seen["results"] == [2, 4, None, None, 10]  # job 2's worker died once: rerun
     assert [f.split(": ")[1][:10] for f in seen["failed"]] == ["('die', 3,", "('raise', "]
     assert seen["sockets"] and seen["off_loopback"] == []  # every Ray socket on 127.0.0.1

@@ -22,7 +22,7 @@ import swingmaze_controller as controller
 import train
 from envs.swing import SwingEnv, discrete_state, small_oscillation_omega
 from envs.swing.env import _bin
-from tests.conftest import ROOT, run_cli, run_here
+from tests.conftest import HANG_CEILING_S, ROOT, run_cli, run_here
 
 N_SAMPLES = 1000
 SCHEMA = json.loads(controller.SCHEMA_FILE.read_text())
@@ -338,7 +338,11 @@ def test_controller_needs_neither_torch_nor_sb3(runs):
         "assert not bad, bad\n"
     )
     result = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=HANG_CEILING_S,
     )
     assert result.returncode == 0, result.stderr
 

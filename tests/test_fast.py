@@ -31,7 +31,7 @@ from envs.evaluation import (
     world_evaluator,
 )
 from envs.generators import marked_csv, perfect_maze
-from tests.conftest import ROOT
+from tests.conftest import HANG_CEILING_S, ROOT
 
 numba = pytest.importorskip("numba")
 
@@ -356,18 +356,19 @@ def interrupt(signum, frame):  # Ctrl-C's KeyboardInterrupt, once per armed stre
 signal.signal(signal.SIGINT, interrupt)
 learner = ALGOS["q"](envs.make("maze:random-10x10"), {}, 3)
 learner.learn(Budget(timesteps=100), Recording(learner, Budget(timesteps=100), 10))  # compiled
-end = time.time() + 4
+end = time.time() + 600  # a hang guard: the budget is 100 interrupts caught
+done = threading.Event()
 
 
 def flood():
-    while time.time() < end:
+    while not done.is_set() and time.time() < end:
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.0005)
 
 
 threading.Thread(target=flood, daemon=True).start()
 runs = caught = 0
-while time.time() < end:
+while caught < 100 and time.time() < end:
     try:
         live[0] = True
         learner.learn(Budget(timesteps=5000), Recording(learner, Budget(timesteps=5000), 10))
@@ -375,18 +376,21 @@ while time.time() < end:
         runs += 1
     except KeyboardInterrupt:
         caught += 1
+done.set()
+live[0] = False
 print(learner.used_fast_path, runs, caught)
 """
 
 
 def test_ctrl_c_at_any_moment_of_the_compiled_loop_is_a_keyboard_interrupt():
-    """A SIGINT every half millisecond for 4 s over short kernel calls (many Generator
-    unboxings, where numba 0.68 segfaults if a signal handler raises): every one arrives as
-    KeyboardInterrupt, and the process lives (CI once saw train.py die of SIGSEGV on Ctrl-C)."""
+    """A SIGINT every half millisecond over short kernel calls until 100 have been caught
+    (many Generator unboxings, where numba 0.68 segfaults if a signal handler raises): every
+    one arrives as KeyboardInterrupt, and the process lives (CI once saw train.py die of
+    SIGSEGV on Ctrl-C)."""
     env = {**os.environ, "PYTHONFAULTHANDLER": "1"}  # a crash prints where it was
     proc = subprocess.run(
         [sys.executable, "-c", FLOOD], cwd=ROOT, env=env, capture_output=True, text=True,
-        timeout=120,
+        timeout=HANG_CEILING_S,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     fast, runs, caught = proc.stdout.split()

@@ -22,7 +22,7 @@ import train
 from agents import checkpoint
 from agents.cli import run_main
 from agents.monitor import TrainingMonitor
-from tests.conftest import ROOT, run_cli
+from tests.conftest import HANG_CEILING_S, ROOT, run_cli
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
 
@@ -112,12 +112,12 @@ def test_resume_after_a_real_sigkill(tmp_path, capsys):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    deadline = time.time() + 120
+    deadline = time.time() + HANG_CEILING_S  # (a hang guard)
     while not (killed / "qtable.npz").exists() and time.time() < deadline:
         time.sleep(0.05)
     time.sleep(random.Random(0).uniform(0.0, 0.5))
     proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=60)
+    proc.wait(timeout=HANG_CEILING_S)
     proc = run_cli("train.py", "--resume", str(killed))
     assert proc.returncode == 0, proc.stderr
     assert np.array_equal(np.load(whole / "qtable.npz")["q"], np.load(killed / "qtable.npz")["q"])

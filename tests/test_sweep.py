@@ -71,10 +71,11 @@ def test_bad_sweep_flags_are_one_error_line_before_ray_starts(tmp_path, monkeypa
     assert not (tmp_path / "sweeps").exists() or argv[0] == "--resume"
 
 
+@pytest.mark.ray
 @needs_loopback_namespace
 def test_a_sweep_on_ray_survives_a_killed_worker_and_ctrl_c_and_resumes(tmp_path):
     """tests/ray_sweep_check.py drives sweep.py in a network namespace with only loopback up."""
-    seen = run_on_loopback("ray_sweep_check.py", tmp_path, 600)
+    seen = run_on_loopback("ray_sweep_check.py", tmp_path)
     assert seen["sockets"] and seen["off_loopback"] == []  # every Ray socket on 127.0.0.1
     assert seen["killed"], "no Ray trial worker was found to kill"
     assert seen["first_exit"] == 130 and "--resume sweeps/faults" in seen["first_out"]
