@@ -55,8 +55,26 @@ OPSET = 17
 IMAGE_CHANNELS = ("wall", "goal", "agent")
 
 
+def check_folder_path(out_dir: Path) -> None:
+    """`out_dir` can be made: it is a directory if it exists, and the nearest part of it that
+    exists is a directory (not a regular file, under which mkdir fails with NotADirectoryError)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--export {out_dir}: exists and is not a directory")
+    for parent in out_dir.parents:
+        try:
+            if not parent.exists():
+                continue
+        except OSError:
+            continue
+        if not parent.is_dir():
+            raise InputError(f"--export {out_dir}: {parent} is not a directory")
+        return
+
+
 def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt: str | None):
     """Write the run's policy into `out_dir`; returns the paths written."""
+    out_dir = Path(out_dir)
+    check_folder_path(out_dir)  # before any work
     if getattr(learner, "plays_any_maze", False):  # the maze planner: its log_p, any size
         from agents.maze_planner import export_meta
 
@@ -67,9 +85,6 @@ def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt:
         raise InputError(f"--format {fmt}: expected one of {', '.join(FORMATS)}")
     if fmt == "json" and not tabular:
         raise InputError(f"--format json: a {config['algo']} policy is a network; use onnx")
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"--export {out_dir}: exists and is not a directory")
     meta = {
         "format": FORMAT,
         "version": VERSION,
@@ -100,9 +115,11 @@ def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt:
 def write_files(out_dir: Path, files: dict[str, bytes | str]) -> list[Path]:
     """Each file atomically, in order (policy.json last: it vouches for the others)."""
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"--export {out_dir}: exists and is not a directory")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    check_folder_path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--export {out_dir}: cannot make it ({exc.strerror})") from None
     written = []
     for name, data in files.items():
         atomic.write_bytes(out_dir / name, data.encode() if isinstance(data, str) else data)
