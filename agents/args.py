@@ -31,7 +31,7 @@ from functools import cache
 from typing import Any, ClassVar, TypeVar, get_type_hints
 
 from envs.validate import Rule, check, matches, shown
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 MAX_NESTING = 32  # levels of lists and mappings in one hyperparameter's value
 # The strict type each plain annotation asks for (step 3 of the module docstring).
@@ -144,8 +144,8 @@ class Args:
         unknown = sorted(set(hyperparams) - known)
         if unknown:
             raise InputError(
-                f"--hp {unknown[0]}: unknown hyperparameter for --algo {algo} "
-                f"(known: {', '.join(sorted(known)) or 'none'})"
+                f"--hp {unknown[0]}: unknown hyperparameter for --algo {algo}"
+                f"{did_you_mean(unknown[0], known)} (known: {', '.join(sorted(known)) or 'none'})"
             )
         return cls(**cls.field_values(hyperparams))
 

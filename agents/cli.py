@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import sys
 from collections.abc import Callable
@@ -14,14 +15,24 @@ from typing import Any, NoReturn
 import yaml
 
 from agents.presets import Loader as YamlLoader
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 
 class Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one `error:` line and exit code 2."""
 
     def error(self, message: str) -> NoReturn:
-        fail(message)
+        fail(message + self.suggestion(message))
+
+    def suggestion(self, message: str) -> str:
+        """argparse's own errors with a "did you mean": an unknown choice (`--algo qq`) or flag."""
+        choice = re.search(r"invalid choice: '(.*?)' \(choose from (.*)\)$", message)
+        if choice:
+            return did_you_mean(choice[1], re.findall(r"'(.*?)'", choice[2]))
+        flags = re.match(r"unrecognized arguments: (-\S+)", message)
+        if flags:
+            return did_you_mean(flags[1].partition("=")[0], self._option_string_actions)
+        return ""
 
 
 def fail(message: str) -> NoReturn:

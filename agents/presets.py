@@ -40,7 +40,7 @@ from typing import Any
 
 import yaml
 
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
 KINDS = ("maze", "mazes", "compound", "swing")
@@ -170,7 +170,8 @@ def matching_entries(
         names = [k for k in presets if not is_world_key(k)]
         if name not in names:
             raise InputError(
-                f"--preset {name}: not in {source} (named presets: {', '.join(names) or 'none'})"
+                f"--preset {name}: not in {source}{did_you_mean(name, names)} "
+                f"(named presets: {', '.join(names) or 'none'})"
             )
         own = {k: v for k, v in presets[name].items() if k not in KINDS}
         entries.append((name, own))

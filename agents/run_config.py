@@ -15,7 +15,7 @@ from agents import ALGOS
 from agents.base import Budget
 from agents.presets import evaluate_formulas, resolve_preset
 from envs.validate import Rule, check, shown
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 from safeio.reading import read_yaml
 
 CONFIG_FILE = "config.yml"
@@ -76,7 +76,9 @@ class RunConfig:
         """`algo` with its own defaults plus `hp` on `env` (no preset: what `ALGOS[algo](env,
         hp, seed)` builds), checked."""
         if algo not in ALGOS:
-            raise InputError(f"--algo {algo}: unknown (known: {', '.join(sorted(ALGOS))})")
+            raise InputError(
+            f"--algo {algo}: unknown{did_you_mean(algo, ALGOS)} (known: {', '.join(sorted(ALGOS))})"
+        )
         ALGOS[algo].check_hyperparams(hp or {})
         return cls(algo, env, {}, seed, budget or Budget(), eval_every, False, None,
                    {**ALGOS[algo].default_hyperparams, **(hp or {})})  # fmt: skip
@@ -110,7 +112,9 @@ def resolve_config(
     if algo is None:
         raise InputError("--algo is required (or --resume RUN_DIR)")
     if algo not in ALGOS:
-        raise InputError(f"--algo {algo}: unknown (known: {', '.join(sorted(ALGOS))})")
+        raise InputError(
+            f"--algo {algo}: unknown{did_you_mean(algo, ALGOS)} (known: {', '.join(sorted(ALGOS))})"
+        )
     seed = 0 if seed is None else seed
     env = envs.DEFAULT_ENV if env is None else env
     if not isinstance(seed, int) or not 0 <= seed < 2**32:

@@ -40,7 +40,7 @@ from typing import Any, ClassVar
 from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, pass_through, setting
 from envs.observations import ENCODINGS
 from envs.validate import Rule, check, is_int, shown
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 MAX_LAYER = 16384  # units in one hidden layer (a 16384 x 16384 layer is already 1 GiB)
 MAX_LAYERS = 64
@@ -249,7 +249,9 @@ def check_mapping(where: str, value: Any, rules: Mapping[str, Rule]) -> None:
     for key, item in value.items():
         if key not in rules:
             known = ", ".join(rules) or "none"
-            raise InputError(f"{where}: unknown key {shown(key)} (known: {known})")
+            raise InputError(
+                f"{where}: unknown key {shown(key)}{did_you_mean(key, rules)} (known: {known})"
+            )
         check(f"{where}.{key}", item, rules[key])
 
 

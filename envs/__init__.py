@@ -14,7 +14,7 @@ import gymnasium as gym
 from gymnasium.envs.registration import EnvSpec, load_env_creator
 
 from envs.options import check_world_options
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 ENV_IDS = {
     "maze": "Maze-v0",
@@ -35,7 +35,10 @@ def parse_spec(spec: str) -> tuple[str, dict]:
     """`maze:random-10x10` -> ("Maze-v0", {"maze": "random-10x10"})."""
     kind, _, arg = spec.partition(":")
     if kind not in ENV_IDS:
-        raise InputError(f"--env {spec!r}: unknown world '{kind}' (known: {', '.join(ENV_IDS)})")
+        raise InputError(
+            f"--env {spec!r}: unknown world '{kind}'{did_you_mean(kind, ENV_IDS)} "
+            f"(known: {', '.join(ENV_IDS)})"
+        )
     if kind == "maze":
         if not arg:
             raise InputError(f"--env {spec!r}: name a maze, e.g. maze:random-10x10")
@@ -49,7 +52,10 @@ def parse_spec(spec: str) -> tuple[str, dict]:
         return ENV_IDS[kind], {"layout": arg} if arg else {}
     mode = arg or "rotational"
     if mode not in SWING_MODES:
-        raise InputError(f"--env {spec!r}: swing mode must be one of {', '.join(SWING_MODES)}")
+        raise InputError(
+            f"--env {spec!r}: swing mode must be one of {', '.join(SWING_MODES)}"
+            f"{did_you_mean(mode, SWING_MODES)}"
+        )
     return ENV_IDS[kind], {"mode": mode}
 
 

@@ -30,7 +30,7 @@ from envs.grid import (
 from envs.grid_world import GridWorld, grid_model, single_step, state_index
 from envs.options import check_world_options
 from envs.planning import shortest_steps
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 LAYOUT_DIR = Path(__file__).parent / "layouts"
 DEFAULT_LAYOUT = "compound-22x17"
@@ -67,7 +67,10 @@ def resolve_layout(name_or_path: str) -> Path:
     path = Path(name_or_path)
     if not is_file(path):
         names = ", ".join(sorted(p.stem for p in LAYOUT_DIR.glob("*.txt")))
-        raise InputError(f"{name_or_path}: no such layout file (bundled: {names})")
+        raise InputError(
+            f"{name_or_path}: no such layout file{did_you_mean(name_or_path, names.split(', '))} "
+            f"(bundled: {names})"
+        )
     return path
 
 

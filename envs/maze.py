@@ -7,7 +7,7 @@ from pathlib import Path
 from envs.grid import STEP_NAMES, is_file, load_grid
 from envs.grid_world import GridWorld, grid_model
 from envs.options import check_world_options
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 MAZE_DIR = Path(__file__).parent / "mazes"
 DEFAULT_MAZE = "random-10x10"
@@ -31,8 +31,8 @@ def resolve_maze(name_or_path: str) -> Path:
     if path.suffix.lower() in {".csv", ".npy", ".txt"} or "/" in name_or_path:
         raise InputError(f"{name_or_path}: no such maze file")
     raise InputError(
-        f"maze '{name_or_path}': not a bundled maze nor a file "
-        f"(bundled: {', '.join(bundled_mazes())})"
+        f"maze '{name_or_path}': not a bundled maze nor a file"
+        f"{did_you_mean(name_or_path, bundled_mazes())} (bundled: {', '.join(bundled_mazes())})"
     )
 
 

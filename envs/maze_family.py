@@ -23,7 +23,7 @@ from envs.grid import STEP_NAMES, block_grid
 from envs.grid_world import GridWorld, grid_model
 from envs.maze import GOAL_REWARD, STEP_PENALTY
 from envs.options import check_world_options
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 FAMILIES = ("perfect", "prim", "random")  # DFS perfect mazes, Prim perfect mazes, random walls
 PLACEMENTS = ("random", "corners")
@@ -43,9 +43,10 @@ def parse_family(name: str) -> tuple[str, int, int]:
     """`perfect-11x11` -> ("perfect", 11, 11), checked."""
     match = SPEC.match(name)
     if match is None or match["family"] not in FAMILIES:
+        family = name.partition("-")[0]
         raise InputError(
             f"--env mazes:{name}: expected <family>-<rows>x<cols> with family one of "
-            f"{', '.join(FAMILIES)}, e.g. mazes:perfect-11x11"
+            f"{', '.join(FAMILIES)}, e.g. mazes:perfect-11x11{did_you_mean(family, FAMILIES)}"
         )
     family, rows, cols = match["family"], int(match["rows"]), int(match["cols"])
     low = 3 if family != "random" else 2

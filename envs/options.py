@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from envs.validate import Rule, check, is_int, is_number, shown
-from safeio.errors import InputError
+from safeio.errors import InputError, did_you_mean
 
 MAX_EPISODE_STEPS = 2**31 - 1
 MAX_GRID_STATES = 1 << 20  # the swing's `grid`: as many states as the largest maze has cells
@@ -91,8 +91,8 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
     for key, value in options.items():
         if not isinstance(key, str) or key not in rules:
             raise InputError(
-                f"{prefix}{shown(key)}: bad environment option, not one of {env_id}'s "
-                f"(known: {', '.join(rules)})"
+                f"{prefix}{shown(key)}: bad environment option, not one of {env_id}'s"
+                f"{did_you_mean(key, rules)} (known: {', '.join(rules)})"
             )
         check(f"{prefix}{key}", value, rules[key])
     if env_id == "Swing-v0":

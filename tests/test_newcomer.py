@@ -1,0 +1,46 @@
+"""Issue 37, a newcomer's first hour: "did you mean" on unknown names, flags a command cannot
+honour refused, the resume command on Ctrl-C."""
+
+from __future__ import annotations
+
+import pytest
+
+import train
+from agents.cli import run_main
+from safeio.errors import did_you_mean
+
+TYPOS = {  # argv of train.py -> the name the error must suggest
+    "algo": (["--algo", "qq"], "'q'"),
+    "flag": (["--algo", "q", "--episdes", "4"], "'--episodes'"),
+    "world": (["--algo", "q", "--env", "maz:random-10x10"], "'maze'"),
+    "maze": (["--algo", "q", "--env", "maze:random-10x11"], "'random-10x10'"),
+    "family": (["--algo", "q", "--env", "mazes:perfec-11x11"], "'perfect'"),
+    "swing": (["--algo", "q", "--env", "swing:rotationl"], "'rotational'"),
+    "layout": (["--algo", "q", "--env", "compound:compund-22x17"], "'compound-22x17'"),
+    "hp": (["--algo", "q", "--hp", "alpah=0.5"], "'alpha'"),
+    "sb3 hp": (["--algo", "dqn", "--hp", "learning_rat=0.1"], "'learning_rate'"),
+    "world option": (["--algo", "q", "--hp", "env.random_strat=true"], "'random_start'"),
+    "preset": (["--algo", "q", "--preset", "first-wav"], "'first-wave'"),
+}
+
+
+def one_error_line(capsys, main, argv) -> str:
+    with pytest.raises(SystemExit) as stop:
+        run_main(main, argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert stop.value.code == 2 and len(err) == 1 and err[0].startswith("error: "), err
+    return err[0]
+
+
+@pytest.mark.parametrize("case", sorted(TYPOS))
+def test_unknown_names_suggest_the_closest(tmp_path, monkeypatch, capsys, case):
+    monkeypatch.chdir(tmp_path)
+    argv, expected = TYPOS[case]
+    line = one_error_line(capsys, train.main, argv)
+    assert f"(did you mean {expected}?)" in line, line
+    assert not (tmp_path / "checkpoints").exists()
+
+
+def test_no_suggestion_when_nothing_is_close():
+    assert did_you_mean("zzzz", ["alpha", "gamma"]) == ""
+    assert did_you_mean("gama", ["alpha", "gamma"]) == " (did you mean 'gamma'?)"
