@@ -328,12 +328,50 @@ def check_output(flag: str, path: Path | None) -> None:
         raise InputError(f"{flag} {path}: folder {folder} is not writable")
 
 
+# The flags each use of evaluate.py honours; any other given is refused, naming what it goes
+# with. (`--env` with a RUN_DIR is left to that command's own handling.)
+MODE_FLAGS = {
+    "--compare": {"compare", "plot", "json"},
+    "--optimum": {"optimum", "env", "json", "render"},
+    "--export": {"run_dir", "export", "format", "best", "env"},
+    "RUN_DIR": {"run_dir", "json", "render", "best", "env"},
+}
+GOES_WITH = {
+    "run_dir": "scoring or --export (a RUN_DIR alone)",
+    "json": "a RUN_DIR, --optimum or --compare (--export prints the files it writes)",
+    "optimum": "--env ENV alone",
+    "env": "--optimum",
+    "compare": "runs alone",
+    "plot": "--compare RUN_DIR... (it plots the compared runs' curves)",
+    "render": "a RUN_DIR or --optimum --env ENV",
+    "export": "a RUN_DIR",
+    "best": "a RUN_DIR (its best policy)",
+    "format": "--export DIR",
+}
+
+
+def refuse_unused(args) -> None:
+    """A flag the command cannot honour is an error, not silently ignored."""
+    if args.compare:
+        mode = "--compare"
+    elif args.optimum:
+        mode = "--optimum"
+    elif args.run_dir is None:
+        return  # main says what to give
+    else:
+        mode = "--export" if args.export else "RUN_DIR"
+    used_by = {"RUN_DIR": "scoring a RUN_DIR"}.get(mode, mode)
+    for name, value in vars(args).items():
+        if value not in (None, False, []) and name not in MODE_FLAGS[mode]:
+            flag = "RUN_DIR" if name == "run_dir" else f"--{name}"
+            raise InputError(f"{flag}: {used_by} does not use it; it goes with {GOES_WITH[name]}")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    refuse_unused(args)
     check_output("--render", args.render)
     check_output("--plot", args.plot)
-    if args.best and (args.compare or args.optimum):
-        raise InputError("--best goes with a RUN_DIR (its best policy), not --compare or --optimum")
     if args.compare:
         return cmd_compare(args)
     if args.optimum:

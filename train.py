@@ -75,9 +75,28 @@ RESUME_FIELDS = ("algo", "env", "env_kwargs", "seed", "budget", "eval_every", "s
                  "max_seconds", "hyperparams")  # fmt: skip
 
 
+# What a planner (vi, pi: it solves the world's model once) cannot honour: a budget, a cadence.
+STEP_FLAGS = ("episodes", "timesteps", "eval_every")
+STEP_HPS = ("n_episodes", "n_timesteps", "eval_every", "stop_at_optimal", "max_seconds")
+
+
+def refuse_unusable(args, hp_over: dict) -> None:
+    """Flags the learner cannot honour are errors, not silently ignored."""
+    if args.algo not in ALGOS or ALGOS[args.algo].takes_steps:
+        return
+    flags = [f"--{k.replace('_', '-')}" for k in STEP_FLAGS if getattr(args, k) is not None]
+    flags += [f"--hp {k}" for k in STEP_HPS if k in hp_over]
+    if flags:
+        raise InputError(
+            f"{flags[0]}: --algo {args.algo} is a planner, it solves the world's model once "
+            "(no episodes, steps or evaluations to set): drop it"
+        )
+
+
 def resolve(args) -> RunConfig:
     """The command line -> the fully resolved configuration (validated, nothing written)."""
     hp_over, env_over = parse_hp(args.hp)
+    refuse_unusable(args, hp_over)
     if "env_kwargs" in hp_over:  # --hp env_kwargs={...}: merged, env.KEY=VALUE winning
         given = hp_over.pop("env_kwargs")
         if not isinstance(given, dict):

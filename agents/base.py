@@ -85,6 +85,7 @@ class Learner(ABC):
     args_class: ClassVar[type[Args]] = Args
     default_hyperparams: ClassVar[dict[str, Any]] = {}  # every setting's default (`args_class`)
     checkpoint_file: ClassVar[str] = ""  # the model file `save` writes in a run directory
+    takes_steps: ClassVar[bool] = True  # False: a planner, no episodes, steps or evaluations
 
     def __init_subclass__(cls, **kwargs: Any):
         super().__init_subclass__(**kwargs)

@@ -35,6 +35,7 @@ class PlannerArgs(Args):
 class Planner(QTableAgent):
     args_class = PlannerArgs
     args: PlannerArgs
+    takes_steps = False  # train.py refuses a budget or a cadence for it
 
     def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)

@@ -45,7 +45,8 @@ def world_return(spec: str, policy, start) -> tuple[float, int]:
 
 @pytest.mark.parametrize("algo", ["q", "vi", "es", "dqn"])
 def test_the_best_policy_is_kept_and_scored(tmp_path, capsys, algo):
-    run = train_run(tmp_path, algo, "maze:regular-5x5", "--eval-every", "200")
+    cadence = [] if algo == "vi" else ["--eval-every", "200"]  # (a planner takes none)
+    run = train_run(tmp_path, algo, "maze:regular-5x5", *cadence)
     assert (run / BEST_FILE[algo]).is_file()
     result = json.loads((run / "eval.json").read_text())
     best = result["best"]

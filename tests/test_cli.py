@@ -184,8 +184,7 @@ def test_compare_prints_a_table_and_plots(tmp_path, capsys):
                 algo,
                 "--env",
                 "maze:random-7x7",
-                "--episodes",
-                "60",
+                *(["--episodes", "60"] if algo == "q" else []),  # (a planner takes no budget)
                 "--run-dir",
                 str(run_dir),
             ]

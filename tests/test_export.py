@@ -75,7 +75,8 @@ def train_and_export(root: Path, runs: dict[str, list[str]]) -> dict[str, tuple[
     made = {}
     for name, args in runs.items():
         run_dir, export_dir = root / name, root / f"{name}-export"
-        assert train.main([*args, "--eval-every", "100000", "--run-dir", str(run_dir)]) == 0
+        cadence = [] if args[1] in ("vi", "pi") else ["--eval-every", "100000"]  # (planners: none)
+        assert train.main([*args, *cadence, "--run-dir", str(run_dir)]) == 0
         assert evaluate.main([str(run_dir), "--export", str(export_dir)]) == 0
         made[name] = (run_dir, export_dir)
     return made

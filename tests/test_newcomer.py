@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+import evaluate
 import train
 from agents.cli import run_main
 from safeio.errors import did_you_mean
@@ -44,3 +45,39 @@ def test_unknown_names_suggest_the_closest(tmp_path, monkeypatch, capsys, case):
 def test_no_suggestion_when_nothing_is_close():
     assert did_you_mean("zzzz", ["alpha", "gamma"]) == ""
     assert did_you_mean("gama", ["alpha", "gamma"]) == " (did you mean 'gamma'?)"
+
+
+UNUSABLE = {  # (main, argv) -> the flag the error must name first
+    "vi episodes": (train.main, ["--algo", "vi", "--episodes", "5"], "--episodes"),
+    "pi timesteps": (train.main, ["--algo", "pi", "--timesteps", "5"], "--timesteps"),
+    "vi eval": (train.main, ["--algo", "vi", "--eval-every", "5"], "--eval-every"),
+    "vi hp budget": (train.main, ["--algo", "vi", "--hp", "n_episodes=5"], "--hp n_episodes"),
+    "plot without compare": (evaluate.main, ["RUN", "--plot", "c.png"], "--plot"),
+    "plot with optimum": (
+        evaluate.main,
+        ["--optimum", "--env", "maze:regular-3x3", "--plot", "c.png"],
+        "--plot",
+    ),
+    "render with compare": (evaluate.main, ["--compare", "a", "--render", "r.png"], "--render"),
+    "env with compare": (evaluate.main, ["--compare", "a", "--env", "maze:regular-3x3"], "--env"),
+    "run with optimum": (evaluate.main, ["RUN", "--optimum", "--env", "compound"], "RUN_DIR"),
+    "json with export": (evaluate.main, ["RUN", "--export", "out", "--json"], "--json"),
+    "render with export": (
+        evaluate.main,
+        ["RUN", "--export", "o", "--render", "r.png"],
+        "--render",
+    ),
+    "best with compare": (evaluate.main, ["--compare", "a", "--best"], "--best"),
+    "format without export": (evaluate.main, ["RUN", "--format", "onnx"], "--format"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(UNUSABLE))
+def test_flags_a_command_cannot_honour_are_refused(tmp_path, monkeypatch, capsys, case):
+    """Checked before anything is read or written: RUN and the runs need not exist."""
+    monkeypatch.chdir(tmp_path)
+    main, argv, flag = UNUSABLE[case]
+    line = one_error_line(capsys, main, argv)
+    assert line.startswith(f"error: {flag}"), line
+    assert "does not use it" in line or "drop it" in line, line
+    assert list(tmp_path.iterdir()) == []
