@@ -6,6 +6,8 @@ prints the evaluation, and as its last stdout line `run: <run directory>`.
 
 from __future__ import annotations
 
+import os
+import shlex
 import signal
 import sys
 
@@ -177,6 +179,18 @@ def main(argv: list[str] | None = None) -> int:
     return report(result, result.run_dir.parent.parent if default_dir else result.run_dir)
 
 
+def resume_command(run_dir: Path) -> str:
+    """The command line that continues `run_dir`, with this interpreter and this script as the
+    shell in the current directory reaches them (relative paths where they are below it)."""
+
+    def shown(path: str | Path) -> str:
+        path = os.path.abspath(path)
+        relative = os.path.relpath(path)
+        return shlex.quote(path if relative.startswith("..") else relative)
+
+    return f"{shown(sys.executable)} {shown(__file__)} --resume {shown(run_dir)}"
+
+
 def report(result: RunResult, logdir: Path) -> int:
     """Print how the run ended: exit code 0, or 130 when Ctrl-C / SIGTERM stopped it (the last
     checkpoint is kept; a new run stopped before its first checkpoint leaves no run directory)."""
@@ -185,6 +199,7 @@ def report(result: RunResult, logdir: Path) -> int:
         return 130
     if result.interrupted:
         print(f"\ninterrupted: kept the checkpoint of step {result.timesteps}")
+        print(f"to continue it: {resume_command(result.run_dir)}")
     print("evaluation of the greedy policy:")
     print_metrics(result.metrics)
     print(f"tensorboard --logdir {logdir}")

@@ -3,6 +3,11 @@ honour refused, the resume command on Ctrl-C."""
 
 from __future__ import annotations
 
+import json
+import shlex
+import sys
+from pathlib import Path
+
 import pytest
 
 import evaluate
@@ -81,3 +86,30 @@ def test_flags_a_command_cannot_honour_are_refused(tmp_path, monkeypatch, capsys
     assert line.startswith(f"error: {flag}"), line
     assert "does not use it" in line or "drop it" in line, line
     assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_prints_the_command_that_resumes_the_run(tmp_path, monkeypatch, capsys):
+    """Ctrl-C after the first checkpoint: the printed command names this interpreter, train.py
+    and the run, and running it continues the run to its budget."""
+    from agents.monitor import TrainingMonitor
+
+    original = TrainingMonitor._log_and_save
+
+    def ctrl_c(self, metrics):
+        original(self, metrics)
+        raise KeyboardInterrupt
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["--algo", "q", "--env", "maze:regular-5x5", "--episodes", "30", "--eval-every", "50"]
+    with monkeypatch.context() as m:
+        m.setattr(TrainingMonitor, "_log_and_save", ctrl_c)
+        assert train.main([*argv, "--run-dir", "my run"]) == 130
+    out = capsys.readouterr().out.splitlines()
+    (line,) = [x for x in out if x.startswith("to continue it: ")]
+    python, script, *rest = shlex.split(line.removeprefix("to continue it: "))
+    assert Path(python).absolute() == Path(sys.executable).absolute()
+    assert Path(script).resolve() == Path(train.__file__).resolve()
+    assert rest == ["--resume", "my run"]
+    assert train.main(rest) == 0
+    assert "resuming q on maze:regular-5x5 from its last checkpoint" in capsys.readouterr().out
+    assert json.loads((tmp_path / "my run" / "eval.json").read_text())["episodes"] == 30
