@@ -4,8 +4,8 @@
     policy = swingmaze_controller.load("export/policy.json")   # or the export directory
     action = policy.act(observation)                            # an int (or an array for a batch)
 
-This package imports neither torch nor Stable-Baselines3 nor gymnasium: copy the folder beside
-the robot's code. `evaluate.py RUN_DIR --export DIR` writes what it loads:
+It imports neither torch nor Stable-Baselines3 nor gymnasium: `pip install ./swingmaze_controller`
+(numpy only), with `[onnx]` for networks (onnxruntime). `evaluate.py RUN_DIR --export DIR` writes:
 
 - `policy.json` (every learner): the format name and version, the world, the observation's
   definition, the action names; for tabular learners also the Q-table and the greedy action per
@@ -65,6 +65,7 @@ POLICY_FILE = "policy.json"
 SCHEMA_FILE = Path(__file__).with_name("policy.schema.json")
 ONNX_INPUT, ONNX_OUTPUT = "obs", "action"
 ONNX_METADATA_KEY = "swingmaze"  # the policy.json metadata, embedded in the ONNX file too
+ONNX_INSTALL = "pip install 'swingmaze-controller[onnx]' (or onnxruntime)"
 
 # The largest policy.json the exporter can write is a table of 2^20 states (the maze readers'
 # cell limit) x 12 actions (the compound maze with wall following) at ~25 bytes per float:
@@ -585,8 +586,10 @@ def _float32(obs: np.ndarray, shape: tuple) -> np.ndarray:
 
 
 def _session(data: bytes, path: Path):
-    import onnxruntime
-
+    try:
+        import onnxruntime
+    except ImportError:  # the package's `[onnx]` extra; a table needs nothing but numpy
+        raise ControllerError(f"{path}: an ONNX policy needs onnxruntime: {ONNX_INSTALL}") from None
     options = onnxruntime.SessionOptions()
     options.intra_op_num_threads = 1  # a robot's controller loop: one small net, one thread
     try:

@@ -113,3 +113,32 @@ def test_ctrl_c_prints_the_command_that_resumes_the_run(tmp_path, monkeypatch, c
     assert train.main(rest) == 0
     assert "resuming q on maze:regular-5x5 from its last checkpoint" in capsys.readouterr().out
     assert json.loads((tmp_path / "my run" / "eval.json").read_text())["episodes"] == 30
+
+
+def test_the_controller_installs_alone_and_needs_onnxruntime_only_for_networks(
+    tmp_path, monkeypatch, capsys
+):
+    """Its own pyproject.toml asks for numpy alone (onnxruntime is the `onnx` extra); with
+    onnxruntime missing a table still loads and acts, and an ONNX policy fails in one line."""
+    import swingmaze_controller
+
+    tomllib = pytest.importorskip("tomllib")  # (Python 3.11+)
+
+    folder = Path(swingmaze_controller.__file__).parent
+    project = tomllib.loads((folder / "pyproject.toml").read_text())["project"]
+    assert [d.split(">")[0] for d in project["dependencies"]] == ["numpy"]
+    assert project["optional-dependencies"]["onnx"][0].startswith("onnxruntime")
+
+    run = tmp_path / "run"
+    assert train.main(["--algo", "q", "--env", "maze:regular-3x3", "--run-dir", str(run)]) == 0
+    for fmt in ("json", "onnx"):
+        assert evaluate.main([str(run), "--export", str(tmp_path / fmt), "--format", fmt]) == 0
+    capsys.readouterr()
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)  # `import onnxruntime` fails
+    table = swingmaze_controller.load(tmp_path / "json")
+    # regular-3x3: from the start (0, 0) the one way is east, along the top row
+    assert table.action_name(table.act(0)) == "EAST"
+    with pytest.raises(swingmaze_controller.ControllerError) as refused:
+        swingmaze_controller.load(tmp_path / "onnx")
+    message = str(refused.value)
+    assert "needs onnxruntime" in message and "[onnx]" in message and "\n" not in message
