@@ -55,9 +55,13 @@ def build_parser() -> Parser:
     )
     p.add_argument("--run-dir", type=Path, help="default: checkpoints/<env>/<algo>-s<seed>[-N]")
     p.add_argument(
-        "--eval-every",
+        "--eval-freq",
+        "--eval-every",  # the older name, kept: the same flag
+        dest="eval_every",
         type=int,
-        help=f"env steps between evaluations (default: the preset's, else {DEFAULT_EVAL_EVERY})",
+        metavar="N",
+        help="environment steps between evaluations, for every learner (RL Zoo's name; "
+        f"--eval-every is the same flag; default: the preset's, else {DEFAULT_EVAL_EVERY})",
     )
     p.add_argument("--progress", action="store_true", help="show a progress bar")
     p.add_argument(

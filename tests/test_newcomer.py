@@ -3,12 +3,14 @@ honour refused, the resume command on Ctrl-C."""
 
 from __future__ import annotations
 
+import csv
 import json
 import shlex
 import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 import evaluate
 import train
@@ -142,3 +144,28 @@ def test_the_controller_installs_alone_and_needs_onnxruntime_only_for_networks(
         swingmaze_controller.load(tmp_path / "onnx")
     message = str(refused.value)
     assert "needs onnxruntime" in message and "[onnx]" in message and "\n" not in message
+
+
+def eval_steps(run_dir: Path) -> list[int]:
+    with open(run_dir / "progress.csv") as f:
+        rows = list(csv.DictReader(f))
+    return [int(r["time/total_timesteps"]) for r in rows if r.get("eval/optimality_ratio")]
+
+
+def test_eval_freq_is_eval_every_and_sets_the_cadence_in_steps(tmp_path, capsys):
+    """--eval-freq (RL Zoo's name) and --eval-every are one flag; every evaluation is the first
+    episode end at least N steps after the one before (a regular-9x9 episode is at most 4 x 49
+    free cells = 196 steps), the last at the end of the budget."""
+    argv = ["--algo", "q", "--env", "maze:regular-9x9", "--episodes", "40", "--seed", "2"]
+    steps = {}
+    for flag in ("--eval-freq", "--eval-every"):
+        run = tmp_path / flag
+        assert train.main([*argv, flag, "300", "--run-dir", str(run)]) == 0
+        steps[flag] = eval_steps(run)
+        config = yaml.safe_load((run / "config.yml").read_text())
+        assert config["eval_every"] == 300
+    capsys.readouterr()
+    assert steps["--eval-freq"] == steps["--eval-every"]
+    evals = steps["--eval-freq"][:-1]  # (the last: the end of the budget)
+    gaps = [b - a for a, b in zip(evals, evals[1:], strict=False)]
+    assert len(gaps) >= 3 and all(300 <= gap < 300 + 196 for gap in gaps), steps
