@@ -2,7 +2,7 @@
 
 python evaluate.py RUN_DIR [--json] [--render FILE.png]
 python evaluate.py --optimum --env ENV [--json] [--render FILE.png]
-python evaluate.py --compare RUN_DIR... [--plot FILE.png]
+python evaluate.py --compare RUN_DIR... [--plot FILE.png [--log-steps]]
 python evaluate.py RUN_DIR --export DIR [--format json|onnx]
 """
 
@@ -21,13 +21,11 @@ import os
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
-from rich.text import Text
 
 import envs
 from agents import ALGOS
 from agents.cli import Parser, print_metrics, run_script
+from agents.compare import CI_NOTE, aligned, group_runs, group_table, plot_groups
 from agents.run_config import EVAL_FILE, read_config
 from agents.training import build_learner
 from envs.evaluation import (
@@ -38,7 +36,7 @@ from envs.evaluation import (
     world_evaluator,
     world_optimum,
 )
-from envs.render import grid_rgb
+from envs.render import episode_gif, greedy_path, grid_rgb
 from safeio import atomic
 from safeio.errors import InputError
 
@@ -53,11 +51,22 @@ def build_parser() -> Parser:
     p.add_argument("--optimum", action="store_true", help="print the optimum of --env")
     p.add_argument("--env", help="world spec for --optimum")
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN_DIR", help="compare runs")
-    p.add_argument("--plot", type=Path, help="with --compare: write the curves to a PNG")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        help="with --compare: the groups' mean curves, their 95%% intervals shaded, as a PNG",
+    )
+    p.add_argument("--log-steps", action="store_true", help="with --plot: a log step axis")
     p.add_argument(
         "--render",
         type=Path,
         help="mazes: a PNG of the maze with the policy's arrows; the swing: a GIF of an episode",
+    )
+    p.add_argument(
+        "--gif",
+        type=Path,
+        metavar="FILE.gif",
+        help="a GIF of one greedy episode: the agent walking its path (the swing: as --render)",
     )
     p.add_argument("--export", type=Path, metavar="DIR", help="write the policy for a controller")
     p.add_argument(
@@ -109,11 +118,36 @@ def policy_arrows(env, actions: np.ndarray) -> dict:
     return {model.cell(s): int(a) for s, a in enumerate(actions)}
 
 
+PATH_STARTS = 4  # the greedy paths drawn: from the first starts of the world
+
+
 def render_policy(path: Path, env, actions: np.ndarray) -> None:
+    """The maze with the policy's arrows and its paths from (the first few of) the starts."""
     world = finite_world(env)
     if path.suffix.lower() != ".png":
         raise InputError(f"--render {path}: a maze is drawn as a .png")
-    save_png(path, grid_rgb(world.grid, arrows=policy_arrows(env, actions)))
+    model, cap = env.unwrapped.model, env.unwrapped.max_episode_steps
+    paths = [greedy_path(model, actions, s, cap) for s in model.starts[:PATH_STARTS]]
+    save_png(path, grid_rgb(world.grid, arrows=policy_arrows(env, actions), paths=paths))
+
+
+def render_gif(path: Path, config: dict, env, policy) -> None:
+    """`--gif`: one greedy episode from the world's first start (a `mazes:` world: its first
+    test maze), or the swing's `--render` GIF."""
+    if path.suffix.lower() != ".gif":
+        raise InputError(f"--gif {path}: name a .gif file")
+    if declared(env, "family") == "mazes":
+        from envs.maze_family import first_test_episode
+
+        grid, cells = first_test_episode(env, policy)
+    elif finite_world(env) is None:
+        return render_swing(path, config["env"], config.get("env_kwargs") or {}, policy)
+    else:
+        model, world = env.unwrapped.model, finite_world(env)
+        actions = np.asarray(policy(np.arange(env.observation_space.n)))
+        grid = world.grid
+        cells = greedy_path(model, actions, model.starts[0], env.unwrapped.max_episode_steps)
+    atomic.write_bytes(path, episode_gif(grid, cells))
 
 
 def render_swing(path: Path, spec: str, env_kwargs: dict, policy) -> None:
@@ -166,10 +200,26 @@ def cmd_score(args) -> int:
     metrics = world_evaluator(env)(learner.policy())
     if args.render:
         render(args.render, config, env, learner.policy())
+    if args.gif:
+        render_gif(args.gif, config, env, learner.policy())
     if not args.json:
         print(f"{args.run_dir}: {config['algo']} on {config['env']} (seed {config['seed']})")
     show(metrics, args.json)
     return 0
+
+
+def optimal_policy(env):
+    """An optimal policy of `env` for `render_gif`: None for a `mazes:` world (each test maze's
+    BFS), the reference controller for the swing, else a table toward the goal."""
+    if declared(env, "family") == "mazes":
+        return None
+    if finite_world(env) is None:
+        from envs.swing import ReferenceController
+
+        return ReferenceController(env.unwrapped.mode)
+    model = env.unwrapped.model
+    table = toward_goal(model, optimal_costs(model))
+    return lambda states: table[np.asarray(states)]
 
 
 def cmd_optimum(args) -> int:
@@ -186,6 +236,8 @@ def cmd_optimum(args) -> int:
     elif args.render:
         model = env.unwrapped.model
         render_policy(args.render, env, toward_goal(model, optimal_costs(model)))
+    if args.gif:
+        render_gif(args.gif, {"env": args.env}, env, optimal_policy(env))
     if args.json:
         print(json.dumps(result))
     elif "starts" not in result:
@@ -252,12 +304,12 @@ def read_eval(run_dir: Path) -> dict:
 
 
 def cmd_compare(args) -> int:
-    rows, curves = [], {}
+    rows, curves, configs = [], {}, {}
     for run_dir in args.compare:
         config = read_config(run_dir)
         result = read_eval(run_dir)
         rows.append((str(run_dir), config["algo"], config["env"], config["seed"], result))
-        curves[str(run_dir)] = read_curves(run_dir)
+        curves[str(run_dir)], configs[str(run_dir)] = read_curves(run_dir), config
     keys = [
         k
         for k in (
@@ -277,42 +329,19 @@ def cmd_compare(args) -> int:
                 [{"run": r, "algo": a, "env": e, "seed": s, **res} for r, a, e, s, res in rows]
             )
         )
-    else:
-        table = Table(*["run", "algo", "env", "seed", *keys], box=None, header_style="bold")
-        for r, a, e, s, res in rows:  # (Text: a "[" in a value is no rich markup)
-            table.add_row(*map(Text, (r, a, e, str(s), *(_fmt(res.get(k)) for k in keys))))
-        Console(width=max(120, sum(len(r[0]) + 60 for r in rows[:1]))).print(table)
+    groups = group_runs([(r, configs[r], res, curves[r]) for r, _, _, _, res in rows])
+    if not args.json:  # plain columns as wide as their widest cell: no name is cut
+        table = [["run", "algo", "env", "seed", *keys]]
+        table += [[r, a, e, str(s), *(_fmt(res.get(k)) for k in keys)] for r, a, e, s, res in rows]
+        print("\n".join(["runs:", *aligned(table), "", f"groups ({CI_NOTE}):"]))
+        print("\n".join(group_table(groups, keys)))
     if args.plot:
-        plot_curves(args.plot, curves)
+        plot_groups(args.plot, groups, CURVE_METRICS, args.log_steps)
     return 0
 
 
 def _fmt(value) -> str:
     return f"{value:.4f}" if isinstance(value, float) else str(value)
-
-
-def plot_curves(path: Path, curves: dict[str, dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    metrics = [m for m in CURVE_METRICS if any(m in c for c in curves.values())]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(6 * len(metrics), 4), squeeze=False)
-    for ax, metric in zip(axes[0], metrics, strict=True):
-        for run, run_curves in curves.items():
-            if metric in run_curves:
-                x, y = zip(*run_curves[metric], strict=True)
-                ax.plot(x, y, label=run, drawstyle="steps-post", marker=".")
-        ax.set_xlabel("environment steps")
-        ax.set_title(metric)
-        ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize="small")
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=100)
-    plt.close(fig)
-    atomic.write_bytes(path, buffer.getvalue())
 
 
 def check_output(flag: str, path: Path | None) -> None:
@@ -331,10 +360,10 @@ def check_output(flag: str, path: Path | None) -> None:
 # The flags each use of evaluate.py honours; any other given is refused, naming what it goes
 # with. (`--env` with a RUN_DIR is left to that command's own handling.)
 MODE_FLAGS = {
-    "--compare": {"compare", "plot", "json"},
-    "--optimum": {"optimum", "env", "json", "render"},
+    "--compare": {"compare", "plot", "json", "log_steps"},
+    "--optimum": {"optimum", "env", "json", "render", "gif"},
     "--export": {"run_dir", "export", "format", "best", "env"},
-    "RUN_DIR": {"run_dir", "json", "render", "best", "env"},
+    "RUN_DIR": {"run_dir", "json", "render", "gif", "best", "env"},
 }
 GOES_WITH = {
     "run_dir": "scoring or --export (a RUN_DIR alone)",
@@ -345,8 +374,10 @@ GOES_WITH = {
     "plot": "--compare RUN_DIR... (it plots the compared runs' curves)",
     "render": "a RUN_DIR or --optimum --env ENV",
     "export": "a RUN_DIR",
+    "gif": "a RUN_DIR or --optimum --env ENV",
     "best": "a RUN_DIR (its best policy)",
     "format": "--export DIR",
+    "log_steps": "--compare RUN_DIR... --plot FILE",
 }
 
 
@@ -370,8 +401,11 @@ def refuse_unused(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     refuse_unused(args)
+    if args.log_steps and not args.plot:
+        raise InputError("--log-steps: --compare prints no curve; it goes with --plot FILE")
     check_output("--render", args.render)
     check_output("--plot", args.plot)
+    check_output("--gif", args.gif)
     if args.compare:
         return cmd_compare(args)
     if args.optimum:

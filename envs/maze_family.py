@@ -410,20 +410,17 @@ class MazesEnv(gym.Env):
 
 def mosaic(env, policy: Policy | None = None, n: int = 16) -> np.ndarray:
     """An RGB picture of the first `n` test mazes, 4 to a row, each with the action `policy`
-    takes at every free cell (None: an optimal action, by BFS)."""
-    from envs.evaluation import optimal_costs, toward_goal
-    from envs.render import grid_rgb
+    takes at every free cell (None: an optimal action, by BFS) and its path from the start."""
+    from envs.render import greedy_path, grid_rgb
 
     world = getattr(env, "unwrapped", env)
     tiles, px = [], 16  # pixels per cell
     for maze in world.test_mazes()[:n]:
+        actions = maze_actions(world, maze, policy)
         states = np.arange(maze.model.n_states)
-        if policy is None:
-            actions = toward_goal(maze.model, optimal_costs(maze.model))
-        else:
-            actions = np.asarray(policy(np.stack([world.observe(maze, s) for s in states])))
         arrows = {maze.model.cell(s): int(a) for s, a in zip(states, actions, strict=True)}
-        tile = grid_rgb(maze.grid, arrows=arrows, cell_px=px)
+        path = greedy_path(maze.model, actions, maze.model.starts[0], maze.max_episode_steps)
+        tile = grid_rgb(maze.grid, arrows=arrows, cell_px=px, paths=[path])
         tiles.append(tile[: world.rows * px, : world.cols * px])  # the maze, not the frame
     gap = 8
     per_row = min(4, len(tiles))
@@ -434,6 +431,26 @@ def mosaic(env, policy: Policy | None = None, n: int = 16) -> np.ndarray:
         r, c = divmod(k, per_row)
         image[r * (h + gap) : r * (h + gap) + h, c * (w + gap) : c * (w + gap) + w] = tile
     return image
+
+
+def maze_actions(world, maze, policy: Policy | None) -> np.ndarray:
+    """The action of `policy` (None: an optimal one, by BFS) at each state of a test maze."""
+    from envs.evaluation import optimal_costs, toward_goal
+
+    if policy is None:
+        return toward_goal(maze.model, optimal_costs(maze.model))
+    states = np.arange(maze.model.n_states)
+    return np.asarray(policy(np.stack([world.observe(maze, s) for s in states])))
+
+
+def first_test_episode(env, policy: Policy | None) -> tuple:
+    """(grid, cells visited) of `policy`'s episode on the first test maze (`evaluate.py --gif`)."""
+    from envs.render import greedy_path
+
+    world = getattr(env, "unwrapped", env)
+    maze = world.test_mazes()[0]
+    actions = maze_actions(world, maze, policy)
+    return maze.grid, greedy_path(maze.model, actions, maze.model.starts[0], maze.max_episode_steps)
 
 
 def test_set_optimum(env) -> dict:

@@ -1,10 +1,15 @@
 """Pictures of grid mazes: ASCII (`ansi`) and RGB arrays (`rgb_array`, saved as PNG by callers).
 
 Block mazes draw wall cells; mazes with walls between cells (gym-maze .npy, the compound maze)
-draw those walls as lines. An optional policy is drawn as one arrow per free cell.
+draw those walls as lines. Starts are green (a maze with several has a green square in each;
+one where more than MARKED_STARTS cells are starts marks none), goals red. An optional policy
+is drawn as one arrow per free cell, and optional paths (the cells an episode visited,
+`greedy_path`) as orange lines through their centres; `episode_gif` animates one episode.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -16,6 +21,9 @@ START_RGB = (120, 200, 120)
 GOAL_RGB = (230, 90, 80)
 AGENT_RGB = (60, 110, 220)
 ARROW_RGB = (90, 90, 110)
+PATH_RGB = (240, 150, 30)
+MARKED_STARTS = 16  # more starts (the compound maze: every cell) are not marked
+GIF_FRAMES = 200  # most frames of an episode GIF (a longer path is shown every k-th step)
 ARROW_CHARS = "^>v<"
 
 
@@ -79,8 +87,10 @@ def grid_rgb(
     agent: Cell | None = None,
     arrows: dict[Cell, int] | None = None,
     cell_px: int | None = None,
+    paths: Sequence[list[Cell]] = (),
 ) -> np.ndarray:
-    """RGB image (uint8 [H, W, 3]) of the maze; cells are `cell_px` square."""
+    """RGB image (uint8 [H, W, 3]) of the maze; cells are `cell_px` square; each of `paths`
+    the cells an episode visited, in order."""
     rows, cols = grid.shape
     px = cell_px or int(np.clip(640 // max(rows, cols), 2, 32))
     img = np.empty((rows * px, cols * px, 3), dtype=np.uint8)
@@ -95,11 +105,67 @@ def grid_rgb(
     img[:] = np.repeat(np.repeat(colour, px, axis=0), px, axis=1)
     if grid.has_thin_walls and px >= 4:
         _draw_thin_walls(img, grid, px)
+    if 1 < len(grid.starts) <= MARKED_STARTS and px >= 4:  # a green square inside each
+        inset = px // 4
+        for r, c in grid.starts:
+            img[r * px + inset : (r + 1) * px - inset, c * px + inset : (c + 1) * px - inset] = (
+                START_RGB
+            )
     if arrows and px >= 8:
         for (r, c), a in arrows.items():
             if grid.free[r, c] and (r, c) not in grid.goals:
                 _draw_arrow(img, r, c, a, px)
+    for path in paths:
+        _draw_path(img, path, px)
     return img
+
+
+def _draw_path(img: np.ndarray, path: list[Cell], px: int) -> None:
+    """Straight segments between consecutive cells' centres (moves are along a row or a column;
+    a compound run spans several cells in one segment)."""
+    w = max(1, px // 6)
+    half = w // 2
+    for (r0, c0), (r1, c1) in zip(path, path[1:], strict=False):
+        ys = sorted((r0 * px + px // 2, r1 * px + px // 2))
+        xs = sorted((c0 * px + px // 2, c1 * px + px // 2))
+        img[ys[0] - half : ys[1] + w - half, xs[0] - half : xs[1] + w - half] = PATH_RGB
+
+
+def greedy_path(model, actions: np.ndarray, start: int, max_steps: int) -> list[Cell]:
+    """The cells an episode of the table policy `actions` (an action per state) visits from
+    state `start` on the world's model, until a goal or `max_steps` moves."""
+    s, cells = int(start), [model.cell(int(start))]
+    for _ in range(max_steps):
+        s, _, terminated = model.step(s, int(actions[s]))
+        s = int(s)
+        cells.append(model.cell(s))
+        if terminated:
+            break
+    return cells
+
+
+def episode_gif(grid: Grid, path: list[Cell], fps: float = 10.0) -> bytes:
+    """A GIF of an episode along `path`: the agent (blue) and the path so far, one frame per
+    step (every k-th step past GIF_FRAMES), holding the last frame for a second."""
+    import io
+
+    from PIL import Image
+
+    k = -(-len(path) // GIF_FRAMES)
+    shown = list(range(0, len(path), k))
+    if shown[-1] != len(path) - 1:
+        shown.append(len(path) - 1)
+    frames = [grid_rgb(grid, agent=path[i], paths=[path[: i + 1]]) for i in shown]
+    frames += [frames[-1]] * int(fps)
+    # One palette for all frames, from the first (the start's colour) and the last (the path's).
+    both = Image.fromarray(np.concatenate([frames[0], frames[-1]], axis=1))
+    palette = both.quantize(colors=32, method=Image.Quantize.MEDIANCUT)
+    none = Image.Dither.NONE
+    images = [Image.fromarray(f).quantize(palette=palette, dither=none) for f in frames]
+    buffer = io.BytesIO()
+    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
+                   duration=round(1000 / fps), loop=0, optimize=True)  # fmt: skip
+    return buffer.getvalue()
 
 
 def _draw_thin_walls(img: np.ndarray, grid: Grid, px: int) -> None:

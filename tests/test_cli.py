@@ -194,7 +194,11 @@ def test_compare_prints_a_table_and_plots(tmp_path, capsys):
     plot = tmp_path / "curves.png"
     assert evaluate.main(["--compare", *runs, "--plot", str(plot)]) == 0
     table = capsys.readouterr().out.splitlines()
-    assert table[0].split()[:4] == ["run", "algo", "env", "seed"] and len(table) == 3
+    assert table[0] == "runs:" and table[1].split()[:4] == ["run", "algo", "env", "seed"]
+    assert [line.split()[0] for line in table[2:4]] == runs  # full names, one line per run
+    groups = table[table.index("") + 3 :]  # after the blank line, the title and the header
+    assert [line.split()[:3] for line in groups] == [["q", "on", "maze:random-7x7"],
+                                                     ["vi", "on", "maze:random-7x7"]]  # fmt: skip
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -9,6 +9,7 @@ import shlex
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -169,3 +170,83 @@ def test_eval_freq_is_eval_every_and_sets_the_cadence_in_steps(tmp_path, capsys)
     evals = steps["--eval-freq"][:-1]  # (the last: the end of the budget)
     gaps = [b - a for a, b in zip(evals, evals[1:], strict=False)]
     assert len(gaps) >= 3 and all(300 <= gap < 300 + 196 for gap in gaps), steps
+
+
+def fake_run(algo: str, seed: int, alpha: float, ratio, curve) -> tuple:
+    config = {"algo": algo, "env": "maze:regular-5x5", "seed": seed, "env_kwargs": {},
+              "hyperparams": {"alpha": alpha, "gamma": 0.99}, "budget": {"episodes": 10},
+              "eval_every": 100, "preset": {"name": None, "sources": {}}}  # fmt: skip
+    return f"runs/{algo}-a{alpha}-s{seed}", config, {"optimality_ratio": ratio}, curve
+
+
+def test_compare_groups_by_setting_with_a_bootstrap_interval_of_the_mean():
+    """Groups: the seeds of one setting; label: what tells it apart; the interval: rliable's
+    percentile bootstrap of the mean, checked against an independent numpy bootstrap."""
+    from agents.compare import group_runs, group_table, mean_intervals
+
+    values = [0.2, 0.4, 0.9, 1.0, 0.6]
+    rows = [fake_run("q", s, 0.5, v, {}) for s, v in enumerate(values)]
+    rows += [fake_run("q", s, 1.0, 1.0, {}) for s in range(2)]
+    rows += [fake_run("q", 9, 1.0, "abc", {})]  # a damaged eval.json: shown, not counted
+    groups = group_runs(rows)
+    assert [g.label for g in groups] == ["q on maze:regular-5x5 alpha=0.5",
+                                         "q on maze:regular-5x5 alpha=1.0"]  # fmt: skip
+    assert [len(g.runs) for g in groups] == [5, 3]
+    lines = group_table(groups, ["optimality_ratio"])
+    assert lines[1].split()[-4:-2] == ["5", "0.62"] and lines[2].endswith("3      1 [1, 1] n=2")
+    (mean, ci) = mean_intervals({"a": np.array(values)[:, None]})["a"]
+    rng = np.random.default_rng(1)
+    means = np.array(values)[rng.integers(0, 5, (20000, 5))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    assert mean[0] == pytest.approx(0.62) and ci[0][0] < 0.62 < ci[1][0]
+    assert ci[0][0] == pytest.approx(low, abs=0.03) and ci[1][0] == pytest.approx(high, abs=0.03)
+
+
+def test_compare_curves_are_step_functions_on_the_union_of_steps():
+    from agents.compare import group_curve
+
+    steps, values = group_curve([[(100, 0.0), (300, 1.0)], [(150, 0.5), (200, 1.0)]])
+    assert steps.tolist() == [150, 200, 300]  # from the first step both seeds have a value
+    assert values.tolist() == [[0.0, 0.0, 1.0], [0.5, 1.0, 1.0]]
+    assert group_curve([[(100, 0.5)], [(100, float("nan"))]]) is None
+
+
+def test_renders_draw_the_path_taken_and_gifs_walk_it(tmp_path, monkeypatch, capsys):
+    """The greedy path of an optimal policy is a shortest path (BFS), drawn through each of its
+    cells' centres; `--gif` animates it, the agent at the start first and at the goal last."""
+    from PIL import Image
+
+    import envs
+    from envs.evaluation import optimal_costs, toward_goal
+    from envs.render import AGENT_RGB, PATH_RGB, greedy_path, grid_rgb
+    from tests.conftest import bfs_block
+
+    env = envs.make("maze:perfect-11x11")
+    world = env.unwrapped
+    actions = toward_goal(world.model, optimal_costs(world.model))
+    path = greedy_path(world.model, actions, world.model.starts[0], world.max_episode_steps)
+    assert path[0] == world.starts[0] and path[-1] == world.goals[0]
+    assert len(path) - 1 == bfs_block(world.grid.free, path[0], path[-1]) == 44
+    moves = zip(path, path[1:], strict=False)
+    assert all(abs(r0 - r1) + abs(c0 - c1) == 1 for (r0, c0), (r1, c1) in moves)
+    img = grid_rgb(world.grid, paths=[path], cell_px=16)
+    centres = [tuple(img[r * 16 + 8, c * 16 + 8]) for r, c in path]
+    assert centres == [PATH_RGB] * len(path)
+    off_path = [(r, c) for r, c in map(tuple, np.argwhere(world.grid.free)) if (r, c) not in path]
+    assert all(tuple(img[r * 16 + 8, c * 16 + 8]) != PATH_RGB for r, c in off_path)
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["--optimum", "--env", "maze:perfect-11x11", "--gif", "walk.gif"]
+    assert evaluate.main(argv) == 0
+    capsys.readouterr()
+    gif = Image.open(tmp_path / "walk.gif")
+    assert gif.n_frames >= len(path)  # a frame per step (repeats of the last may be merged)
+    px = gif.size[0] // 11
+    agent_at = []
+    for frame in (0, gif.n_frames - 1):
+        gif.seek(frame)
+        rgb = np.asarray(gif.convert("RGB"))
+        agent_at.append(
+            tuple(int(v) for v in np.argwhere(np.all(rgb == AGENT_RGB, axis=2))[0] // px)
+        )
+    assert agent_at == [path[0], path[-1]]
