@@ -72,6 +72,7 @@ mazes: $(STAMP)
 docs: $(STAMP)
 	$(PY) evaluate.py --optimum --env maze:perfect-21x21 --render docs/perfect-21x21.png > /dev/null
 	$(PY) evaluate.py --optimum --env compound --render docs/compound.png > /dev/null
+	$(PY) evaluate.py --optimum --env maze:perfect-21x21 --gif docs/perfect-21x21.gif > /dev/null
 
 clean:
 	find checkpoints -mindepth 1 ! -name .gitkeep -exec rm -rf {} +

@@ -319,9 +319,10 @@ def cmd_compare(args) -> int:
             "mean_return",
             "amplitude_deg",
             "timesteps",
+            "best_at_step",
             "wall_seconds",
         )
-        if k in rows[0][4]
+        if k in with_best_step(rows[0][4])
     ]
     if args.json:
         print(
@@ -329,15 +330,24 @@ def cmd_compare(args) -> int:
                 [{"run": r, "algo": a, "env": e, "seed": s, **res} for r, a, e, s, res in rows]
             )
         )
-    groups = group_runs([(r, configs[r], res, curves[r]) for r, _, _, _, res in rows])
+    shown = [(r, a, e, s, with_best_step(res)) for r, a, e, s, res in rows]
+    groups = group_runs([(r, configs[r], res, curves[r]) for r, _, _, _, res in shown])
     if not args.json:  # plain columns as wide as their widest cell: no name is cut
         table = [["run", "algo", "env", "seed", *keys]]
-        table += [[r, a, e, str(s), *(_fmt(res.get(k)) for k in keys)] for r, a, e, s, res in rows]
+        table += [[r, a, e, str(s), *(_fmt(res.get(k)) for k in keys)] for r, a, e, s, res in shown]
         print("\n".join(["runs:", *aligned(table), "", f"groups ({CI_NOTE}):"]))
         print("\n".join(group_table(groups, keys)))
     if args.plot:
         plot_groups(args.plot, groups, CURVE_METRICS, args.log_steps)
     return 0
+
+
+def with_best_step(result: dict) -> dict:
+    """eval.json's metrics plus `best_at_step`, the step of the best evaluation (the first of
+    equals: in a run that ends optimal, its first optimal evaluation)."""
+    best = result.get("best")
+    step = best.get("timesteps") if isinstance(best, dict) else None
+    return result if step is None else {**result, "best_at_step": step}
 
 
 def _fmt(value) -> str:
