@@ -37,13 +37,13 @@ def build_parser() -> Parser:
     p = Parser(prog="sweep.py", description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=sorted(ALGOS), help="the learner (required unless --resume)")
     p.add_argument("--env", help=f"world spec (default {envs.DEFAULT_ENV})")
-    p.add_argument("--trials", type=int, default=20, help="trials to run (default 20)")
-    p.add_argument("--seeds", type=int, default=3, help="seeds per trial (default 3)")
-    p.add_argument("--seed", type=int, default=TUNING_SEED,
+    p.add_argument("--trials", type=int, help="trials to run (default 20)")
+    p.add_argument("--seeds", type=int, help="seeds per trial (default 3)")
+    p.add_argument("--seed", type=int,
                    help=f"the first of the seeds (default {TUNING_SEED}, the tuning seeds)")
     p.add_argument("--space", type=Path,
                    help="search space YAML (default hyperparams/spaces/ALGO.yml)")
-    p.add_argument("--objective", choices=list(OBJECTIVES), default="final",
+    p.add_argument("--objective", choices=list(OBJECTIVES),
                    help="what a trial is judged by (default final)")
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=int, help="episode budget of each run")
@@ -52,16 +52,25 @@ def build_parser() -> Parser:
                    help="fixed settings on top of the preset (env.KEY=VALUE: world options)")
     p.add_argument("--address", help="a Ray cluster (auto, or HOST:PORT); default: a local Ray")
     p.add_argument("--cpus", type=int, help="CPUs of the local Ray (default: all)")
-    p.add_argument("--concurrent", type=int, default=0, help="trials at once (default: Ray's CPUs)")
-    p.add_argument("--pruner", choices=PRUNERS, default="asha", help="default asha")
+    p.add_argument("--concurrent", type=int, help="trials at once (default: Ray's CPUs)")
+    p.add_argument("--pruner", choices=PRUNERS, help="default asha")
     p.add_argument("--name", help="sweeps/NAME (default ALGO-ENV, numbered when taken)")
     p.add_argument("--resume", type=Path, metavar="SWEEP_DIR", help="continue a stopped sweep")
     return p  # fmt: skip
 
 
+# A new sweep's defaults. (None in the parser, so that --resume, which continues the sweep's
+# own settings, can refuse any of them given.)
+NEW_SWEEP_DEFAULTS = {"trials": 20, "seeds": 3, "seed": TUNING_SEED, "objective": "final",
+                      "concurrent": 0, "pruner": "asha"}  # fmt: skip
+
+
 def new_sweep(args) -> SweepConfig:
     if args.algo is None:
         raise InputError("--algo is required (or --resume SWEEP_DIR)")
+    for key, value in NEW_SWEEP_DEFAULTS.items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
     check_positive((("--trials", args.trials), ("--seeds", args.seeds)))
     if not 0 <= args.seed < 2**32 - args.seeds:
         raise InputError(f"--seed {args.seed}: must be an integer from 0 to 2**32 - --seeds")
@@ -91,8 +100,9 @@ def absolute_spec(spec: str) -> str:
 
 
 def resumed(args) -> SweepConfig:
-    given = [k for k in ("algo", "env", "space", "episodes", "timesteps", "name")
-             if getattr(args, k) is not None] + (["hp"] if args.hp else [])  # fmt: skip
+    given = [k for k in ("algo", "env", "space", "episodes", "timesteps", "name",
+                         *NEW_SWEEP_DEFAULTS) if getattr(args, k) is not None]
+    given += ["hp"] if args.hp else []  # fmt: skip
     if given:
         raise InputError(f"--resume continues the sweep as it was: drop --{given[0]}")
     path = args.resume / SWEEP_FILE
@@ -111,6 +121,8 @@ def resumed(args) -> SweepConfig:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.address and args.cpus is not None:
+        raise InputError("--cpus: sizes the local Ray; a cluster (--address) has its own CPUs")
     sweep = resumed(args) if args.resume is not None else new_sweep(args)
     if args.resume is None:
         write_yaml(sweep.directory / SWEEP_FILE, sweep.as_dict())

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 import evaluate
+import sweep
 import train
 from agents.cli import run_main
 from safeio.errors import did_you_mean
@@ -77,6 +78,15 @@ UNUSABLE = {  # (main, argv) -> the flag the error must name first
     ),
     "best with compare": (evaluate.main, ["--compare", "a", "--best"], "--best"),
     "format without export": (evaluate.main, ["RUN", "--format", "onnx"], "--format"),
+    "gif with compare": (evaluate.main, ["--compare", "a", "--gif", "e.gif"], "--gif"),
+    "log steps without plot": (evaluate.main, ["--compare", "a", "--log-steps"], "--log-steps"),
+    "sweep resume trials": (sweep.main, ["--resume", "s", "--trials", "5"], "--resume"),
+    "sweep resume objective": (sweep.main, ["--resume", "s", "--objective", "best"], "--resume"),
+    "sweep cpus of a cluster": (
+        sweep.main,
+        ["--algo", "q", "--address", "auto", "--cpus", "2"],
+        "--cpus",
+    ),  # fmt: skip
 }
 
 
@@ -87,7 +97,7 @@ def test_flags_a_command_cannot_honour_are_refused(tmp_path, monkeypatch, capsys
     main, argv, flag = UNUSABLE[case]
     line = one_error_line(capsys, main, argv)
     assert line.startswith(f"error: {flag}"), line
-    assert "does not use it" in line or "drop it" in line, line
+    assert any(why in line for why in ("does not use it", "drop", "goes with", "its own")), line
     assert list(tmp_path.iterdir()) == []
 
 
