@@ -2,7 +2,7 @@
 
 python evaluate.py RUN_DIR [--json] [--render FILE.png] [--env maze:FILE]
 python evaluate.py --optimum --env ENV [--json] [--render FILE.png]
-python evaluate.py --compare RUN_DIR... [--plot FILE.png]
+python evaluate.py --compare RUN_DIR... [--plot FILE.png [--log-steps]]
 python evaluate.py RUN_DIR --export DIR [--format json|onnx]
 """
 
@@ -21,13 +21,11 @@ import os
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
-from rich.text import Text
 
 import envs
 from agents import ALGOS
 from agents.cli import Parser, print_metrics, run_script
+from agents.compare import CI_NOTE, aligned, group_runs, group_table, plot_groups
 from agents.resume import MAX_PROGRESS_BYTES
 from agents.run_config import EVAL_FILE, read_config
 from agents.training import build_learner
@@ -39,7 +37,7 @@ from envs.evaluation import (
     world_evaluator,
     world_optimum,
 )
-from envs.render import grid_rgb
+from envs.render import episode_gif, greedy_path, grid_rgb
 from safeio import atomic
 from safeio.errors import InputError
 from safeio.reading import check_regular
@@ -57,11 +55,22 @@ def build_parser() -> Parser:
         "--env", help="world spec for --optimum; with a RUN_DIR: play the run on that maze"
     )
     p.add_argument("--compare", nargs="+", type=Path, metavar="RUN_DIR", help="compare runs")
-    p.add_argument("--plot", type=Path, help="with --compare: write the curves to a PNG")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        help="with --compare: the groups' mean curves, their 95%% intervals shaded, as a PNG",
+    )
+    p.add_argument("--log-steps", action="store_true", help="with --plot: a log step axis")
     p.add_argument(
         "--render",
         type=Path,
         help="mazes: a PNG of the maze with the policy's arrows; the swing: a GIF of an episode",
+    )
+    p.add_argument(
+        "--gif",
+        type=Path,
+        metavar="FILE.gif",
+        help="a GIF of one greedy episode: the agent walking its path (the swing: as --render)",
     )
     p.add_argument("--export", type=Path, metavar="DIR", help="write the policy for a controller")
     p.add_argument(
@@ -113,11 +122,36 @@ def policy_arrows(env, actions: np.ndarray) -> dict:
     return {model.cell(s): int(a) for s, a in enumerate(actions)}
 
 
+PATH_STARTS = 4  # the greedy paths drawn: from the first starts of the world
+
+
 def render_policy(path: Path, env, actions: np.ndarray) -> None:
+    """The maze with the policy's arrows and its paths from (the first few of) the starts."""
     world = finite_world(env)
     if path.suffix.lower() != ".png":
         raise InputError(f"--render {path}: a maze is drawn as a .png")
-    save_png(path, grid_rgb(world.grid, arrows=policy_arrows(env, actions)))
+    model, cap = env.unwrapped.model, env.unwrapped.max_episode_steps
+    paths = [greedy_path(model, actions, s, cap) for s in model.starts[:PATH_STARTS]]
+    save_png(path, grid_rgb(world.grid, arrows=policy_arrows(env, actions), paths=paths))
+
+
+def render_gif(path: Path, config: dict, env, policy) -> None:
+    """`--gif`: one greedy episode from the world's first start (a `mazes:` world: its first
+    test maze), or the swing's `--render` GIF."""
+    if path.suffix.lower() != ".gif":
+        raise InputError(f"--gif {path}: name a .gif file")
+    if declared(env, "family") == "mazes":
+        from envs.maze_family import first_test_episode
+
+        grid, cells = first_test_episode(env, policy)
+    elif finite_world(env) is None:
+        return render_swing(path, config["env"], config.get("env_kwargs") or {}, policy)
+    else:
+        model, world = env.unwrapped.model, finite_world(env)
+        actions = np.asarray(policy(np.arange(env.observation_space.n)))
+        grid = world.grid
+        cells = greedy_path(model, actions, model.starts[0], env.unwrapped.max_episode_steps)
+    atomic.write_bytes(path, episode_gif(grid, cells))
 
 
 def render_swing(path: Path, spec: str, env_kwargs: dict, policy) -> None:
@@ -171,17 +205,33 @@ def cmd_score(args) -> int:
         from agents.play_maze import play_elsewhere
 
         metrics, world, policy = play_elsewhere(config, learner, args.env)
-        if args.render and world is not None:
-            render(args.render, {"env": args.env}, world, policy)
+        config, env = {**config, "env": args.env, "env_kwargs": {}}, world
     else:
-        metrics = world_evaluator(env)(learner.policy())
-        if args.render:
-            render(args.render, config, env, learner.policy())
+        policy = learner.policy()
+        metrics = world_evaluator(env)(policy)
+    if args.render and env is not None:
+        render(args.render, config, env, policy)
+    if args.gif and env is not None:
+        render_gif(args.gif, config, env, policy)
     if not args.json:
         on = f" played on {args.env}" if args.env else ""
         print(f"{args.run_dir}: {config['algo']} on {config['env']} (seed {config['seed']}){on}")
     show(metrics, args.json)
     return 0
+
+
+def optimal_policy(env):
+    """An optimal policy of `env` for `render_gif`: None for a `mazes:` world (each test maze's
+    BFS), the reference controller for the swing, else a table toward the goal."""
+    if declared(env, "family") == "mazes":
+        return None
+    if finite_world(env) is None:
+        from envs.swing import ReferenceController
+
+        return ReferenceController(env.unwrapped.mode)
+    model = env.unwrapped.model
+    table = toward_goal(model, optimal_costs(model))
+    return lambda states: table[np.asarray(states)]
 
 
 def cmd_optimum(args) -> int:
@@ -198,6 +248,8 @@ def cmd_optimum(args) -> int:
     elif args.render:
         model = env.unwrapped.model
         render_policy(args.render, env, toward_goal(model, optimal_costs(model)))
+    if args.gif:
+        render_gif(args.gif, {"env": args.env}, env, optimal_policy(env))
     if args.json:
         print(json.dumps(result))
     elif "starts" not in result:
@@ -262,12 +314,12 @@ def read_eval(run_dir: Path) -> dict:
 
 
 def cmd_compare(args) -> int:
-    rows, curves = [], {}
+    rows, curves, configs = [], {}, {}
     for run_dir in args.compare:
         config = read_config(run_dir)
         result = read_eval(run_dir)
         rows.append((str(run_dir), config["algo"], config["env"], config["seed"], result))
-        curves[str(run_dir)] = read_curves(run_dir)
+        curves[str(run_dir)], configs[str(run_dir)] = read_curves(run_dir), config
         if args.plot and not curves[str(run_dir)]:
             raise InputError(
                 f"{Path(run_dir) / 'progress.csv'}: no rows with {X_KEY} and an evaluation "
@@ -282,9 +334,10 @@ def cmd_compare(args) -> int:
             "mean_return",
             "amplitude_deg",
             "timesteps",
+            "best_at_step",
             "wall_seconds",
         )
-        if k in rows[0][4]
+        if k in with_best_step(rows[0][4])
     ]
     if args.json:
         print(
@@ -292,42 +345,28 @@ def cmd_compare(args) -> int:
                 [{"run": r, "algo": a, "env": e, "seed": s, **res} for r, a, e, s, res in rows]
             )
         )
-    else:
-        table = Table(*["run", "algo", "env", "seed", *keys], box=None, header_style="bold")
-        for r, a, e, s, res in rows:  # (Text: a "[" in a value is no rich markup)
-            table.add_row(*map(Text, (r, a, e, str(s), *(_fmt(res.get(k)) for k in keys))))
-        Console(width=max(120, sum(len(r[0]) + 60 for r in rows[:1]))).print(table)
+    shown = [(r, a, e, s, with_best_step(res)) for r, a, e, s, res in rows]
+    groups = group_runs([(r, configs[r], res, curves[r]) for r, _, _, _, res in shown])
+    if not args.json:  # plain columns as wide as their widest cell: no name is cut
+        table = [["run", "algo", "env", "seed", *keys]]
+        table += [[r, a, e, str(s), *(_fmt(res.get(k)) for k in keys)] for r, a, e, s, res in shown]
+        print("\n".join(["runs:", *aligned(table), "", f"groups ({CI_NOTE}):"]))
+        print("\n".join(group_table(groups, keys)))
     if args.plot:
-        plot_curves(args.plot, curves)
+        plot_groups(args.plot, groups, CURVE_METRICS, args.log_steps)
     return 0
+
+
+def with_best_step(result: dict) -> dict:
+    """eval.json's metrics plus `best_at_step`, the step of the best evaluation (the first of
+    equals: in a run that ends optimal, its first optimal evaluation)."""
+    best = result.get("best")
+    step = best.get("timesteps") if isinstance(best, dict) else None
+    return result if step is None else {**result, "best_at_step": step}
 
 
 def _fmt(value) -> str:
     return f"{value:.4f}" if isinstance(value, float) else str(value)
-
-
-def plot_curves(path: Path, curves: dict[str, dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    metrics = [m for m in CURVE_METRICS if any(m in c for c in curves.values())]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(6 * len(metrics), 4), squeeze=False)
-    for ax, metric in zip(axes[0], metrics, strict=True):
-        for run, run_curves in curves.items():
-            if metric in run_curves:
-                x, y = zip(*run_curves[metric], strict=True)
-                ax.plot(x, y, label=run, drawstyle="steps-post", marker=".")
-        ax.set_xlabel("environment steps")
-        ax.set_title(metric)
-        ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize="small")
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=100)
-    plt.close(fig)
-    atomic.write_bytes(path, buffer.getvalue())
 
 
 def check_output(flag: str, path: Path | None) -> None:
@@ -343,14 +382,55 @@ def check_output(flag: str, path: Path | None) -> None:
         raise InputError(f"{flag} {path}: folder {folder} is not writable")
 
 
+# The flags each use of evaluate.py honours; any other given is refused, naming what it goes
+# with. (`--env` with a RUN_DIR: agents/play_maze.py refuses a run that cannot play it.)
+MODE_FLAGS = {
+    "--compare": {"compare", "plot", "json", "log_steps"},
+    "--optimum": {"optimum", "env", "json", "render", "gif"},
+    "--export": {"run_dir", "export", "format", "best"},
+    "RUN_DIR": {"run_dir", "json", "render", "gif", "best", "env"},
+}
+GOES_WITH = {
+    "run_dir": "scoring or --export (a RUN_DIR alone)",
+    "json": "a RUN_DIR, --optimum or --compare (--export prints the files it writes)",
+    "optimum": "--env ENV alone",
+    "env": "--optimum, or a RUN_DIR to score (plays the run on that maze)",
+    "compare": "runs alone",
+    "plot": "--compare RUN_DIR... (it plots the compared runs' curves)",
+    "render": "a RUN_DIR or --optimum --env ENV",
+    "export": "a RUN_DIR",
+    "gif": "a RUN_DIR or --optimum --env ENV",
+    "best": "a RUN_DIR (its best policy)",
+    "format": "--export DIR",
+    "log_steps": "--compare RUN_DIR... --plot FILE",
+}
+
+
+def refuse_unused(args) -> None:
+    """A flag the command cannot honour is an error, not silently ignored."""
+    if args.compare:
+        mode = "--compare"
+    elif args.optimum:
+        mode = "--optimum"
+    elif args.run_dir is None:
+        return  # main says what to give
+    else:
+        mode = "--export" if args.export else "RUN_DIR"
+    used_by = {"RUN_DIR": "scoring a RUN_DIR"}.get(mode, mode)
+    for name, value in vars(args).items():
+        if value not in (None, False, []) and name not in MODE_FLAGS[mode]:
+            flag = "RUN_DIR" if name == "run_dir" else f"--{name}"
+            raise InputError(f"{flag}: {used_by} does not use it; it goes with {GOES_WITH[name]}")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    refuse_unused(args)
+    if args.log_steps and not args.plot:
+        raise InputError("--log-steps: --compare prints no curve; it goes with --plot FILE")
     check_output("--render", args.render)
     check_output("--plot", args.plot)
-    if args.best and (args.compare or args.optimum):
-        raise InputError("--best goes with a RUN_DIR (its best policy), not --compare or --optimum")
-    if args.env and (args.export or args.compare):
-        raise InputError("--env goes with --optimum or a RUN_DIR to score, not --export/--compare")
+    check_output("--gif", args.gif)
     if args.compare:
         return cmd_compare(args)
     if args.optimum:

@@ -6,6 +6,8 @@ prints the evaluation, and as its last stdout line `run: <run directory>`.
 
 from __future__ import annotations
 
+import os
+import shlex
 import signal
 import sys
 
@@ -53,9 +55,13 @@ def build_parser() -> Parser:
     )
     p.add_argument("--run-dir", type=Path, help="default: checkpoints/<env>/<algo>-s<seed>[-N]")
     p.add_argument(
-        "--eval-every",
+        "--eval-freq",
+        "--eval-every",  # the older name, kept: the same flag
+        dest="eval_every",
         type=int,
-        help=f"env steps between evaluations (default: the preset's, else {DEFAULT_EVAL_EVERY})",
+        metavar="N",
+        help="environment steps between evaluations, for every learner (RL Zoo's name; "
+        f"--eval-every is the same flag; default: the preset's, else {DEFAULT_EVAL_EVERY})",
     )
     p.add_argument("--progress", action="store_true", help="show a progress bar")
     p.add_argument(
@@ -75,9 +81,28 @@ RESUME_FIELDS = ("algo", "env", "env_kwargs", "seed", "budget", "eval_every", "s
                  "max_seconds", "hyperparams")  # fmt: skip
 
 
+# What a planner (vi, pi: it solves the world's model once) cannot honour: a budget, a cadence.
+STEP_FLAGS = ("episodes", "timesteps", "eval_every")
+STEP_HPS = ("n_episodes", "n_timesteps", "eval_every", "stop_at_optimal", "max_seconds")
+
+
+def refuse_unusable(args, hp_over: dict) -> None:
+    """Flags the learner cannot honour are errors, not silently ignored."""
+    if args.algo not in ALGOS or ALGOS[args.algo].takes_steps:
+        return
+    flags = [f"--{k.replace('_', '-')}" for k in STEP_FLAGS if getattr(args, k) is not None]
+    flags += [f"--hp {k}" for k in STEP_HPS if k in hp_over]
+    if flags:
+        raise InputError(
+            f"{flags[0]}: --algo {args.algo} is a planner, it solves the world's model once "
+            "(no episodes, steps or evaluations to set): drop it"
+        )
+
+
 def resolve(args) -> RunConfig:
     """The command line -> the fully resolved configuration (validated, nothing written)."""
     hp_over, env_over = parse_hp(args.hp)
+    refuse_unusable(args, hp_over)
     if "env_kwargs" in hp_over:  # --hp env_kwargs={...}: merged, env.KEY=VALUE winning
         given = hp_over.pop("env_kwargs")
         if not isinstance(given, dict):
@@ -158,6 +183,18 @@ def main(argv: list[str] | None = None) -> int:
     return report(result, result.run_dir.parent.parent if default_dir else result.run_dir)
 
 
+def resume_command(run_dir: Path) -> str:
+    """The command line that continues `run_dir`, with this interpreter and this script as the
+    shell in the current directory reaches them (relative paths where they are below it)."""
+
+    def shown(path: str | Path) -> str:
+        path = os.path.abspath(path)
+        relative = os.path.relpath(path)
+        return shlex.quote(path if relative.startswith("..") else relative)
+
+    return f"{shown(sys.executable)} {shown(__file__)} --resume {shown(run_dir)}"
+
+
 def report(result: RunResult, logdir: Path) -> int:
     """Print how the run ended: exit code 0, or 130 when Ctrl-C / SIGTERM stopped it (the last
     checkpoint is kept; a new run stopped before its first checkpoint leaves no run directory)."""
@@ -166,6 +203,7 @@ def report(result: RunResult, logdir: Path) -> int:
         return 130
     if result.interrupted:
         print(f"\ninterrupted: kept the checkpoint of step {result.timesteps}")
+        print(f"to continue it: {resume_command(result.run_dir)}")
     print("evaluation of the greedy policy:")
     print_metrics(result.metrics)
     print(f"tensorboard --logdir {logdir}")
