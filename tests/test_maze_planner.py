@@ -247,3 +247,26 @@ def test_the_controller_refuses_bad_images_and_bad_planner_files(tmp_path, capsy
         (out / "policy.json").write_text(json.dumps({**meta, "planner": {"log_p": log_p}}))
         with pytest.raises(swingmaze_controller.ControllerError, match="log_p"):
             swingmaze_controller.load(out)
+
+
+def test_an_image_network_plays_a_maze_that_fits_its_frame(tmp_path):
+    # A stand-in for a mazes: network: the planner's own image policy, behind a learner that
+    # does not declare plays_any_maze, so the maze goes through the framed images.
+    from types import SimpleNamespace
+
+    from agents.maze_planner import ImagePolicy
+    from agents.play_maze import play_elsewhere
+    from safeio.errors import InputError
+
+    frame_env = envs.make("mazes:perfect-9x9")
+    stand_in = SimpleNamespace(env=frame_env, policy=lambda: ImagePolicy(math.log(0.99)))
+    config = {"algo": "ppo", "env": "mazes:perfect-9x9"}
+    maze = tmp_path / "m.txt"
+    maze.write_text("S...#\n.##.#\n...#G\n.#...\nS..#.\n")  # 5x5 in the 9x9 frame, 2 starts
+    metrics, _, _ = play_elsewhere(config, stand_in, f"maze:{maze}")
+    free = np.array([[ch != "#" for ch in line] for line in maze.read_text().split()])
+    optimal = [bfs_block(free, s, (2, 4)) for s in ((0, 0), (4, 0))]
+    assert metrics["optimality_ratio"] == 1.0 and metrics["n_starts"] == 2
+    assert metrics["mean_steps"] == np.mean(optimal)
+    with pytest.raises(InputError, match="a 11x11 maze; this ppo run sees 9x9"):
+        play_elsewhere(config, stand_in, "maze:perfect-11x11")
