@@ -17,7 +17,8 @@ What is structure and what is learned (docs/PLANNER.md):
   below it by the detours exploration made).
 
 Settings: `gamma`, `learning_rate`, `epsilon`, `init_log_p`. The model is `planner.json`
-(`log_p`; JSON, never pickle). The same seed gives the same `log_p` bit for bit.
+(`log_p`, and at a checkpoint the training state `--resume` needs: JSON, never pickle). The
+same seed gives the same `log_p` bit for bit, resumed or not.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from agents import checkpoint
 from agents.args import Args, setting
 from agents.base import Budget, Learner, Monitor
 from agents.safe_load import read_capped
@@ -43,7 +45,6 @@ from swingmaze_controller import FORMAT, VERSION
 from swingmaze_controller.planner import CHANNELS, KIND, free_moves, greedy_actions, log_values
 
 PLANNER_FILE, BEST_FILE = "planner.json", "best_planner.json"
-MAX_FILE_BYTES = 4096  # {"log_p": ...}: tens of bytes
 
 
 @dataclass(frozen=True)
@@ -180,18 +181,44 @@ class MazePlanner(Learner):
         return {"train/log_p": self.log_p, "train/episodes_fitted": self.episodes_fitted}
 
     # --- files -----------------------------------------------------------------------------
-    def _write(self, path: Path) -> None:
-        atomic.write_json(path, {"log_p": self.log_p, "episodes_fitted": self.episodes_fitted})
+    def _write(self, path: Path, state: dict | None = None) -> None:
+        model = {"log_p": self.log_p, "episodes_fitted": self.episodes_fitted}
+        if state is not None:  # a checkpoint: what --resume needs, in the same file
+            model["checkpoint"] = json.loads(checkpoint.to_json_bytes(state))
+        atomic.write_json(path, model)
 
     def save(self, run_dir: Path, monitor_state: dict | None = None) -> None:
-        self._write(Path(run_dir) / PLANNER_FILE)
+        state = None if monitor_state is None else self.checkpoint_state(monitor_state)
+        self._write(Path(run_dir) / PLANNER_FILE, state)
+
+    def training_state(self) -> dict:
+        world_rng = self.env.unwrapped.np_random
+        return {
+            **super().training_state(),
+            "world_rng": checkpoint.generator_state(world_rng),
+            "episodes_fitted": self.episodes_fitted,
+        }
+
+    def resume(self, run_dir: Path) -> dict:
+        """The checkpoint's log_p, generators and counters (planner.json)."""
+        path = Path(run_dir) / PLANNER_FILE
+        data = self._read(path)
+        if not isinstance(data.get("checkpoint"), dict):
+            raise InputError(f"{path}: holds no training state (not a checkpoint)")
+        state = checkpoint.from_json_bytes(json.dumps(data.get("checkpoint")).encode(), path)
+        learner = state["learner"]
+        super().restore_training_state(learner, path)
+        checkpoint.restore_generator(self.env.unwrapped.np_random, learner.get("world_rng"), path)
+        self.episodes_fitted = checkpoint.field(learner, "episodes_fitted", int, path)
+        self.env_seeded = True
+        return state
 
     def save_best(self, run_dir: Path) -> None:
         self._write(Path(run_dir) / BEST_FILE)
 
-    def _read(self, path: Path) -> None:
+    def _read(self, path: Path) -> dict:
         try:
-            data = json.loads(read_capped(path, MAX_FILE_BYTES))
+            data = json.loads(read_capped(path, checkpoint.MAX_BYTES))
         except (ValueError, RecursionError):
             raise InputError(f"{path}: corrupt planner file (not JSON)") from None
         log_p = data.get("log_p") if isinstance(data, dict) else None
@@ -200,6 +227,7 @@ class MazePlanner(Learner):
         if not (math.isfinite(log_p) and log_p < 0):
             raise InputError(f"{path}: log_p {log_p!r} must be finite and below 0")
         self.log_p = float(log_p)
+        return data
 
     def load(self, run_dir: Path) -> None:
         self._read(Path(run_dir) / PLANNER_FILE)

@@ -270,3 +270,13 @@ def test_an_image_network_plays_a_maze_that_fits_its_frame(tmp_path):
     assert metrics["mean_steps"] == np.mean(optimal)
     with pytest.raises(InputError, match="a 11x11 maze; this ppo run sees 9x9"):
         play_elsewhere(config, stand_in, "maze:perfect-11x11")
+
+
+def test_a_resumed_run_ends_where_the_uninterrupted_one_does_bit_for_bit(tmp_path):
+    args = ["--algo", "planner", "--env", "mazes:perfect-7x7", "--eval-every", "60"]
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    assert train.main([*args, "--episodes", "24", "--run-dir", str(whole)]) == 0
+    assert train.main([*args, "--episodes", "9", "--run-dir", str(part)]) == 0
+    assert train.main(["--resume", str(part), "--episodes", "24"]) == 0
+    ends = [json.loads((run / "planner.json").read_text()) for run in (whole, part)]
+    assert ends[0]["log_p"] == ends[1]["log_p"] and ends[1]["episodes_fitted"] > 9
