@@ -117,13 +117,10 @@ class MazePlanner(Learner):
     def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
         world = env.unwrapped
-        if world.family not in ("maze", "mazes") or (
-            world.family == "mazes" and getattr(world, "view", None)
-        ):
-            raise InputError(
-                f"--algo planner: plans a whole maze (maze: or mazes: without view), not "
-                f"{world.family}"
-            )
+        if world.family not in ("maze", "mazes"):
+            raise InputError(f"--algo planner: plans mazes (maze: or mazes:), not {world.family}")
+        if getattr(world, "view", None):
+            raise InputError("--algo planner: plans the whole maze; --hp env.view shows a window")
         self.log_p = float(self.args.init_log_p)
         self.episodes_fitted = 0
         self.env_seeded = False
