@@ -3,7 +3,7 @@ generators do not make (benchmarks/maze_kinds.py: recursive division, braided Pr
 long corridors, open arenas with several goals, many starts), sizes 11, 21, 41 and 101:
 optimality against BFS, success, seconds to plan, and `evaluate.py --env` with its start-up.
 
-    .venv/bin/python -m benchmarks.planner            # 10 mazes per kind and size (~2 minutes)
+    .venv/bin/python -m benchmarks.planner            # 10 per kind and size, and 999x999 (~1 min)
     .venv/bin/python -m benchmarks.planner --quick    # 1 maze per kind, sizes 11 and 41
 
 Every maze is written as a character file and played as a user would play it: `play_elsewhere`
@@ -32,6 +32,7 @@ SEEDS, QUICK_SEEDS = 10, 1
 # The benchmark's mazes: seeds 1000 + k (the tests use seeds 0-2 of the same generators).
 SEED_BASE = 1000
 STARTUP_KINDS = ("corridors", "spiral", "many_starts")  # the longest plans, the most starts
+SCALE_SIZE = 999  # full runs only: beyond the targets' sizes, near the loader's 2^20 cells
 
 
 def play_all(sizes, seeds: int, folder: Path) -> list[dict]:
@@ -63,6 +64,22 @@ def startup_runs(folder: Path, n: int) -> list[dict]:
         seconds = time.perf_counter() - started
         metrics = json.loads(proc.stdout)
         runs.append({"kind": kind, "size": n, "seconds": seconds, **metrics})
+    return runs
+
+
+def scale_runs(folder: Path) -> list[dict]:
+    """The longest detours the loader allows room for: 999x999 serpentine and spiral."""
+    from agents.play_maze import play_elsewhere
+    from evaluate import load_run
+
+    config, _, learner = load_run(RUN)
+    runs = []
+    for kind in ("corridors", "spiral"):
+        path = folder / f"scale-{kind}-{SCALE_SIZE}.txt"
+        path.write_text(marked_csv(*make(kind, SCALE_SIZE, 0)))
+        metrics, _, _ = play_elsewhere(config, learner, f"maze:{path}")
+        runs.append({"kind": kind, "size": SCALE_SIZE, **metrics})
+        print(f"{SCALE_SIZE}x{SCALE_SIZE} {kind} done", flush=True)
     return runs
 
 
@@ -116,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         rows = play_all(sizes, seeds, Path(tmp))
         startup = startup_runs(Path(tmp), max(sizes))
+        scale = [] if args.quick else scale_runs(Path(tmp))
     elapsed = time.perf_counter() - started
     optimal = sum(r["optimality_ratio"] == 1.0 for r in rows) / len(rows)
     success = min(r["success_rate"] for r in rows)
@@ -146,6 +164,12 @@ def main(argv: list[str] | None = None) -> int:
         f"{r['seconds']:.2f} |"
         for r in startup
     ]
+    scale_lines = ["| maze | optimal steps | optimality | plan s |", "|---|---|---|---|"]
+    scale_lines += [
+        f"| {r['kind']} {r['size']}x{r['size']} | {r['optimal_steps']:,.0f} | "
+        f"{r['optimality_ratio']:.3f} | {r['plan_seconds']:.2f} |"
+        for r in scale
+    ]
     text = "\n\n".join(
         [
             f"# Maze planner on foreign mazes{' (quick)' if args.quick else ''}",
@@ -162,12 +186,13 @@ def main(argv: list[str] | None = None) -> int:
             "\n".join(table(rows)),
             "## evaluate.py with its start-up",
             "\n".join(startup_lines),
+            *(["## Beyond the targets: 999x999", "\n".join(scale_lines)] if scale else []),
             "## Machine",
             "\n".join(machine_lines()),
         ]
     )
     write_results("planner", args.quick, text, targets, command, elapsed,
-                  mazes=rows, startup=startup)  # fmt: skip
+                  mazes=rows, startup=startup, scale=scale)  # fmt: skip
     print(text)
     return 0
 

@@ -59,35 +59,43 @@ def _neighbours(v: np.ndarray) -> list[np.ndarray]:
     return [padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols] for dr, dc in DELTAS]
 
 
-def _offers(v: np.ndarray, barred: list[np.ndarray], out: np.ndarray) -> np.ndarray:
-    """Per cell the best `v` over its open moves (`barred[a]`: 0 where move a is open, -inf
-    where not), into `out`."""
-    north, *others = _neighbours(v)
-    np.add(north, barred[0], out=out)
-    for a, near in enumerate(others, start=1):
-        np.maximum(out, near + barred[a], out=out)
-    return out
-
-
 def log_values(moves: np.ndarray, goals: np.ndarray, log_p: float) -> tuple[np.ndarray, int]:
     """The settled log values (float64 [rows, cols], 0 on goals, -inf where no goal can be
     reached) of the maze with open moves `moves` [rows, cols, 4] and goal cells `goals`, and the
-    rounds it took."""
+    rounds it took.
+
+    Each round computes `v[c] = max(v[c], log_p + max over c's open moves of v[neighbour])`
+    only where it can change: at the cells with an open move onto a cell that changed in the
+    round before (the frontier), which the round gives the frontier's value plus `log_p` (every
+    frontier cell holds the same float, the others' neighbours were settled earlier and are
+    higher, and a settled cell never rises again). The same floats and rounds as sweeping the
+    whole grid each round (a test checks it), at a cost of the cells touched rather than rounds
+    x grid: what makes a 999x999 serpentine's ~500,000 rounds take seconds.
+    """
     if not (math.isfinite(log_p) and log_p < 0):
         raise ValueError(f"log_p {log_p!r}: must be a finite negative number")
-    barred = [np.where(moves[:, :, a], 0.0, -np.inf) for a in range(4)]
-    v = np.where(goals, 0.0, -np.inf)
-    takes = moves.any(axis=2) & ~goals  # the cells a value can reach
-    best = np.empty(v.shape)
-    rounds, most = 0, int(takes.sum()) + 1  # each round settles >= 1 cell, or is the last
-    while rounds < most:
+    rows, cols = goals.shape
+    n = rows * cols
+    v = np.where(goals, 0.0, -np.inf).reshape(-1)
+    settled = np.append(goals.reshape(-1), True)  # [n]: the sentinel "no cell", always settled
+    # takers[cell, a]: the cell whose open move a leads onto `cell` (n: none)
+    takers = np.full((n + 1, 4), n, dtype=np.int64)
+    index = np.arange(n).reshape(rows, cols)
+    for a, (dr, dc) in enumerate(DELTAS):
+        from_cells = index[max(-dr, 0) : rows - max(dr, 0), max(-dc, 0) : cols - max(dc, 0)]
+        onto = from_cells + dr * cols + dc
+        opened = moves[:, :, a].reshape(-1)[from_cells]
+        takers[onto[opened], a] = from_cells[opened]
+    frontier, value, rounds = np.flatnonzero(settled[:n]), 0.0, 0
+    while True:  # each round settles >= 1 cell or is the last: at most free cells + 1 rounds
         rounds += 1
-        _offers(v, barred, best)
-        new = np.where(takes, np.maximum(v, best + log_p), v)
-        if np.array_equal(new, v):
-            break
-        v = new
-    return v, rounds
+        offered = takers[frontier].reshape(-1)
+        frontier = np.unique(offered[~settled[offered]])
+        if not frontier.size:
+            return v.reshape(rows, cols), rounds
+        value = value + log_p
+        v[frontier] = value
+        settled[frontier] = True
 
 
 def greedy_actions(moves: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ import swingmaze_controller
 import train
 from agents import ALGOS
 from benchmarks.maze_kinds import KINDS, make, marked_csv
-from swingmaze_controller.planner import free_moves, plan
+from swingmaze_controller.planner import free_moves, log_values, plan
 from tests.conftest import anchor, bfs_block, bfs_gym_maze, run_here
 
 DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))  # N, E, S, W
@@ -78,6 +78,35 @@ def test_shortest_from_every_cell_of_each_foreign_kind(kind):
     for n in (3, 11, 21):
         free, _, goals = make(kind, n, 1)
         assert_shortest_everywhere(free, goals, math.log(0.99))
+
+
+def dense_rounds(moves, goals, log_p):
+    """The propagation as its definition reads: every round over the whole grid, until no
+    value changes (the planner computes only where a value can change)."""
+    rows, cols = goals.shape
+    v, rounds = np.where(goals, 0.0, -np.inf), 0
+    while True:
+        rounds += 1
+        padded = np.full((rows + 2, cols + 2), -np.inf)
+        padded[1:-1, 1:-1] = v
+        near = [padded[1 + dr : rows + 1 + dr, 1 + dc : cols + 1 + dc] for dr, dc in DELTAS]
+        offers = [np.where(moves[:, :, a], near[a], -np.inf) for a in range(4)]
+        new = np.where(goals, v, np.maximum(v, np.max(offers, axis=0) + log_p))
+        if np.array_equal(new, v):
+            return v, rounds
+        v = new
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_the_planner_gives_the_floats_and_rounds_of_whole_grid_sweeps(kind):
+    for n, log_p in ((3, -30.0), (11, math.log(0.99)), (21, -1e-4)):
+        free, _, goals = make(kind, n, 3)
+        goal_mask = np.zeros(free.shape, dtype=bool)
+        goal_mask[tuple(np.array(goals).T)] = True
+        moves = free_moves(free)
+        v, rounds = log_values(moves, goal_mask, log_p)
+        expected, expected_rounds = dense_rounds(moves, goal_mask, log_p)
+        assert np.array_equal(v, expected) and rounds == expected_rounds
 
 
 def test_thin_walls_of_a_gym_maze_file():
