@@ -130,4 +130,3 @@ def _noted(metrics: dict, lost: list, n: int) -> dict:
         "optimality 0; the step and return means are over the other starts"
     )
     return metrics
-

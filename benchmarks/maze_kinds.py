@@ -64,10 +64,7 @@ def _knock(free: np.ndarray, rng: np.random.Generator, share: float) -> None:
     """Open `share` of the walls that separate two passages (odd row xor odd col)."""
     rows, cols = free.shape
     walls = [
-        (r, c)
-        for r in range(rows)
-        for c in range(cols)
-        if not free[r, c] and (r % 2) != (c % 2)
+        (r, c) for r in range(rows) for c in range(cols) if not free[r, c] and (r % 2) != (c % 2)
     ]
     for k in rng.permutation(len(walls))[: int(share * len(walls))]:
         free[walls[k]] = True

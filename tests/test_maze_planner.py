@@ -309,3 +309,17 @@ def test_a_resumed_run_ends_where_the_uninterrupted_one_does_bit_for_bit(tmp_pat
     assert train.main(["--resume", str(part), "--episodes", "24"]) == 0
     ends = [json.loads((run / "planner.json").read_text()) for run in (whole, part)]
     assert ends[0]["log_p"] == ends[1]["log_p"] and ends[1]["episodes_fitted"] > 9
+
+
+@pytest.mark.parametrize(
+    "content", ["not json", '{"log_p": 0.5}', '{"log_p": "x"}', "[1, 2]", '{"log_p": NaN}']
+)
+def test_a_corrupt_planner_file_is_one_error_line(tmp_path, capsys, planner_run, content):
+    import shutil
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(planner_run, run_dir)
+    (run_dir / "planner.json").write_text(content)
+    result = run_here(evaluate.main, capsys, str(run_dir), "--env", "maze:regular-3x3")
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1 and "planner.json" in lines[0]
