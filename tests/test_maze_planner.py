@@ -19,7 +19,7 @@ import swingmaze_controller
 import train
 from agents import ALGOS
 from benchmarks.maze_kinds import KINDS, make, marked_csv
-from swingmaze_controller.planner import free_moves, plan
+from swingmaze_controller.planner import free_moves, log_values, plan
 from tests.conftest import anchor, bfs_block, bfs_gym_maze, run_here
 
 DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))  # N, E, S, W
@@ -78,6 +78,35 @@ def test_shortest_from_every_cell_of_each_foreign_kind(kind):
     for n in (3, 11, 21):
         free, _, goals = make(kind, n, 1)
         assert_shortest_everywhere(free, goals, math.log(0.99))
+
+
+def dense_rounds(moves, goals, log_p):
+    """The propagation as its definition reads: every round over the whole grid, until no
+    value changes (the planner computes only where a value can change)."""
+    rows, cols = goals.shape
+    v, rounds = np.where(goals, 0.0, -np.inf), 0
+    while True:
+        rounds += 1
+        padded = np.full((rows + 2, cols + 2), -np.inf)
+        padded[1:-1, 1:-1] = v
+        near = [padded[1 + dr : rows + 1 + dr, 1 + dc : cols + 1 + dc] for dr, dc in DELTAS]
+        offers = [np.where(moves[:, :, a], near[a], -np.inf) for a in range(4)]
+        new = np.where(goals, v, np.maximum(v, np.max(offers, axis=0) + log_p))
+        if np.array_equal(new, v):
+            return v, rounds
+        v = new
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_the_planner_gives_the_floats_and_rounds_of_whole_grid_sweeps(kind):
+    for n, log_p in ((3, -30.0), (11, math.log(0.99)), (21, -1e-4)):
+        free, _, goals = make(kind, n, 3)
+        goal_mask = np.zeros(free.shape, dtype=bool)
+        goal_mask[tuple(np.array(goals).T)] = True
+        moves = free_moves(free)
+        v, rounds = log_values(moves, goal_mask, log_p)
+        expected, expected_rounds = dense_rounds(moves, goal_mask, log_p)
+        assert np.array_equal(v, expected) and rounds == expected_rounds
 
 
 def test_thin_walls_of_a_gym_maze_file():
@@ -247,3 +276,50 @@ def test_the_controller_refuses_bad_images_and_bad_planner_files(tmp_path, capsy
         (out / "policy.json").write_text(json.dumps({**meta, "planner": {"log_p": log_p}}))
         with pytest.raises(swingmaze_controller.ControllerError, match="log_p"):
             swingmaze_controller.load(out)
+
+
+def test_an_image_network_plays_a_maze_that_fits_its_frame(tmp_path):
+    # A stand-in for a mazes: network: the planner's own image policy, behind a learner that
+    # does not declare plays_any_maze, so the maze goes through the framed images.
+    from types import SimpleNamespace
+
+    from agents.maze_planner import ImagePolicy
+    from agents.play_maze import play_elsewhere
+    from safeio.errors import InputError
+
+    frame_env = envs.make("mazes:perfect-9x9")
+    stand_in = SimpleNamespace(env=frame_env, policy=lambda: ImagePolicy(math.log(0.99)))
+    config = {"algo": "ppo", "env": "mazes:perfect-9x9"}
+    maze = tmp_path / "m.txt"
+    maze.write_text("S...#\n.##.#\n...#G\n.#...\nS..#.\n")  # 5x5 in the 9x9 frame, 2 starts
+    metrics, _, _ = play_elsewhere(config, stand_in, f"maze:{maze}")
+    free = np.array([[ch != "#" for ch in line] for line in maze.read_text().split()])
+    optimal = [bfs_block(free, s, (2, 4)) for s in ((0, 0), (4, 0))]
+    assert metrics["optimality_ratio"] == 1.0 and metrics["n_starts"] == 2
+    assert metrics["mean_steps"] == np.mean(optimal)
+    with pytest.raises(InputError, match="a 11x11 maze; this ppo run sees 9x9"):
+        play_elsewhere(config, stand_in, "maze:perfect-11x11")
+
+
+def test_a_resumed_run_ends_where_the_uninterrupted_one_does_bit_for_bit(tmp_path):
+    args = ["--algo", "planner", "--env", "mazes:perfect-7x7", "--eval-every", "60"]
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    assert train.main([*args, "--episodes", "24", "--run-dir", str(whole)]) == 0
+    assert train.main([*args, "--episodes", "9", "--run-dir", str(part)]) == 0
+    assert train.main(["--resume", str(part), "--episodes", "24"]) == 0
+    ends = [json.loads((run / "planner.json").read_text()) for run in (whole, part)]
+    assert ends[0]["log_p"] == ends[1]["log_p"] and ends[1]["episodes_fitted"] > 9
+
+
+@pytest.mark.parametrize(
+    "content", ["not json", '{"log_p": 0.5}', '{"log_p": "x"}', "[1, 2]", '{"log_p": NaN}']
+)
+def test_a_corrupt_planner_file_is_one_error_line(tmp_path, capsys, planner_run, content):
+    import shutil
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(planner_run, run_dir)
+    (run_dir / "planner.json").write_text(content)
+    result = run_here(evaluate.main, capsys, str(run_dir), "--env", "maze:regular-3x3")
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1 and "planner.json" in lines[0]
