@@ -1,7 +1,7 @@
 """Score runs against their world's optimum, print a world's optimum, compare runs.
 
-python evaluate.py RUN_DIR [--json] [--render FILE.png]
-python evaluate.py --optimum --env ENV [--json] [--render FILE.png]
+python evaluate.py RUN_DIR [--json] [--render FILE.png] [--gif FILE.gif]
+python evaluate.py --optimum --env ENV [--json] [--render FILE.png] [--gif FILE.gif]
 python evaluate.py --compare RUN_DIR... [--plot FILE.png [--log-steps]]
 python evaluate.py RUN_DIR --export DIR [--format json|onnx]
 """
