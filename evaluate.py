@@ -405,7 +405,7 @@ def refuse_unused(args) -> None:
     for name, value in vars(args).items():
         if value not in (None, False, []) and name not in MODE_FLAGS[mode]:
             flag = "RUN_DIR" if name == "run_dir" else f"--{name}"
-            raise InputError(f"{flag}: {used_by} does not use it; it goes with {GOES_WITH[name]}")
+            raise InputError(f"{flag} goes with {GOES_WITH[name]}: {used_by} does not use it")
 
 
 def main(argv: list[str] | None = None) -> int:
