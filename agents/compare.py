@@ -30,6 +30,7 @@ from safeio import atomic
 SETTING_FIELDS = ("algo", "env", "env_kwargs", "hyperparams", "budget", "eval_every",
                   "stop_at_optimal", "max_seconds")  # fmt: skip
 REPS = 2000  # bootstrap resamples
+CURVE_POINTS = 1000  # most points of a group's plotted curve (the bootstrap runs at each)
 CI_NOTE = "mean over seeds [95% stratified bootstrap interval, rliable, 2000 resamples]"
 
 
@@ -151,13 +152,16 @@ def aligned(table: list[list[str]]) -> list[str]:
 
 
 def group_curve(curves: list[list[tuple[float, float]]]) -> tuple[np.ndarray, np.ndarray] | None:
-    """Seeds' step curves -> (steps, seeds x steps values) on the union of their steps, from
-    the first step every seed has a value at; None without a finite point in every seed."""
+    """Seeds' step curves -> (steps, seeds x steps values) on the union of their steps (at most
+    CURVE_POINTS of them), from the first step every seed has a value at; None without a
+    finite point in every seed."""
     clean = [sorted((x, y) for x, y in c if math.isfinite(x) and math.isfinite(y)) for c in curves]
     if not clean or any(not c for c in clean):
         return None
     start = max(c[0][0] for c in clean)
     steps = np.array(sorted({x for c in clean for x, _ in c if x >= start}))
+    if len(steps) > CURVE_POINTS:  # evenly thinned, the first and the last kept
+        steps = steps[np.unique(np.linspace(0, len(steps) - 1, CURVE_POINTS).round().astype(int))]
     values = np.empty((len(clean), len(steps)))
     for i, c in enumerate(clean):
         xs = np.array([x for x, _ in c])

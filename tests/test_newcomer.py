@@ -260,3 +260,11 @@ def test_renders_draw_the_path_taken_and_gifs_walk_it(tmp_path, monkeypatch, cap
             tuple(int(v) for v in np.argwhere(np.all(rgb == AGENT_RGB, axis=2))[0] // px)
         )
     assert agent_at == [path[0], path[-1]]
+
+
+def test_a_long_curve_is_thinned_to_its_cap_keeping_both_ends():
+    from agents.compare import CURVE_POINTS, group_curve
+
+    steps, values = group_curve([[(x, x % 7) for x in range(1, 5001)]])
+    assert len(steps) == CURVE_POINTS and (steps[0], steps[-1]) == (1, 5000)
+    assert values[0].tolist() == [x % 7 for x in steps]
