@@ -104,12 +104,20 @@ def mean_intervals(samples: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray
 
         # rliable hands arch a RandomState, which arch (7.x) warns it will stop taking one day.
         warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
-        point, ci = rly.get_interval_estimates(
-            several,
-            lambda x: np.mean(x, axis=0),
-            reps=REPS,
-            random_state=np.random.RandomState(0),
-        )
+        # rliable's StratifiedBootstrap draws its resamples from numpy's global generator
+        # (`np.random.choice`), whatever `random_state` says: seed that one for the call, and
+        # put back the caller's state after.
+        state = np.random.get_state()
+        np.random.seed(0)
+        try:
+            point, ci = rly.get_interval_estimates(
+                several,
+                lambda x: np.mean(x, axis=0),
+                reps=REPS,
+                random_state=np.random.RandomState(0),
+            )
+        finally:
+            np.random.set_state(state)
         out.update({name: (np.asarray(point[name]), np.asarray(ci[name])) for name in several})
     return out
 

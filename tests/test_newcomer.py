@@ -205,6 +205,13 @@ def test_compare_groups_by_setting_with_a_bootstrap_interval_of_the_mean():
     lines = group_table(groups, ["optimality_ratio"])
     assert lines[1].split()[-4:-2] == ["5", "0.62"] and lines[2].endswith("3      1 [1, 1] n=2")
     (mean, ci) = mean_intervals({"a": np.array(values)[:, None]})["a"]
+    # the same runs give the same interval (rliable draws from numpy's global generator)
+    np.random.seed(12345)
+    before = np.random.get_state()[1].copy()
+    assert mean_intervals({"a": np.array(values)[:, None]})["a"][1].tolist() == ci.tolist()
+    assert (
+        np.random.get_state()[1] == before
+    ).all()  # and the caller's generator is left as it was
     rng = np.random.default_rng(1)
     means = np.array(values)[rng.integers(0, 5, (20000, 5))].mean(axis=1)
     low, high = np.percentile(means, [2.5, 97.5])
