@@ -1,7 +1,7 @@
 """Score runs against their world's optimum, print a world's optimum, compare runs.
 
-python evaluate.py RUN_DIR [--json] [--render FILE.png] [--env maze:FILE]
-python evaluate.py --optimum --env ENV [--json] [--render FILE.png]
+python evaluate.py RUN_DIR [--json] [--render FILE.png] [--gif FILE.gif] [--env maze:FILE]
+python evaluate.py --optimum --env ENV [--json] [--render FILE.png] [--gif FILE.gif]
 python evaluate.py --compare RUN_DIR... [--plot FILE.png [--log-steps]]
 python evaluate.py RUN_DIR --export DIR [--format json|onnx]
 """
@@ -420,7 +420,7 @@ def refuse_unused(args) -> None:
     for name, value in vars(args).items():
         if value not in (None, False, []) and name not in MODE_FLAGS[mode]:
             flag = "RUN_DIR" if name == "run_dir" else f"--{name}"
-            raise InputError(f"{flag}: {used_by} does not use it; it goes with {GOES_WITH[name]}")
+            raise InputError(f"{flag} goes with {GOES_WITH[name]}: {used_by} does not use it")
 
 
 def main(argv: list[str] | None = None) -> int:

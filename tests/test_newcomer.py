@@ -205,6 +205,13 @@ def test_compare_groups_by_setting_with_a_bootstrap_interval_of_the_mean():
     lines = group_table(groups, ["optimality_ratio"])
     assert lines[1].split()[-4:-2] == ["5", "0.62"] and lines[2].endswith("3      1 [1, 1] n=2")
     (mean, ci) = mean_intervals({"a": np.array(values)[:, None]})["a"]
+    # the same runs give the same interval (rliable draws from numpy's global generator)
+    np.random.seed(12345)
+    before = np.random.get_state()[1].copy()
+    assert mean_intervals({"a": np.array(values)[:, None]})["a"][1].tolist() == ci.tolist()
+    assert (
+        np.random.get_state()[1] == before
+    ).all()  # and the caller's generator is left as it was
     rng = np.random.default_rng(1)
     means = np.array(values)[rng.integers(0, 5, (20000, 5))].mean(axis=1)
     low, high = np.percentile(means, [2.5, 97.5])
@@ -260,3 +267,11 @@ def test_renders_draw_the_path_taken_and_gifs_walk_it(tmp_path, monkeypatch, cap
             tuple(int(v) for v in np.argwhere(np.all(rgb == AGENT_RGB, axis=2))[0] // px)
         )
     assert agent_at == [path[0], path[-1]]
+
+
+def test_a_long_curve_is_thinned_to_its_cap_keeping_both_ends():
+    from agents.compare import CURVE_POINTS, group_curve
+
+    steps, values = group_curve([[(x, x % 7) for x in range(1, 5001)]])
+    assert len(steps) == CURVE_POINTS and (steps[0], steps[-1]) == (1, 5000)
+    assert values[0].tolist() == [x % 7 for x in steps]
