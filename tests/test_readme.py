@@ -6,8 +6,8 @@ one wrote, as a user typing them would), unless the line before its fence is the
 `<!-- readme-test: skip: REASON -->` (a long budget, a server, the whole test suite); the
 marker is an HTML comment, so it does not show on the rendered page. `python` is this test's
 interpreter (the README says to activate `.venv` or write `.venv/bin/python`); `train.py`,
-`evaluate.py` and `sweep.py` are the repository's. `tensorboard` lines start a server and are
-not run. Every command must exit 0 and print no traceback.
+`evaluate.py`, `sweep.py` and `checkpoints/pretrained/` are the repository's. `tensorboard`
+lines start a server and are not run. Every command must exit 0 and print no traceback.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ FENCE = re.compile(r"^```(\S*)\s*$")
 SHELL = ("", "sh", "bash", "shell")
 SKIP = re.compile(r"^<!-- readme-test: skip: .+ -->$")
 SCRIPTS = ("train.py", "evaluate.py", "sweep.py")
+SHIPPED = ("checkpoints/pretrained",)  # runs the repository ships, read by README's commands
 SERVERS = ("tensorboard",)
 
 
@@ -74,6 +75,9 @@ def test_readme_commands_run_as_written(tmp_path, line, commands):
     work.mkdir()
     for script in SCRIPTS:
         (work / script).symlink_to(ROOT / script)
+    for shipped in SHIPPED:
+        (work / shipped).parent.mkdir(parents=True, exist_ok=True)
+        (work / shipped).symlink_to(ROOT / shipped)
     env = {
         **os.environ,
         "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}",
