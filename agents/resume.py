@@ -21,42 +21,48 @@ STEP_COLUMN = "time/total_timesteps"
 MAX_PROGRESS_BYTES = 256 * 2**20
 
 
-def trim_progress(run_dir: Path, step: int) -> list[str]:
-    """Keep the rows of `progress.csv` up to `step` (rewritten atomically); its header."""
+def trim_progress(run_dir: Path, step: int, rows: int | None = None) -> tuple[list[str], int]:
+    """Keep the rows of `progress.csv` up to `step`, and no more than the first `rows` of them
+    when the checkpoint counted the rows written before it (a DQN or PPO checkpoint written
+    between steps: rows of its step logged after it are dropped too); rewritten atomically.
+    Returns the header and the number of rows kept."""
     path = Path(run_dir) / PROGRESS_FILE
     if file_kind(path) == "missing":
-        return []
+        return [], 0
     check_regular(path, MAX_PROGRESS_BYTES)
     try:
-        rows = list(csv.reader(io.StringIO(path.read_text())))
+        lines = list(csv.reader(io.StringIO(path.read_text())))
     except (UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{path}: corrupt ({exc.__class__.__name__})") from None
-    if not rows:
-        return []
-    header = rows[0]
+    if not lines:
+        return [], 0
+    header = lines[0]
     if STEP_COLUMN not in header:
         raise InputError(f"{path}: no {STEP_COLUMN} column")
     column = header.index(STEP_COLUMN)
-    kept = [header]
-    for row in rows[1:]:
+    kept = []
+    for row in lines[1:]:
         try:
             if len(row) == len(header) and int(float(row[column])) <= step:
                 kept.append(row)
         except (ValueError, OverflowError):
             raise InputError(f"{path}: a row whose {STEP_COLUMN} is not a number") from None
+    if rows is not None:
+        kept = kept[:rows]
     out = io.StringIO()
-    csv.writer(out, lineterminator="\n").writerows(kept)
+    csv.writer(out, lineterminator="\n").writerows([header, *kept])
     atomic.write_text(path, out.getvalue())
-    return header
+    return header, len(kept)
 
 
-def resumed_logger(run_dir: Path, step: int):
+def resumed_logger(run_dir: Path, step: int, rows: int | None = None):
     """SB3's logger (CSV + TensorBoard, as `TrainingMonitor` configures) continuing a run whose
-    last checkpoint is at `step`."""
+    last checkpoint is at `step` (and counted `rows` rows: `trim_progress`); `rows_kept` says
+    how many rows the log goes on from."""
     from stable_baselines3.common.logger import CSVOutputFormat, TensorBoardOutputFormat
     from torch.utils.tensorboard import SummaryWriter
 
-    header = trim_progress(run_dir, step)
+    header, kept = trim_progress(run_dir, step, rows)
     progress = Path(run_dir) / PROGRESS_FILE
 
     class AppendingCSV(CSVOutputFormat):
@@ -75,6 +81,8 @@ def resumed_logger(run_dir: Path, step: int):
             self.writer = SummaryWriter(log_dir=folder, purge_step=step + 1)
             self._is_closed = False
 
-    return signal_safe_logger(
+    logger = signal_safe_logger(
         run_dir, [AppendingCSV(str(progress)), PurgingTensorBoard(str(run_dir))]
     )
+    logger.rows_kept = kept
+    return logger

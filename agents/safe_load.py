@@ -71,8 +71,11 @@ def read_capped(path: Path, limit: int | None = None) -> bytes:
     return blob
 
 
-def read_members(path: Path, blob: bytes, names: tuple[str, ...]) -> dict[str, bytes]:
-    """The named members of the zip `blob` (all required), each at most MAX_MEMBER_BYTES."""
+def read_members(
+    path: Path, blob: bytes, names: tuple[str, ...], optional: tuple[str, ...] = ()
+) -> dict[str, bytes]:
+    """The named members of the zip `blob` (all required, but those in `optional`: present
+    once or absent), each at most MAX_MEMBER_BYTES."""
     if not blob:
         raise InputError(f"{path}: empty file, not a model")
     try:
@@ -87,6 +90,8 @@ def read_members(path: Path, blob: bytes, names: tuple[str, ...]) -> dict[str, b
         members: dict[str, bytes] = {}
         for name in names:
             count = listed.count(name)
+            if count == 0 and name in optional:
+                continue
             if count != 1:
                 problem = "missing" if count == 0 else f"{count} times"
                 raise InputError(f"{path}: member {name} {problem}")
@@ -112,7 +117,11 @@ def load_npz(path: Path, max_bytes: int, what: str = "file") -> dict[str, np.nda
     total over `max_bytes` (a 2 MB zip may inflate to gigabytes), FIFOs and devices."""
     path = Path(path)
     check_regular(path, missing=f"no {what} in this run")
-    blob = read_capped(path, max_bytes)
+    return load_npz_bytes(read_capped(path, max_bytes), path, max_bytes, what)
+
+
+def load_npz_bytes(blob: bytes, path, max_bytes: int, what: str = "file") -> dict[str, np.ndarray]:
+    """`load_npz` on the bytes of an `.npz` (a member of a zip); `path` names it in errors."""
     try:
         with zipfile.ZipFile(io.BytesIO(blob)) as archive:
             infos = archive.infolist()
@@ -188,11 +197,15 @@ def read_state_dict(path: Path, raw: bytes, expected: dict[str, torch.Tensor]) -
     return state
 
 
-def load_sb3_weights(model, path: Path, extra: tuple[str, ...] = ()) -> dict[str, bytes]:
+def load_sb3_weights(
+    model, path: Path, extra: tuple[str, ...] = (), optional: tuple[str, ...] = ()
+) -> dict[str, bytes]:
     """Copy the policy weights of the SB3 zip at `path` into `model` (already built); the
-    `extra` members (required) are read in the same pass and returned, as bytes."""
+    `extra` members (required, but those also in `optional`) are read in the same pass and
+    returned, as bytes."""
     path = Path(path)
-    members = read_members(path, read_capped(path), (DATA_MEMBER, POLICY_MEMBER, *extra))
+    names = (DATA_MEMBER, POLICY_MEMBER, *extra)
+    members = read_members(path, read_capped(path), names, optional)
     check_data(path, members[DATA_MEMBER])
     expected = model.policy.state_dict()
     state = read_state_dict(path, members[POLICY_MEMBER], expected)
@@ -202,7 +215,7 @@ def load_sb3_weights(model, path: Path, extra: tuple[str, ...] = ()) -> dict[str
         raise InputError(
             f"{path}: weights do not fit the network ({exc.__class__.__name__})"
         ) from None
-    return {name: members[name] for name in extra}
+    return {name: members[name] for name in extra if name in members}
 
 
 def load_sb3_optimizer(model, path: Path, raw: bytes) -> None:

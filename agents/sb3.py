@@ -37,6 +37,15 @@ from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy, OneHotLinear
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import SB3Args
+from agents.sb3_resume import (
+    RESUME_MEMBER,
+    ExactDQNMixin,
+    ExactPPOMixin,
+    SteppedRolloutBuffer,
+    capture,
+    restore,
+    restore_logged,
+)
 from agents.value_propagation import ValuePropagation, ValuePropagationPolicy
 from envs.evaluation import finite_world
 from envs.finite_vec_env import FiniteVecEnv
@@ -122,12 +131,14 @@ class BudgetProgress:
         return [*super()._excluded_save_params(), "budget_left"]  # a closure over the monitor
 
 
-class BudgetDQN(BudgetProgress, DQN):
-    """SB3's DQN, its progress read from our budget (`BudgetProgress`)."""
+class BudgetDQN(ExactDQNMixin, BudgetProgress, DQN):
+    """SB3's DQN, its progress read from our budget (`BudgetProgress`), checkpointed between
+    steps (agents/sb3_resume.py)."""
 
 
-class BudgetPPO(BudgetProgress, PPO):
-    """SB3's PPO, its progress read from our budget (`BudgetProgress`)."""
+class BudgetPPO(ExactPPOMixin, BudgetProgress, PPO):
+    """SB3's PPO, its progress read from our budget (`BudgetProgress`), checkpointed between
+    steps (agents/sb3_resume.py)."""
 
 
 class MonitorCallback(BaseCallback):
@@ -138,6 +149,9 @@ class MonitorCallback(BaseCallback):
         self.monitor = monitor
 
     def _on_step(self) -> bool:
+        model = self.model
+        model.rollout_steps += 1  # (PPO's rollout buffer sets its own count after `add`)
+        model.rollout_episodes += int(np.sum(self.locals["dones"]))
         for info in self.locals["infos"]:
             if "episode" in info:
                 self.monitor.record_episode(info["episode"]["r"], info["episode"]["l"])
@@ -147,6 +161,9 @@ class MonitorCallback(BaseCallback):
         # would make PPO drop the final rollout's update. Only stop early on our own reasons.
         episodes = monitor.budget.episodes
         return not (monitor.stop or (episodes is not None and monitor.episodes >= episodes))
+
+    def _on_rollout_end(self) -> None:
+        self.model.flush()  # DQN: the rollout's steps done, its update to come
 
 
 class SB3Learner(Learner):
@@ -168,7 +185,14 @@ class SB3Learner(Learner):
         if self.world is None and args.count_bonus > 0:
             raise InputError("--hp count_bonus: needs a world with discrete states")
         self.vec_env = self._vectorize(env, args.n_envs)
+        # checkpoints that resume bit for bit: a FiniteVecEnv's whole state is in arrays
+        self.exact = isinstance(self.vec_env, FiniteVecEnv)
+        self._pending: tuple[Path, dict] | None = None  # a checkpoint asked for mid-step
+        self.progress_rows: int | None = None  # the rows progress.csv holds (exact runs)
         sb3_kwargs = dict(args.sb3_kwargs)
+        if self.exact and self.sb3_class is BudgetPPO:
+            if sb3_kwargs.get("rollout_buffer_class") is None:
+                sb3_kwargs["rollout_buffer_class"] = SteppedRolloutBuffer
         if isinstance(sb3_kwargs.get("train_freq"), list):  # YAML's [n, unit]: SB3's tuple
             sb3_kwargs["train_freq"] = tuple(sb3_kwargs["train_freq"])
         # An image: a maze's `obs=image` encoding, or a world that shows itself as one (`mazes:`).
@@ -199,6 +223,8 @@ class SB3Learner(Learner):
                 f"--algo {self.algo}: out of memory building the model (buffer_size, "
                 "n_steps * n_envs or net_arch too large)"
             ) from None
+        if isinstance(getattr(self.model, "rollout_buffer", None), SteppedRolloutBuffer):
+            self.model.rollout_buffer.model = self.model
         self._after_build()
 
     def _own_policy_kwargs(self, policy_kwargs: dict | None) -> dict | None:
@@ -257,12 +283,24 @@ class SB3Learner(Learner):
             return 1.0 - min(max(used, default=0.0), 1.0)
 
         self.model.budget_left = budget_left
+        callback = MonitorCallback(monitor)
+        if self.exact:
+            self._count_rows(monitor.logger)
+            self.model.between_steps = lambda: self._between_steps(callback)
+        pending_logged = getattr(self.model, "pending_logged", None)
+        if pending_logged:  # what the checkpoint had recorded for its next row
+            restore_logged(monitor.logger, pending_logged)
+            self.model.pending_logged = None
         try:
             self.model.learn(
                 total_timesteps=max(total - done, 0),
-                callback=MonitorCallback(monitor),
+                callback=callback,
                 reset_num_timesteps=done == 0,
             )
+            self._write_pending()  # stopped by the callback mid-step: not between steps
+        except KeyboardInterrupt:
+            self._write_pending()  # Ctrl-C mid-step: the evaluated weights, not yet updated
+            raise
         except ValueError as exc:  # torch's check of the action distribution's parameters
             if "invalid values" not in str(exc):
                 raise
@@ -271,6 +309,9 @@ class SB3Learner(Learner):
                 "(NaN in the policy's outputs); the last checkpoint is kept (--resume), or "
                 "try a lower learning_rate"
             ) from None
+        finally:
+            self.model.between_steps = None
+            self._pending = None
 
     def policy(self):
         model, world, kind = self.model, self.world, self.obs_kind
@@ -282,17 +323,57 @@ class SB3Learner(Learner):
 
         return act
 
-    def _write(self, path: Path, monitor_state: dict | None = None) -> None:
+    def _write(self, path: Path, monitor_state: dict | None = None, exact=None) -> None:
         buffer = io.BytesIO()
         self.model.save(buffer)
         if monitor_state is not None:  # a checkpoint: our state as one more member, as JSON
+            state = self.checkpoint_state(monitor_state)
+            if exact is not None:  # and what resumes it bit for bit (agents/sb3_resume.py)
+                state["learner"]["exact"] = exact[0]
             with zipfile.ZipFile(buffer, "a") as archive:
-                document = checkpoint.to_json_bytes(self.checkpoint_state(monitor_state))
-                archive.writestr(checkpoint.ZIP_MEMBER, document)
+                archive.writestr(checkpoint.ZIP_MEMBER, checkpoint.to_json_bytes(state))
+                if exact is not None:
+                    archive.writestr(RESUME_MEMBER, exact[1])
         atomic.write_bytes(path, buffer.getvalue())
 
     def save(self, run_dir: Path, monitor_state: dict | None = None) -> None:
+        if monitor_state is not None and self.model.between_steps is not None:
+            self._pending = (Path(run_dir) / MODEL_FILE, monitor_state)  # written between steps
+            return
         self._write(Path(run_dir) / MODEL_FILE, monitor_state)
+
+    def _between_steps(self, callback: MonitorCallback) -> None:
+        """Write the checkpoint the monitor asked for, now that no step is half done."""
+        if self._pending is None:
+            return
+        (path, monitor_state), self._pending = self._pending, None
+        model = self.model
+        last_obs, starts = model._last_obs, model._last_episode_starts
+        if isinstance(model, PPO):  # inside the step's end: what SB3 assigns next
+            last_obs, starts = callback.locals["new_obs"], callback.locals["dones"]
+        state, arrays = capture(model, self.vec_env, last_obs, starts)
+        state["progress_rows"] = self.progress_rows
+        self._write(path, monitor_state, (state, arrays))
+
+    def _write_pending(self) -> None:
+        if self._pending is not None:
+            (path, monitor_state), self._pending = self._pending, None
+            self._write(path, monitor_state)
+
+    def _count_rows(self, logger) -> None:
+        """Count the rows the logger writes (SB3's CSV writer: one a dump), so a resumed run
+        keeps exactly those its checkpoint had seen (agents/resume.py)."""
+        if self.progress_rows is None:  # a new run, or one resumed from an older checkpoint
+            self.progress_rows = getattr(logger, "rows_kept", 0)
+        if getattr(logger, "counted_by", None) is self:
+            return
+        dump = logger.dump
+
+        def counted(step: int = 0) -> None:
+            dump(step)
+            self.progress_rows += 1
+
+        logger.dump, logger.counted_by = counted, self
 
     def training_state(self) -> dict:
         """SB3's counters; the step counter drives its schedules. Its generators are not kept:
@@ -303,6 +384,8 @@ class SB3Learner(Learner):
         self.model.num_timesteps = checkpoint.counter(state, "num_timesteps", where)
         self.model._n_updates = checkpoint.counter(state, "n_updates", where)
         self.resumed_at = self.model.num_timesteps  # the next `learn` goes on from here
+        if "exact" in state and self.exact:
+            return  # `resume` restores the buffers, generators and the rollout
         if isinstance(self.model, DQN):
             # The replay buffer is not in the checkpoint (SB3 would pickle it): refill it for
             # learning_starts steps before training on it again.
@@ -311,12 +394,20 @@ class SB3Learner(Learner):
     def resume(self, run_dir: Path) -> dict:
         """Weights, optimizer state and counters of `model.zip`; never SB3's unpickling load."""
         path = Path(run_dir) / MODEL_FILE
-        members = self._read(path, (OPTIMIZER_MEMBER, checkpoint.ZIP_MEMBER))  # one read
+        names = (OPTIMIZER_MEMBER, checkpoint.ZIP_MEMBER, RESUME_MEMBER)
+        members = self._read(path, names, optional=(RESUME_MEMBER,))  # one read
         load_sb3_optimizer(self.model, path, members[OPTIMIZER_MEMBER])
         state = checkpoint.from_json_bytes(members[checkpoint.ZIP_MEMBER], path)
         # SB3's step counter is the monitor's (it reports every step): no more
         checkpoint.counter(state["learner"], "num_timesteps", path, state["monitor"]["timesteps"])
         self.restore_training_state(state["learner"], path)
+        exact = state["learner"].get("exact")
+        if exact is not None and self.exact:
+            if RESUME_MEMBER not in members:
+                raise InputError(f"{path}: member {RESUME_MEMBER} missing")
+            restore(self.model, self.vec_env, exact, members[RESUME_MEMBER], path)
+            self.progress_rows = checkpoint.counter(exact, "progress_rows", path)
+            state["progress_rows"] = self.progress_rows
         self.restore_world_progress(state["monitor"]["episodes"])
         return state
 
@@ -343,9 +434,11 @@ class SB3Learner(Learner):
         """The same for `best_model.zip`."""
         self._read(Path(run_dir) / BEST_MODEL_FILE)
 
-    def _read(self, path: Path, extra: tuple[str, ...] = ()) -> dict[str, bytes]:
+    def _read(
+        self, path: Path, extra: tuple[str, ...] = (), optional: tuple[str, ...] = ()
+    ) -> dict[str, bytes]:
         check_regular(path, missing="no model in this run")
-        return load_sb3_weights(self.model, path, extra)
+        return load_sb3_weights(self.model, path, extra, optional)
 
 
 class DQNLearner(SB3Learner):

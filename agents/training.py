@@ -115,7 +115,7 @@ def run_training(
         if (run_dir / learner.checkpoint_file).exists():
             state = learner.resume(run_dir)
         resumed_at = state["monitor"]["timesteps"] if state else 0
-        logger = resumed_logger(run_dir, resumed_at)
+        logger = resumed_logger(run_dir, resumed_at, state.get("progress_rows") if state else None)
     try:
         if callable(run_dir):
             run_dir = run_dir()
