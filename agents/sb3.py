@@ -376,8 +376,9 @@ class SB3Learner(Learner):
         logger.dump, logger.counted_by = counted, self
 
     def training_state(self) -> dict:
-        """SB3's counters; the step counter drives its schedules. Its generators are not kept:
-        a resumed DQN/PPO run continues, it does not replay the uninterrupted one."""
+        """SB3's counters; the step counter drives its schedules. A checkpoint written between
+        steps adds `exact` (agents/sb3_resume.py): with it a resumed run replays the
+        uninterrupted one; without it (DummyVecEnv, a stopped run) it continues."""
         return {"num_timesteps": self.model.num_timesteps, "n_updates": self.model._n_updates}
 
     def restore_training_state(self, state: dict, where: Path | str) -> None:
@@ -414,7 +415,7 @@ class SB3Learner(Learner):
     def restore_world_progress(self, episodes: int) -> None:
         """A world whose training draws follow a curriculum (`mazes:` `final_min_train_size`)
         counts its copy's episodes in `draws`; resumed, each copy goes on from its share of the
-        run's episodes (not bit for bit: a resumed SB3 run continues, it does not replay)."""
+        run's episodes (not bit for bit: `mazes:` runs on DummyVecEnv, not resumed exactly)."""
         for world in self.worlds:
             if hasattr(world, "draws"):
                 world.draws = episodes // len(self.worlds)
