@@ -34,6 +34,9 @@ from agents.run_config import resolve_config
 from agents.search_space import Dimension
 from agents.training import RunResult, TrainingHooks, run_training
 from safeio.errors import InputError
+from safeio.reading import check_regular, file_kind
+
+MAX_TUNE_FILE_BYTES = 64 * 2**20  # a trial's params.json, result.json, Tune's state: kilobytes
 
 # objective -> whether larger is better
 OBJECTIVES = {"steps_to_optimal": False, "final": True, "best": True}
@@ -261,6 +264,8 @@ def read_failures(root: Path) -> dict[str, int]:
     state (its pickled members are left alone)."""
     states = sorted(root.glob("experiment_state-*.json"))
     try:
+        if states:
+            check_regular(states[-1], MAX_TUNE_FILE_BYTES)  # (a FIFO would block the read)
         doc = json.loads(states[-1].read_text()) if states else {}
         failures = {}
         for entry in doc.get("trial_data", []):
@@ -275,8 +280,11 @@ def read_trial(path: Path) -> TrialRecord | None:
     """A trial's record from the JSON Tune wrote beside it (params.json, result.json): data,
     never unpickled. None where the trial had not started."""
     try:
+        check_regular(path / "params.json", MAX_TUNE_FILE_BYTES)  # (a FIFO would block)
         params = json.loads((path / "params.json").read_text())
         results = path / "result.json"
+        if results.exists():
+            check_regular(results, MAX_TUNE_FILE_BYTES)
         lines = results.read_text().splitlines() if results.exists() else []
         last = json.loads(lines[-1]) if lines else {}
     except (OSError, ValueError):
@@ -286,7 +294,7 @@ def read_trial(path: Path) -> TrialRecord | None:
     error = path / "error.txt"
     status = "completed" if last.get("complete") else "failed" if error.exists() else "stopped"
     message = ""  # a completed trial with an error was retried after it (a dead worker)
-    if error.exists():
+    if error.exists() and file_kind(error) is None and error.stat().st_size <= MAX_TUNE_FILE_BYTES:
         message = (error.read_text(errors="replace").strip().splitlines() or [""])[-1][:200]
     return TrialRecord(
         trial=path.name.removeprefix("trial-"), params=params, status=status,

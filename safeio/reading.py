@@ -14,6 +14,9 @@ from safeio.errors import InputError
 def read_yaml(path: Path, max_bytes: int, corrupt: str = "corrupt") -> Any:
     """The document in `path`; over `max_bytes`, unreadable or not YAML: an InputError
     `<path>: <corrupt> (<why>)`."""
+    kind = file_kind(path)
+    if kind not in (None, "missing"):  # a FIFO would block the read, a directory fail it
+        raise InputError(f"{path}: {kind}, not a regular file")
     try:
         if path.stat().st_size > max_bytes:
             raise InputError(f"{path}: {corrupt} (over {max_bytes} bytes)")

@@ -295,3 +295,25 @@ def test_an_edited_network_size_is_refused_before_allocation(copy, tmp_path):
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     assert "policy_kwargs.net_arch" in lines[0] and "MiB" in lines[0]
     assert peak_kib < 2 * 2**20, peak_kib
+
+
+def test_readers_of_sweep_records_and_yaml_never_open_a_fifo(tmp_path):
+    """A FIFO would block `read_text` forever: a trial record is skipped, YAML refused."""
+    from agents.sweep import read_trial
+    from safeio.reading import read_yaml
+
+    trial = tmp_path / "trial-1"
+    trial.mkdir()
+    (trial / "params.json").write_text('{"alpha": 0.5}')
+    (trial / "result.json").write_text('{"complete": true, "objective": 3}\n')
+    assert read_trial(trial).objective == 3  # the honest record is read
+    for name in ("params.json", "result.json"):
+        (trial / name).rename(trial / f"{name}.kept")
+        os.mkfifo(trial / name)
+        with limits(BOUND_S, megabytes=None):
+            assert read_trial(trial) is None
+        (trial / name).unlink()
+        (trial / f"{name}.kept").rename(trial / name)
+    os.mkfifo(tmp_path / "config.yml")
+    with limits(BOUND_S, megabytes=None), pytest.raises(InputError, match="a FIFO"):
+        read_yaml(tmp_path / "config.yml", 2**20)
