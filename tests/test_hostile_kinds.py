@@ -27,7 +27,7 @@ import swingmaze_controller as controller
 import train
 from agents.training import build_learner
 from safeio.errors import InputError
-from tests.conftest import ROOT
+from tests.conftest import HANG_CEILING_S, ROOT
 from tests.fuzzing import limits
 
 pytestmark = pytest.mark.hostile
@@ -289,7 +289,7 @@ def test_an_edited_network_size_is_refused_before_allocation(copy, tmp_path):
         "sys.stderr.write(p.stderr)\n"
     )
     proc = subprocess.run([sys.executable, "-c", probe, str(run_dir)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=1800)  # fmt: skip
+                          capture_output=True, text=True, timeout=HANG_CEILING_S)  # fmt: skip
     code, peak_kib = map(int, proc.stdout.split())
     lines = proc.stderr.strip().splitlines()
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
