@@ -330,18 +330,9 @@ class TablePolicy(Policy):
             raise ControllerError(
                 f"{where}: greedy_action must hold {n} whole-number actions in 0..{m - 1}"
             )
-        greedy = greedy.astype(np.int64)
-        # Each greedy action a best action of its row (any of tied ones): a table whose actions
-        # disagree with its Q-values was edited or damaged, and which one the robot should
-        # trust is unknown.
-        rows = np.arange(n)
-        wrong = np.flatnonzero(q[rows, greedy] < q.max(axis=1)) if n else rows
-        if wrong.size:
-            s = int(wrong[0])
-            raise ControllerError(
-                f"{where}: greedy_action[{s}] = {int(greedy[s])} disagrees with q_table[{s}] "
-                f"(its best action is {int(q[s].argmax())}; {wrong.size} such states)"
-            )
+        greedy, rows = greedy.astype(np.int64), np.arange(n)
+        for s in np.flatnonzero(q[rows, greedy] < q.max(axis=1))[:1]:  # an edited table?
+            raise ControllerError(f"{where}: greedy_action[{s}] disagrees with q_table[{s}]")
         self.q_table, self.greedy_action = q, greedy
         self.discretization = self.observation.get("discretization")
         if self.discretization is not None:

@@ -222,7 +222,7 @@ def test_controller_refuses_greedy_actions_that_disagree_with_the_table(copy, tm
 
     assert load_with([0.0] * (m - 1) + [1.0], m - 1).act(0) == m - 1  # its best: accepted
     load_with([0.5] * m, 0)  # a tie: any best action may be the greedy one
-    with pytest.raises(controller.ControllerError, match=r"greedy_action\[0\] = 0") as info:
+    with pytest.raises(controller.ControllerError, match=r"greedy_action\[0\] disagrees") as info:
         load_with([0.0] * (m - 1) + [1.0], 0)  # whole, in range, but not the best
     assert str(policy) in str(info.value) and "q_table[0]" in str(info.value)
 
