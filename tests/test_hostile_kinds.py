@@ -27,7 +27,7 @@ import swingmaze_controller as controller
 import train
 from agents.training import build_learner
 from safeio.errors import InputError
-from tests.conftest import ROOT
+from tests.conftest import HANG_CEILING_S, ROOT
 from tests.fuzzing import limits
 
 pytestmark = pytest.mark.hostile
@@ -222,7 +222,7 @@ def test_controller_refuses_greedy_actions_that_disagree_with_the_table(copy, tm
 
     assert load_with([0.0] * (m - 1) + [1.0], m - 1).act(0) == m - 1  # its best: accepted
     load_with([0.5] * m, 0)  # a tie: any best action may be the greedy one
-    with pytest.raises(controller.ControllerError, match=r"greedy_action\[0\] = 0") as info:
+    with pytest.raises(controller.ControllerError, match=r"greedy_action\[0\] disagrees") as info:
         load_with([0.0] * (m - 1) + [1.0], 0)  # whole, in range, but not the best
     assert str(policy) in str(info.value) and "q_table[0]" in str(info.value)
 
@@ -289,9 +289,31 @@ def test_an_edited_network_size_is_refused_before_allocation(copy, tmp_path):
         "sys.stderr.write(p.stderr)\n"
     )
     proc = subprocess.run([sys.executable, "-c", probe, str(run_dir)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=1800)  # fmt: skip
+                          capture_output=True, text=True, timeout=HANG_CEILING_S)  # fmt: skip
     code, peak_kib = map(int, proc.stdout.split())
     lines = proc.stderr.strip().splitlines()
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     assert "policy_kwargs.net_arch" in lines[0] and "MiB" in lines[0]
     assert peak_kib < 2 * 2**20, peak_kib
+
+
+def test_readers_of_sweep_records_and_yaml_never_open_a_fifo(tmp_path):
+    """A FIFO would block `read_text` forever: a trial record is skipped, YAML refused."""
+    from agents.sweep import read_trial
+    from safeio.reading import read_yaml
+
+    trial = tmp_path / "trial-1"
+    trial.mkdir()
+    (trial / "params.json").write_text('{"alpha": 0.5}')
+    (trial / "result.json").write_text('{"complete": true, "objective": 3}\n')
+    assert read_trial(trial).objective == 3  # the honest record is read
+    for name in ("params.json", "result.json"):
+        (trial / name).rename(trial / f"{name}.kept")
+        os.mkfifo(trial / name)
+        with limits(BOUND_S, megabytes=None):
+            assert read_trial(trial) is None
+        (trial / name).unlink()
+        (trial / f"{name}.kept").rename(trial / name)
+    os.mkfifo(tmp_path / "config.yml")
+    with limits(BOUND_S, megabytes=None), pytest.raises(InputError, match="a FIFO"):
+        read_yaml(tmp_path / "config.yml", 2**20)
