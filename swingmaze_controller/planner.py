@@ -167,6 +167,10 @@ class PlannerPolicy:
         self.log_p = check_log_p(planner.get("log_p"), where)
         self._last: tuple[bytes, tuple, np.ndarray, np.ndarray] | None = None
 
+    def reset(self) -> None:
+        """A new episode (the controller contract's other call): a planner keeps no history;
+        its cached plan is of a maze, not of an episode, and stays."""
+
     def _plan(self, wall: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = wall.tobytes() + goal.tobytes()
         if self._last is None or self._last[0] != key or self._last[1] != wall.shape:

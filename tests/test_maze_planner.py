@@ -246,6 +246,8 @@ def test_the_export_plays_as_the_run_at_two_sizes(tmp_path, capsys, planner_run,
         images[:, 1][(slice(None), *g)] = 1
     images[np.arange(len(cells)), 2, cells[:, 0], cells[:, 1]] = 1
     assert np.array_equal(policy.act(images), expected)
+    policy.reset()  # the robot's other call: a new episode plans the same
+    assert np.array_equal(policy.act(images), expected)
     with pytest.raises(swingmaze_controller.ControllerError, match="expected an image"):
         policy.act(images[:, :2])
 
