@@ -5,8 +5,8 @@ knows what is in flight; on the robot only the controller knows, so it keeps tha
 itself. `policy.json`'s ``observation.in_flight`` says what it keeps:
 
 - ``{"kind": "predicted", "delay_s": d, "shift": omega * d}`` (a phase table): the state is the
-  swing's phase advanced by ``shift`` rad, times the posture of the controller's own last
-  command (not the posture the robot reports);
+  swing's phase, measured from the centre of the posture of the controller's own last command
+  (not the posture the robot reports) and advanced by ``shift`` rad, times that posture;
 - ``{"kind": "history", "commands": k, "delay_s": d}``: the controller's last k commands, oldest
   first, appended to a Box observation (each action / (n_actions - 1)) or folded into a table's
   state (state * n_actions^k + sum(a_i * n_actions^i)).
@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from swingmaze_controller.swing import _phase_plane, discretize, harmonics
+from swingmaze_controller.swing import discretize, harmonics
 
 KINDS = ("predicted", "history")
 MAX_COMMANDS = 20  # 1 s of 0.05 s decisions: the robot model's longest delay
@@ -94,7 +94,7 @@ class CommandMemory:
             raise self.error(f"observation {row!r}: needs {needs} finite values")
         if self.kind == "predicted":  # the phase when a command sent now lands
             angle = (row[0] + math.pi) % (2 * math.pi) - math.pi
-            offset, _ = _phase_plane(d, angle, row)
+            offset = angle - float(d["centres"][self.last])  # about the posture asked for
             phase = (math.atan2(offset, row[1] / float(d["omega"])) + self.shift) % (2 * math.pi)
             bins = int(d["bins"])
             phase_bin = min(int(phase * bins / (2 * math.pi)), bins - 1)

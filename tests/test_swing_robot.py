@@ -208,7 +208,8 @@ def test_the_delay_aware_reference_pumps_through_a_delay_that_stops_the_plain_on
 
 def test_the_in_flight_states_hold_the_commands_not_yet_applied():
     """history: the last k = ceil(0.12 / 0.05) = 3 commands, oldest first; predicted: the
-    phase 0.2 s on (omega0 * 0.2 rad) and the posture last asked for."""
+    phase 0.2 s on (omega0 * 0.2 rad) about the centre of the posture last asked for, and that
+    posture."""
     from envs.swing.states import phase_state
 
     actions = [1, 1, 0, 1, 0, 0, 1]
@@ -234,8 +235,7 @@ def test_the_in_flight_states_hold_the_commands_not_yet_applied():
     for a in [1] * 30 + [0] * 7:
         state, *_ = predicted.step(a)
         world = predicted.world
-        posture = 1 if world.lean > predicted._action_targets[1][0] / 2 else 0
-        offset = world.angle - predicted.phase_centres[posture]
+        offset = world.angle - predicted.phase_centres[a]  # about the posture asked for
         want = phase_state(offset, world.angular_velocity, omega, 8, omega * 0.2)
         assert state == want * 2 + a
     with pytest.raises(InputError, match="phase only"):

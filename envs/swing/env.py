@@ -526,6 +526,7 @@ class SwingEnv(gym.Env):
             offset = angle - self.phase_centres[posture]
             flight = self._in_flight
             if flight is not None and flight.kind == "predicted":  # when a command sent lands
+                offset = angle - self.phase_centres[flight.last]  # about the posture asked for
                 bin_ = phase_state(offset, w, self._omega0, self.phase_bins, flight.shift)
                 return bin_ * self._n_actions + flight.last
             return phase_state(offset, w, self._omega0, self.phase_bins) * self._n_actions + posture

@@ -266,9 +266,9 @@ class DelayedCommands:
 # ``SwingEnv(in_flight=...)`` (envs/ROBOT.md says which works how well):
 # * "none": the observation as it always was;
 # * "predicted" (phase observation): the phase advanced by omega * action_delay_s, where the
-#   swing will be when a command sent now lands, and the posture the robot's last command asks
-#   for rather than the one it is in (seed 002's states "right before the movement is supposed to
-#   change"); the table keeps its size;
+#   swing will be when a command sent now lands, measured from the centre of the posture the
+#   robot's last command asks for, and that posture rather than the one it is in (seed 002's
+#   states "right before the movement is supposed to change"); the table keeps its size;
 # * "history": the last k = ceil(action_delay_s / decision_dt) commands, oldest first, appended
 #   to a Box observation (each action / (n_actions - 1), 0 to 1) or folded into a discrete or
 #   phase state (state * n_actions^k + sum(a_i * n_actions^i)).
