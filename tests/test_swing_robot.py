@@ -240,3 +240,19 @@ def test_the_in_flight_states_hold_the_commands_not_yet_applied():
         assert state == want * 2 + a
     with pytest.raises(InputError, match="phase only"):
         SwingEnv(in_flight="predicted")
+
+
+def test_a_held_step_that_changes_the_command_lasts_past_its_landing():
+    """hold_until_change with commands 0.2 s late: a step that sends a new command holds it
+    until it lands (4 decisions), then until the state differs from the one at its landing."""
+    env = SwingEnv(
+        action_delay_s=0.2, in_flight="predicted", observation="phase", hold_until_change=True,
+        initial_push_deg=10.0,
+    )
+    env.reset(seed=0)
+    for a in [1, 0, 1, 1, 0]:
+        before, last = env._steps, env._in_flight.last
+        env.step(a)
+        held = env._steps - before
+        assert held >= (5 if a != last else 1)
+        assert env.world.targets["lean"] == (env._action_targets[a][0])  # it has landed

@@ -33,7 +33,15 @@ from envs.swing.params import (
     damping_coefficients,
 )
 from envs.swing.render import render_rgb
-from envs.swing.robot import IN_FLIGHT, ROBOT_OPTIONS, DelayedCommands, InFlight, robot_settings
+from envs.swing.robot import (
+    IN_FLIGHT,
+    ROBOT_OPTIONS,
+    DelayedCommands,
+    InFlight,
+    robot_settings,
+    widen_space,
+    with_history,
+)
 from envs.swing.states import (  # noqa: F401 - re-exported: envs.swing.env's public names
     DISCRETE_STATES,
     _bin,
@@ -209,10 +217,9 @@ class SwingEnv(gym.Env):
     * ``random_start``, ``random_start_deg``, ``random_start_min_deg``: exploring starts (above,
       Starting State).
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
-    * ``robot``, ``action_delay_s``, ``delay_jitter_s``, ``delay_jitter``, ``angle_noise_deg``,
-      ``rate_noise_deg_s``, ``mass_scale``, ``rod_length_scale``, ``geometry_scale``,
-      ``damping_scale``: the robot model (``envs/swing/robot.py``): commands applied late,
-      sensor noise, a body unlike the model; ``robot="nao"`` a NAO-like set. All off by default.
+    * ``robot`` (``"ideal"``, ``"nao"``), ``action_delay_s``, ``delay_jitter_s``, ``delay_jitter``,
+      ``angle_noise_deg``, ``rate_noise_deg_s``, ``*_scale``, ``in_flight``: the robot model and
+      a state knowing what is in flight, all off by default (``envs/swing/robot.py``).
 
     ## Info
 
@@ -351,7 +358,8 @@ class SwingEnv(gym.Env):
         if in_flight != "none":
             delay = settings.action_delay_s
             flight = InFlight(in_flight, delay, decision_dt, self._n_actions, self._omega0)
-            self._in_flight = self._widen_space(flight)
+            self._in_flight = flight
+            self.observation_space = widen_space(self.observation_space, flight)
             if flight.kind == "history":  # the plain one stays as fast as it was
                 self._observe_now, self._observe = self._observe, self._observe_with_history
         # Per action: the actuator targets (lean, knee, lift).
@@ -374,7 +382,7 @@ class SwingEnv(gym.Env):
         self._seat_angle = STATE_OFFSETS["seat"] + _ANGLE
         self._shank_angle = STATE_OFFSETS["shank"] + _ANGLE
         self.world: SwingWorld | None = None
-        self._steps = 0
+        self._steps = self._landing = 0
         self._energy = 0.0
 
     # --- state, for tests and controllers -------------------------------------------------------
@@ -445,7 +453,11 @@ class SwingEnv(gym.Env):
     def step(self, action):
         world = self._world
         self._sent = index = self._action_index(action)
-        targets = self._action_targets[index]
+        targets, flight = self._action_targets[index], self._in_flight
+        # Held (hold_until_change), a step that changes the command lasts until it lands, and
+        # then until the state changes from the one at its landing.
+        changed = flight is not None and self._max_hold > 1 and index != flight.last
+        self._landing = flight.landing if changed else 0
         if self._commands is None:
             world.set_targets(*targets)
         else:  # applied action_delay_s later
@@ -476,7 +488,7 @@ class SwingEnv(gym.Env):
     def _hold(self, world: SwingWorld) -> tuple[list[float], float, Any, bool, bool]:
         """Run the decision steps of one action: one, or with ``hold_until_change`` until the
         discrete state changes. Returns ``(state, energy, obs, terminated, truncated)``."""
-        held = 0
+        held, reference, landing = 0, self._obs, self._landing
         advance_read, substeps, max_angle = world.advance_read, self.substeps, self.max_angle
         if self._commands is not None:
             advance_read = self._commands.advance_read
@@ -490,25 +502,13 @@ class SwingEnv(gym.Env):
             over = max_angle is not None and abs(state[self._rod_angle]) > max_angle
             truncated = not over and self._steps >= self.max_steps
             obs = self._observe(state)
-            if over or truncated or held >= self._max_hold or obs != self._obs:
+            if held <= landing and not (over or truncated):
+                reference = obs
+            elif over or truncated or held >= self._max_hold or obs != reference:
                 return state, energy, obs, over, truncated
 
     def _observe_with_history(self, state: list[float] | None = None):
-        obs, flight = self._observe_now(state), self._in_flight
-        if isinstance(obs, np.ndarray):
-            return np.concatenate([obs, np.array(flight.values(), dtype=np.float32)])
-        return obs * flight.n_codes + flight.code()
-
-    def _widen_space(self, flight: InFlight) -> InFlight:
-        """The observation space with room for the commands in flight (``in_flight``)."""
-        space = self.observation_space
-        if flight.kind == "history" and isinstance(space, spaces.Box):
-            low = np.concatenate([space.low, np.zeros(flight.k, dtype=np.float32)])
-            high = np.concatenate([space.high, np.ones(flight.k, dtype=np.float32)])
-            self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        elif flight.kind == "history":
-            self.observation_space = spaces.Discrete(int(space.n) * flight.n_codes)
-        return flight
+        return with_history(self._observe_now(state), self._in_flight)
 
     def _observe(self, state: list[float] | None = None):
         world = self._world

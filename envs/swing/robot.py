@@ -42,6 +42,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from envs.swing.geometry import BodyScales
 from safeio.errors import InputError
 
@@ -272,6 +274,8 @@ class DelayedCommands:
 # * "history": the last k = ceil(action_delay_s / decision_dt) commands, oldest first, appended
 #   to a Box observation (each action / (n_actions - 1), 0 to 1) or folded into a discrete or
 #   phase state (state * n_actions^k + sum(a_i * n_actions^i)).
+# With hold_until_change, a step that changes the command lasts until that command lands (at
+# least ceil(delay / decision_dt) decisions), so its reward holds what the command did.
 # The exported controller keeps the same history itself (swingmaze_controller: ``reset()`` at an
 # episode's start, then ``act(observation)`` once per decision).
 IN_FLIGHT = ("none", "predicted", "history")
@@ -289,6 +293,7 @@ class InFlight:
     def __init__(self, kind: str, delay_s: float, decision_dt: float, n_actions: int, omega):
         self.kind = kind
         self.n = n_actions
+        self.landing = max(1, in_flight_commands(delay_s, decision_dt))  # decisions to land
         self.k = in_flight_commands(delay_s, decision_dt) if kind == "history" else 1
         self.shift = omega * delay_s if kind == "predicted" else 0.0
         self.n_codes = n_actions**self.k if kind == "history" else 1
@@ -312,3 +317,24 @@ class InFlight:
     def values(self) -> list[float]:
         """The history as Box entries, oldest first, each 0 to 1."""
         return [a / (self.n - 1) for a in self.sent]
+
+
+def widen_space(space, flight: InFlight):
+    """The observation space with room for the commands in flight: k more Box entries (0 to
+    1), or n_actions^k times the states."""
+    from gymnasium import spaces
+
+    if flight.kind != "history":
+        return space
+    if isinstance(space, spaces.Box):
+        low = np.concatenate([space.low, np.zeros(flight.k, dtype=np.float32)])
+        high = np.concatenate([space.high, np.ones(flight.k, dtype=np.float32)])
+        return spaces.Box(low, high, dtype=np.float32)
+    return spaces.Discrete(int(space.n) * flight.n_codes)
+
+
+def with_history(obs, flight: InFlight):
+    """An observation with the commands in flight: appended to a Box, folded into a state."""
+    if isinstance(obs, np.ndarray):
+        return np.concatenate([obs, np.array(flight.values(), dtype=np.float32)])
+    return obs * flight.n_codes + flight.code()
