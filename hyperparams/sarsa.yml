@@ -99,3 +99,10 @@ first-wave:
     explore: egreedy
     epsilon: 0.1
     epsilon_schedule: constant
+# The NAO-like robot (issue 35): commands 0.2 s late with jitter, sensor noise and +-5-20 %
+# model error (`robot: nao`, envs/swing/robot.py), and a state that knows what is in flight
+# (`in_flight: predicted`: the phase 0.2 s on, the posture last asked for; envs/ROBOT.md):
+# `train.py --preset nao`.
+nao:
+  swing:
+    env_kwargs: {robot: nao, in_flight: predicted}
