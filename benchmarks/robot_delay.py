@@ -60,6 +60,24 @@ def reference_rows(seconds: float, found: dict) -> list[str]:
     return rows
 
 
+def energy_rows() -> list[str]:
+    """The solver with a body unlike the model: energy gained in 60 s by the seated swing
+    released from 10 deg, damping off, the robot still (0 J is exact physics)."""
+    from envs.swing import SwingEnv
+
+    rows = ["| mass_scale | geometry_scale | energy change in 60 s, J |", "|---|---|---|"]
+    for mass in (0.9, 1.0, 1.1, 1.2):
+        for geometry in (0.8, 1.0, 1.2):
+            env = SwingEnv(mass_scale=mass, geometry_scale=geometry, damping=False,
+                           initial_push_deg=10.0, initial_noise_deg=0.0)  # fmt: skip
+            env.reset(seed=0)
+            start = env.energy()
+            for _ in range(1200):
+                env.step(0)
+            rows.append(f"| {mass} | {geometry} | {env.energy() - start:+.4f} |")
+    return rows
+
+
 def policy_rows(policies: list[tuple[str, Path]], seconds: float, found: dict) -> list[str]:
     import swingmaze_controller
 
@@ -146,7 +164,9 @@ def main(argv: list[str] | None = None) -> int:
     found: dict = {}
     lines = ["# Swing policies with commands applied late (issue 35)", "", f"`{command}`", "",
              f"Amplitude, deg, of one {seconds:.0f} s episode (seed 0) on the ideal swing with "
-             "every command applied that late.", "", *reference_rows(seconds, found)]  # fmt: skip
+             "every command applied that late.", "", *reference_rows(seconds, found), "",
+             "Energy held by the physics with a body unlike the model:", "",
+             *energy_rows()]  # fmt: skip
     if policies:
         lines += ["", "Exported policies through swingmaze_controller:", ""]
         lines += policy_rows(policies, seconds, found)

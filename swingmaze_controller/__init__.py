@@ -307,7 +307,7 @@ class Policy:
             return self._act(observation)
         obs = _numbers(observation)
         if isinstance(self, TablePolicy):
-            return memory.remember(self.greedy_action[memory.table_state(self, obs)])
+            return memory.table_act(self, obs)
         return memory.remember(self._act(memory.box(self, obs)))
 
     def _act(self, observation):

@@ -11,6 +11,10 @@ itself. `policy.json`'s ``observation.in_flight`` says what it keeps:
   first, appended to a Box observation (each action / (n_actions - 1)) or folded into a table's
   state (state * n_actions^k + sum(a_i * n_actions^i)).
 
+``"hold": true`` (a table trained with ``hold_until_change``) with ``"landing": L``: a new
+command is held until it lands (L decisions), then until the state differs from the one at its
+landing, as the training world held it; the greedy action is asked only where it was asked.
+
 The robot calls ``reset()`` at the start of an episode (the robot seated and lowered, action 0)
 and ``act(observation)`` once per decision, with the observation as the world gives it
 (a raw ``[angle, angular_velocity, *posture]`` vector); such a policy acts on one observation at
@@ -53,20 +57,54 @@ class CommandMemory:
                 raise error(f"{where}: observation.in_flight.shift must be finite")
             self.k, self.shift = 1, float(shift)
         self.n_codes = n_actions**self.k if self.kind == "history" else 1
+        # A table trained holding each action until its state changed (hold_until_change):
+        # a new command is held until it lands (`landing` decisions), then until the state
+        # differs from the one at its landing, as the training world held it.
+        self.hold = spec.get("hold", False) is True
+        landing = spec.get("landing", 1)
+        if isinstance(landing, bool) or not isinstance(landing, int) or not 1 <= landing <= 20:
+            raise error(f"{where}: observation.in_flight.landing must be 1..20 decisions")
+        self.landing = landing
         self.error = error
         self.reset()
 
     def reset(self) -> None:
         self.sent: deque[int] = deque([0] * self.k, maxlen=self.k)
+        self._last = 0
+        self._wait, self._reference = 0, None
+
+    def held(self, state: int) -> bool:
+        """Whether the training world would still hold the last command in ``state``."""
+        if not self.hold:
+            return False
+        if self._wait:
+            self._wait -= 1
+            if not self._wait:
+                self._reference = state
+            return True
+        if self._reference is not None and state == self._reference:
+            return True
+        self._reference = None
+        return False
+
+    def table_act(self, policy, obs: np.ndarray) -> int:
+        state = self.table_state(policy, obs)
+        if self.held(state):
+            return self.remember(self._last)
+        action = int(policy.greedy_action[state])
+        if self.hold and action != self._last:
+            self._wait = self.landing
+        return self.remember(action)
 
     def remember(self, action: int) -> int:
+        self._last = int(action)
         if self.k:
             self.sent.append(int(action))
         return int(action)
 
     @property
     def last(self) -> int:
-        return self.sent[-1] if self.k else 0
+        return self._last
 
     def code(self) -> int:
         return sum(a * self.n**i for i, a in enumerate(self.sent))

@@ -56,7 +56,6 @@ def test_a_table_keeps_its_commands_and_computes_the_worlds_state(exports, name)
     jsonschema.validate(meta, SCHEMA)
     assert meta["observation"]["in_flight"]["kind"] == name.split("-")[1]
     policy = controller.load(exports[name])
-    table = np.array(meta["greedy_action"])
     raw_env = SwingEnv(**{**_world(meta), "observation": "box", "in_flight": "none"})
     own_env = SwingEnv(**_world(meta))
     raw, _ = raw_env.reset(seed=3)
@@ -67,12 +66,37 @@ def test_a_table_keeps_its_commands_and_computes_the_worlds_state(exports, name)
         # The state the controller computes from the raw vector and its own memory is the
         # world's; then a random command (so every history comes up), remembered as sent.
         assert policy.memory.table_state(policy, np.asarray(raw)) == own
-        assert policy.act(own) == table[own]  # a state index is taken as it is
-        policy.memory.sent.pop()
+        assert policy.memory.table_state(policy, np.asarray(own)) == own  # taken as it is
         action = int(rng.integers(len(meta["actions"])))
         policy.memory.remember(action)
         raw, *_ = raw_env.step(action)
         own, *_ = own_env.step(action)
+
+
+@pytest.mark.parametrize("name", ["bqsa-predicted", "bqsa-history"])
+def test_the_robot_asking_every_decision_moves_the_swing_as_the_held_training_world(exports, name):
+    """The training world holds each action until its state changes (and a new command until
+    it lands); the robot asks the controller every 0.05 s. The controller holds as the world
+    held, so the swing moves the same, bit for bit."""
+    meta = json.loads((exports[name] / "policy.json").read_text())
+    assert meta["observation"]["in_flight"]["hold"] is True
+    policy = controller.load(exports[name])
+    table = np.array(meta["greedy_action"])
+    world = {**_world(meta), "hold_until_change": True, "episode_seconds": 30}
+    held = SwingEnv(**world)
+    robot = SwingEnv(**{**world, "observation": "box", "in_flight": "none",
+                        "hold_until_change": False})  # fmt: skip
+    state, _ = held.reset(seed=2)
+    raw, _ = robot.reset(seed=2)
+    policy.reset()
+    done = False
+    while not done:
+        state, _, over, truncated, _ = held.step(int(table[state]))
+        done = over or truncated
+    for _ in range(robot.max_steps):
+        raw, *_ = robot.step(policy.act(raw))
+    assert held.world.steps == robot.world.steps
+    assert held.world.read_state() == robot.world.read_state()
 
 
 def test_a_network_appends_its_commands_to_the_raw_observation(exports):
