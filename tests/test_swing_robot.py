@@ -256,3 +256,17 @@ def test_a_held_step_that_changes_the_command_lasts_past_its_landing():
         held = env._steps - before
         assert held >= (5 if a != last else 1)
         assert env.world.targets["lean"] == (env._action_targets[a][0])  # it has landed
+
+
+def test_the_judge_takes_the_middle_of_a_model_error_range():
+    """Ranges are domain randomization, for training: [0.9, 1.1] is judged at 1.0, [0.7, 0.9] at
+    0.8; the delay and the noise stay."""
+    from envs.swing import judged_kwargs
+
+    judged = judged_kwargs({"robot": "nao", "mass_scale": [0.7, 0.9], "random_start": True})
+    assert judged["mass_scale"] == pytest.approx(0.8)
+    assert judged["geometry_scale"] == pytest.approx(1.0)
+    assert judged["rod_length_scale"] == pytest.approx(1.0)
+    assert "action_delay_s" not in judged and judged["robot"] == "nao"
+    assert "random_start" not in judged
+    assert "mass_scale" not in judged_kwargs({"action_delay_s": 0.2})
