@@ -9,6 +9,11 @@ The controllers are the classic bang-bang strategies (seed 002; issue 6):
   each move centred on its moment (the stand-up takes 0.52 s, so it starts 0.26 s early);
 * combined: both at once.
 
+For a robot whose commands land late (issue 35), ``ReferenceController(mode, delay_s=d)`` or
+``delay_aware_policy(mode, d)`` is the delay-aware variant (acts early by ``d``, measures from
+the posture it last asked for; ``reset()`` per episode); ``reference_amplitude`` uses it in any
+world with ``action_delay_s`` (or a robot profile's), so ``amplitude_ratio`` is against it there.
+
 They act on the Box observation ``[angle, angular_velocity, *posture]`` only. The phase of the
 swing comes from the angle and rate, measured from where the swing would hang at rest in the
 current posture (a lean moves that by about a degree, as much as a small swing's amplitude).
