@@ -306,8 +306,8 @@ class Policy:
         if memory is None:
             return self._act(observation)
         obs = _numbers(observation)
-        if isinstance(self, TablePolicy):
-            return memory.table_act(self, obs)
+        if isinstance(self, TablePolicy) or getattr(self, "discrete", False):
+            return memory.table_act(self, obs)  # a table, or a network over the states
         return memory.remember(self._act(memory.box(self, obs)))
 
     def _act(self, observation):
@@ -429,7 +429,8 @@ class OnnxPolicy(Policy):
             )
         self.discretization = self.observation.get("discretization") if self.discrete else None
         if self.discretization is not None:
-            _check_discretization(self.discretization, self.observation["n"], path)
+            codes = 1 if self.memory is None else self.memory.n_codes
+            _check_discretization(self.discretization, self.observation["n"] // codes, path)
         self.features = None if self.discrete else self.observation.get("features")
         if self.features is not None:  # the swing's harmonics: also computed from a raw vector
             if not isinstance(self.features, dict) or self.features.get("kind") != "harmonics":

@@ -91,7 +91,7 @@ class CommandMemory:
         state = self.table_state(policy, obs)
         if self.held(state):
             return self.remember(self._last)
-        action = int(policy.greedy_action[state])
+        action = int(policy._act(np.int64(state)))  # the table's greedy action, or the net's
         if self.hold and action != self._last:
             self._wait = self.landing
         return self.remember(action)
@@ -119,7 +119,7 @@ class CommandMemory:
         from swingmaze_controller import state_indices
 
         if obs.ndim == 0:
-            return int(state_indices(obs.reshape(1), len(policy.greedy_action))[0])
+            return int(state_indices(obs.reshape(1), int(policy.observation["n"]))[0])
         d = policy.discretization
         if d is None or obs.ndim != 1 or obs.shape[0] < 2:
             raise self.error(

@@ -23,6 +23,10 @@ RUNS = {
                        "--hp", "env.action_delay_s=0.2", "env.in_flight=predicted", *SHORT],
     "bqsa-history": ["--algo", "bqsa", "--env", "swing:combined", "--episodes", "3",
                      "--hp", "env.action_delay_s=0.12", "env.in_flight=history", *SHORT],
+    # es's seated preset (a network over the phase states, held): ONNX with the predicted state
+    "es-phase-predicted": ["--algo", "es", "--env", "swing:rotational", "--timesteps", "400",
+                           "--hp", "population=4", "parents=2", "rollout_steps=50",
+                           "env.action_delay_s=0.2", "env.in_flight=predicted", *SHORT],
     "es-box-history": ["--algo", "es", "--env", "swing:rotational", "--timesteps", "400",
                        "--hp", "population=4", "parents=2", "rollout_steps=50",
                        "env.observation=box", "env.hold_until_change=false",
@@ -73,7 +77,7 @@ def test_a_table_keeps_its_commands_and_computes_the_worlds_state(exports, name)
         own, *_ = own_env.step(action)
 
 
-@pytest.mark.parametrize("name", ["bqsa-predicted", "bqsa-history"])
+@pytest.mark.parametrize("name", ["bqsa-predicted", "bqsa-history", "es-phase-predicted"])
 def test_the_robot_asking_every_decision_moves_the_swing_as_the_held_training_world(exports, name):
     """The training world holds each action until its state changes (and a new command until
     it lands); the robot asks the controller every 0.05 s. The controller holds as the world
@@ -81,7 +85,7 @@ def test_the_robot_asking_every_decision_moves_the_swing_as_the_held_training_wo
     meta = json.loads((exports[name] / "policy.json").read_text())
     assert meta["observation"]["in_flight"]["hold"] is True
     policy = controller.load(exports[name])
-    table = np.array(meta["greedy_action"])
+    twin = controller.load(exports[name])  # the trained policy on the held world's states
     world = {**_world(meta), "hold_until_change": True, "episode_seconds": 30}
     held = SwingEnv(**world)
     robot = SwingEnv(**{**world, "observation": "box", "in_flight": "none",
@@ -91,7 +95,7 @@ def test_the_robot_asking_every_decision_moves_the_swing_as_the_held_training_wo
     policy.reset()
     done = False
     while not done:
-        state, _, over, truncated, _ = held.step(int(table[state]))
+        state, _, over, truncated, _ = held.step(int(twin._act(np.int64(state))))
         done = over or truncated
     for _ in range(robot.max_steps):
         raw, *_ = robot.step(policy.act(raw))
