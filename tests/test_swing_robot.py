@@ -208,7 +208,8 @@ def test_the_delay_aware_reference_pumps_through_a_delay_that_stops_the_plain_on
 
 def test_the_in_flight_states_hold_the_commands_not_yet_applied():
     """history: the last k = ceil(0.12 / 0.05) = 3 commands, oldest first; predicted: the
-    phase 0.2 s on (omega0 * 0.2 rad) and the posture last asked for."""
+    phase 0.2 s on (omega0 * 0.2 rad) about the centre of the posture last asked for, and that
+    posture."""
     from envs.swing.states import phase_state
 
     actions = [1, 1, 0, 1, 0, 0, 1]
@@ -234,9 +235,38 @@ def test_the_in_flight_states_hold_the_commands_not_yet_applied():
     for a in [1] * 30 + [0] * 7:
         state, *_ = predicted.step(a)
         world = predicted.world
-        posture = 1 if world.lean > predicted._action_targets[1][0] / 2 else 0
-        offset = world.angle - predicted.phase_centres[posture]
+        offset = world.angle - predicted.phase_centres[a]  # about the posture asked for
         want = phase_state(offset, world.angular_velocity, omega, 8, omega * 0.2)
         assert state == want * 2 + a
     with pytest.raises(InputError, match="phase only"):
         SwingEnv(in_flight="predicted")
+
+
+def test_a_held_step_that_changes_the_command_lasts_past_its_landing():
+    """hold_until_change with commands 0.2 s late: a step that sends a new command holds it
+    until it lands (4 decisions), then until the state differs from the one at its landing."""
+    env = SwingEnv(
+        action_delay_s=0.2, in_flight="predicted", observation="phase", hold_until_change=True,
+        initial_push_deg=10.0,
+    )
+    env.reset(seed=0)
+    for a in [1, 0, 1, 1, 0]:
+        before, last = env._steps, env._in_flight.last
+        env.step(a)
+        held = env._steps - before
+        assert held >= (5 if a != last else 1)
+        assert env.world.targets["lean"] == (env._action_targets[a][0])  # it has landed
+
+
+def test_the_judge_takes_the_middle_of_a_model_error_range():
+    """Ranges are domain randomization, for training: [0.9, 1.1] is judged at 1.0, [0.7, 0.9] at
+    0.8; the delay and the noise stay."""
+    from envs.swing import judged_kwargs
+
+    judged = judged_kwargs({"robot": "nao", "mass_scale": [0.7, 0.9], "random_start": True})
+    assert judged["mass_scale"] == pytest.approx(0.8)
+    assert judged["geometry_scale"] == pytest.approx(1.0)
+    assert judged["rod_length_scale"] == pytest.approx(1.0)
+    assert "action_delay_s" not in judged and judged["robot"] == "nao"
+    assert "random_start" not in judged
+    assert "mass_scale" not in judged_kwargs({"action_delay_s": 0.2})
