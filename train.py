@@ -61,7 +61,8 @@ def build_parser() -> Parser:
         type=int,
         metavar="N",
         help="environment steps between evaluations, for every learner (RL Zoo's name; "
-        f"--eval-every is the same flag; default: the preset's, else {DEFAULT_EVAL_EVERY})",
+        "--eval-every is the same flag; default: the world's, hyperparams/cadence.yml, the "
+        f"same for every learner, {DEFAULT_EVAL_EVERY} on a small maze)",
     )
     p.add_argument("--progress", action="store_true", help="show a progress bar")
     p.add_argument(

@@ -1,10 +1,11 @@
 """The training monitor: what every learner reports to, like an SB3 callback.
 
 Tabular learners call `on_episode(return, length)` after each episode; SB3 adapters call
-`record_episode` and `at_step` from their callback. Every `eval_every` environment steps the
-monitor scores the greedy policy with the world's own evaluator, logs DESIGN.md's TensorBoard
-tags through SB3's logger (so tabular and SB3 curves share one x axis: environment steps), and
-checkpoints the learner atomically; it also keeps the best evaluated model (`save_best`).
+`record_episode` and `at_step` from their callback. At each multiple of `eval_every`
+environment steps (the first report at or after it: `steps_to_next_eval`) the monitor scores
+the greedy policy with the world's own evaluator, logs DESIGN.md's TensorBoard tags through
+SB3's logger (so tabular and SB3 curves share one x axis: environment steps), and checkpoints
+the learner atomically; it also keeps the best evaluated model (`save_best`).
 Each checkpoint carries the monitor's `state()` (agents/checkpoint.py), which `restore` puts
 back when `train.py --resume` continues the run.
 """
@@ -170,7 +171,7 @@ class TrainingMonitor:
         if self.budget.episodes is None:
             self.bar.update(timesteps - self.timesteps)
         self.timesteps = timesteps
-        if self.last_eval_step is None or self.timesteps - self.last_eval_step >= self.eval_every:
+        if self.steps_to_next_eval() == 0:
             self.evaluate()
         return not (self.stop or self.budget.exhausted(self.episodes, self.timesteps))
 
@@ -288,10 +289,15 @@ class TrainingMonitor:
             self.bar.update(self.timesteps)
 
     def steps_to_next_eval(self) -> int:
-        """Environment steps until the next evaluation is due (0: due now, or never done)."""
+        """Environment steps until the next evaluation is due (0: due now, or never done).
+        Evaluations fall on the multiples of `eval_every`: the first call of `at_step` at or
+        after each multiple evaluates (a learner reports at its own boundaries: an episode's
+        end, a vector step, a generation), so every learner on a world logs its evaluations at
+        the same multiples, within one boundary, and a late one does not delay the next."""
         if self.last_eval_step is None:
             return 0
-        return max(self.last_eval_step + self.eval_every - self.timesteps, 0)
+        next_multiple = (self.last_eval_step // self.eval_every + 1) * self.eval_every
+        return max(next_multiple - self.timesteps, 0)
 
     def log(self, values: dict[str, float], step: int) -> None:
         """A row of its own in the logs at `step` (with `time/episodes`), between evaluations."""

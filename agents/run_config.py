@@ -13,7 +13,7 @@ from typing import Any
 import envs
 from agents import ALGOS
 from agents.base import Budget
-from agents.presets import evaluate_formulas, resolve_preset
+from agents.presets import evaluate_formulas, matching_entries, read_presets, resolve_preset
 from envs.validate import Rule, check, shown
 from safeio.errors import InputError, did_you_mean
 from safeio.reading import check_regular, read_yaml
@@ -27,6 +27,8 @@ RUN_KEYS = (
     "n_episodes", "n_timesteps", "eval_every", "stop_at_optimal", "max_seconds", "env_kwargs",
 )  # fmt: skip
 DEFAULT_EVAL_EVERY = 1000
+# The world's evaluation cadence, the same for every learner (hyperparams/cadence.yml).
+CADENCE_FILE = "cadence"
 
 
 @dataclass(frozen=True)
@@ -133,7 +135,7 @@ def resolve_config(
     )
     if eval_every is not None:
         sources["eval_every"] = "--eval-every"
-    eval_every = eval_every or settings.get("eval_every") or DEFAULT_EVAL_EVERY
+    eval_every = eval_every or settings["eval_every"]
     if not isinstance(eval_every, int) or eval_every < 1:
         raise InputError(f"eval_every {eval_every}: must be a positive integer")
     max_seconds = settings.get("max_seconds")
@@ -183,10 +185,24 @@ def resolve_settings(
     sources.update({f"env.{k}": "--hp" for k in env_over})
     if episodes is not None:
         settings["n_episodes"] = episodes
+    if settings.get("eval_every") is None:  # none set, or null: "the default"
+        settings["eval_every"], sources["eval_every"] = world_cadence(env_spec, properties)
     settings = evaluate_formulas(settings, properties, sources)
     given = ("n_episodes",) if episodes is not None else ()  # --episodes: train.py checks it
     check_run_settings(algo, settings, sources, skip=given)
     return settings, sources, properties
+
+
+def world_cadence(env_spec: str, properties: dict[str, int]) -> tuple[Any, str]:
+    """The world's `eval_every` (a number or a formula) from hyperparams/cadence.yml, and the
+    entry that set it (`cadence.yml: maze`): the cadence every learner evaluates at on this
+    world unless `--eval-freq`, `--hp eval_every=` or a named preset sets one."""
+    presets, source = read_presets(CADENCE_FILE)
+    value, key = DEFAULT_EVAL_EVERY, "default"
+    for key_, entry in matching_entries(presets, env_spec, properties, source):
+        if "eval_every" in entry:
+            value, key = entry["eval_every"], key_
+    return value, f"{CADENCE_FILE}.yml: {key}"
 
 
 # The run settings of a preset or `--hp` (RUN_KEYS), and what each may hold: 0 is not "the
@@ -209,6 +225,8 @@ def check_run_settings(
         if key in settings and key not in skip:
             source = sources.get(key, "preset")
             where = "--hp " if source == "--hp" else f"hyperparams/{algo}.yml entry {source!r}: "
+            if source.startswith(f"{CADENCE_FILE}.yml: "):
+                where = f"hyperparams/{source} "
             check(f"{where}{key}", settings[key], rule)
 
 

@@ -3,7 +3,6 @@
 # Measured with benchmarks/deep.py (bundled mazes) and benchmarks/holdout.py (held-out mazes).
 default:
   n_timesteps: 100000
-  eval_every: 1000
   stop_at_optimal: true
   obs: onehot
   learning_rate: 0.001
@@ -91,7 +90,6 @@ mazes:
   n_episodes: 3000
   n_timesteps: null
   stop_at_optimal: false
-  eval_every: 10000
   n_envs: 4
   train_freq: 4
   gradient_steps: 1
@@ -110,7 +108,6 @@ mazes:
 # both did. Chosen on run seeds 100-101 (the benchmark reports 0-2; envs/SWING.md).
 swing:
   n_timesteps: 24000
-  eval_every: 3000
   env_kwargs: {observation: phase, phase_bins: 8, reward: pendulum, hold_until_change: true,
                random_start: true}
 swing:rotational:

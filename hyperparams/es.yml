@@ -3,7 +3,6 @@
 # (results: benchmarks/results/evolution.md).
 default:
   n_timesteps: 1000000
-  eval_every: 1         # score (and checkpoint) the best genome after every generation
   population: 32
   elite: 2
   selection: truncation

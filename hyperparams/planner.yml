@@ -1,9 +1,9 @@
 # Maze planner presets (`--algo planner`, agents/maze_planner.py; docs/PLANNER.md). Its one
 # learned number settles within a few hundred episodes (each episode moves it 10 % of the way
-# to that episode's fit); an evaluation every 2,000 steps scores and checkpoints it.
+# to that episode's fit); it is scored and checkpointed at the world's cadence
+# (hyperparams/cadence.yml).
 default:
   n_episodes: 300
-  eval_every: 2000
   gamma: 0.99
   learning_rate: 0.1
   epsilon: 0.1

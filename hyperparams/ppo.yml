@@ -3,7 +3,6 @@
 # Measured with benchmarks/deep.py (bundled mazes) and benchmarks/holdout.py (held-out mazes).
 default:
   n_timesteps: 100000
-  eval_every: 1000
   stop_at_optimal: true
   obs: onehot
   n_envs: 4
@@ -23,7 +22,6 @@ default:
 # short of the tune split's 200-move maze (0/3 in 150 s).
 maze:
   n_timesteps: 5000000
-  eval_every: 10000
   policy_kwargs: {net_arch: []}
   learning_rate: 0.01
   n_envs: 64
@@ -80,7 +78,6 @@ mazes:
   n_episodes: 3000
   n_timesteps: null
   stop_at_optimal: false
-  eval_every: 10000
   n_envs: 16
   n_steps: 32
   batch_size: 256
@@ -127,7 +124,6 @@ mazes where rows >= 15:
 # both did. Chosen on run seeds 100-101 (the benchmark reports 0-2; envs/SWING.md).
 swing:
   n_timesteps: 24000
-  eval_every: 3000
   env_kwargs: {observation: phase, phase_bins: 8, reward: pendulum, hold_until_change: true,
                random_start: true}
 swing:rotational:

@@ -2,7 +2,6 @@
 # Measured with benchmarks/tabular.py (results: benchmarks/results/tabular.md).
 default:
   n_episodes: 500
-  eval_every: 500
   alpha: 0.5          # 0.8 and above: on-policy noise, perfect-29x29 no longer converges
   gamma: 0.99
   q_init: 0.0
@@ -20,21 +19,19 @@ default:
 # every cell is a start needs every start's path learned (500 episodes visit 91 starts ~5 times).
 # Big mazes (issue 21; measured on a tuning set of block mazes 81-161 a side and a 101x101 room,
 # none of them the scale benchmark's): the greedy path becomes optimal after up to 1.2 episodes
-# per free cell (the room; dfs mazes 0.14-0.38), so 2 per cell; the evaluation every 100 steps
-# per free cell keeps scoring and checkpoints under a tenth of the learning time from about 10,000
-# cells up (benchmarks/results/scale.md has the fraction at every size). Ties go
+# per free cell (the room; dfs mazes 0.14-0.38), so 2 per cell (the evaluation cadence is the
+# world's, hyperparams/cadence.yml; benchmarks/results/scale.md, measured at the former 100 steps
+# per free cell, has the evaluations' share at every size). Ties go
 # to the first best action, as the learned policy picks it: training then walks the very path
 # that is scored (with random ties the scored path can end on a stale, tied wall bump).
 maze:
   n_episodes: =max(500, 50 * starts, 2 * free_cells)
-  eval_every: =max(500, 100 * free_cells)
   ties: first
   alpha: 1.0
   q_init: 1.0
   explore: greedy
 compound:
   n_episodes: 20000
-  eval_every: 20000
   alpha: 1.0
   gamma: 1.0
   q_init: 100.0
@@ -51,7 +48,6 @@ compound:
 # and is `--preset study`.
 swing:
   n_episodes: 100
-  eval_every: 1500    # about every 5 episodes of 60 s (some 300 decisions each)
   env_kwargs: {observation: phase, phase_bins: 8, reward: pendulum, hold_until_change: true,
                random_start: true}
   epsilon: 1.0
@@ -78,7 +74,10 @@ swing:combined:
 study:
   swing:
     n_episodes: 100
-    eval_every: 6000    # every 5 episodes of 60 s (1200 decisions each)
+    # The one learner cadence kept (hyperparams/cadence.yml sets the others): a decision every
+    # 0.05 s makes 4x the swing world's decisions per second, so an evaluation every 5 episodes
+    # of 60 s (1200 decisions each), as the reproduction was measured.
+    eval_every: 6000
     env_kwargs: {observation: discrete, reward: energy, hold_until_change: false,
                  random_start: false}
     gamma: 0.99
