@@ -71,7 +71,8 @@ def test_budget_and_cadence_grow_with_the_maze(tmp_path):
     path.write_text(marked_csv(free, starts=[(0, 0)], goals=[(60, 60)], border=False))
     config = resolve_config("q", f"maze:{path}")
     cells = int(free.sum())
-    assert config.budget.episodes == 2 * cells and config.eval_every == 100 * cells
+    assert config.budget.episodes == 2 * cells
+    assert config.eval_every == 1000 * -(-cells // 100)  # hyperparams/cadence.yml, every learner
     result = run_training(config, None)
     assert result.metrics["optimality_ratio"] == 1.0
     assert greedy_moves(result, free) == bfs_block(free, goal=(60, 60))

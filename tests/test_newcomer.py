@@ -164,9 +164,10 @@ def eval_steps(run_dir: Path) -> list[int]:
 
 
 def test_eval_freq_is_eval_every_and_sets_the_cadence_in_steps(tmp_path, capsys):
-    """--eval-freq (RL Zoo's name) and --eval-every are one flag; every evaluation is the first
-    episode end at least N steps after the one before (a regular-9x9 episode is at most 4 x 49
-    free cells = 196 steps), the last at the end of the budget."""
+    """--eval-freq (RL Zoo's name) and --eval-every are one flag; after the first episode's
+    evaluation, every evaluation is the first episode end at or after a multiple of N (a
+    regular-9x9 episode is at most 4 x 49 free cells = 196 steps), the last at the end of the
+    budget."""
     argv = ["--algo", "q", "--env", "maze:regular-9x9", "--episodes", "40", "--seed", "2"]
     steps = {}
     for flag in ("--eval-freq", "--eval-every"):
@@ -177,9 +178,9 @@ def test_eval_freq_is_eval_every_and_sets_the_cadence_in_steps(tmp_path, capsys)
         assert config["eval_every"] == 300
     capsys.readouterr()
     assert steps["--eval-freq"] == steps["--eval-every"]
-    evals = steps["--eval-freq"][:-1]  # (the last: the end of the budget)
-    gaps = [b - a for a, b in zip(evals, evals[1:], strict=False)]
-    assert len(gaps) >= 3 and all(300 <= gap < 300 + 196 for gap in gaps), steps
+    evals = steps["--eval-freq"][1:-1]  # (the first episode's; the last: the budget's end)
+    assert len(evals) >= 3 and [e // 300 for e in evals] == list(range(1, len(evals) + 1)), steps
+    assert all(e % 300 < 196 for e in evals), steps
 
 
 def fake_run(algo: str, seed: int, alpha: float, ratio, curve) -> tuple:

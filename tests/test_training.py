@@ -47,10 +47,15 @@ def test_in_memory_run_is_the_train_py_run_bit_for_bit(tmp_path):
     for key, value in result.eval_json().items():
         if key != "wall_seconds":
             assert on_disk[key] == value, key
-    # One hook call per evaluation: every 40 steps from the first episode, and the final one.
+    # One hook call per evaluation: after the first episode, then at the first episode end at
+    # or after each multiple of 40 (an episode: at most 4 x 17 steps), and the final one.
     steps = [t for _, t, _ in hooks.evaluations]
     assert steps == sorted(steps) and steps[-1] == result.timesteps
-    assert all(b - a >= 40 for a, b in zip(steps, steps[1:-1], strict=False))
+    # (An episode may span several multiples: the next evaluation is the first episode end
+    # at or after the first multiple past the last one, so within one episode of it.)
+    for last, t in zip(steps, steps[1:-1], strict=False):
+        due = (last // 40 + 1) * 40
+        assert due <= t < due + 4 * 17, steps
     assert [start[1:] for start in hooks.started] == [("q", None, None)]
     assert result.episodes == 30 and not result.interrupted
 
