@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 SWEEP = ["--algo", "q", "--env", "maze:regular-5x5", "--trials", "4", "--seeds", "3",
          "--episodes", "100", "--concurrent", "1", "--pruner", "none", "--cpus", "2",
          "--hp", "eval_every=500", "--name", "faults"]  # fmt: skip
-# (eval_every 500, not the maze preset's 100 per free cell: a trial then takes long enough to be
-# caught running by the kill and by the Ctrl-C)
+# (eval_every 500, finer than the world's 1,000 (hyperparams/cadence.yml): a trial then takes
+# long enough to be caught running by the kill and by the Ctrl-C)
 
 
 def listening() -> list[str]:
