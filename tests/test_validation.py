@@ -108,8 +108,8 @@ TABULAR_BAD = [
 
 @pytest.mark.parametrize(("algo", "pairs", "expected"), TABULAR_BAD)
 def test_tabular_and_planner_bad_values(capsys, tmp_path, algo, pairs, expected):
-    fails(capsys, tmp_path, ["--algo", algo, "--env", MAZE, "--episodes", "2", *hp(*pairs)],
-          expected)  # fmt: skip
+    budget = [] if algo in ("vi", "pi") else ["--episodes", "2"]  # a planner takes no budget
+    fails(capsys, tmp_path, ["--algo", algo, "--env", MAZE, *budget, *hp(*pairs)], expected)
 
 
 ES_BAD = [
