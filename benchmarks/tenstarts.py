@@ -1,15 +1,16 @@
 """PPO with its default preset on mazes with ten start cells (issue 38, item 5).
 
-    python -m benchmarks.tenstarts --split tune     # the mazes and seeds the preset was tuned on
+    python -m benchmarks.tenstarts --split tune     # the mazes and seeds to tune a preset on
     python -m benchmarks.tenstarts --split check    # other mazes, other seeds: nobody tuned here
     python -m benchmarks.tenstarts --write DIR      # only write both splits' maze files
 
 Each maze is a file a user would draw: a wall border, ten `S` cells and one `G`, drawn from
-`envs.generators` (perfect mazes, perfect mazes with loops, a random maze) with generator
-seeds disjoint per split. Each run is `python train.py --algo ppo --env maze:FILE --seed S`, a
+`envs.generators` (perfect mazes, perfect mazes with loops, a random maze, open rooms) with
+generator seeds disjoint per split. Each run is `python train.py --algo ppo --env maze:FILE --seed S`, a
 subprocess, so its wall seconds and CPU seconds (user + sys, from the children's rusage) are its
 own. The final optimality ratio is eval.json's. Runs go under benchmarks/results/runs/tenstarts/
-(git-ignored); the table is printed and written to benchmarks/results/tenstarts-<split>.json.
+(git-ignored); the rows are printed and, for a whole split with the defaults, written to
+benchmarks/results/tenstarts-<split>.json.
 """
 
 from __future__ import annotations
@@ -118,6 +119,11 @@ def main(argv: list[str] | None = None) -> int:
         for split in MAZES:
             write_mazes(split, args.write / split)
         return 0
+    unknown = sorted(set(args.mazes or ()) - {name for name, _, _ in MAZES[args.split]})
+    if unknown:
+        names = ", ".join(unknown)
+        print(f"error: --mazes: not in the {args.split} split: {names}", file=sys.stderr)
+        return 2
     base = RESULTS / "runs" / "tenstarts"
     paths = write_mazes(args.split, base / "mazes" / args.split)
     extra = ["--hp", *args.hp] if args.hp else []
@@ -129,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
             result = run_one(path, seed, base / args.split / f"{name}-s{seed}", extra)
             rows.append({"maze": name, "seed": seed, **result})
             print(json.dumps(rows[-1]), flush=True)
+    if args.seeds or args.mazes or args.hp:
+        return 0  # a part of the split, or other settings: printed only
     load = os.getloadavg()[0]
     atomic.write_text(
         RESULTS / f"tenstarts-{args.split}.json",
