@@ -6,11 +6,11 @@
 
 Each maze is a file a user would draw: a wall border, ten `S` cells and one `G`, drawn from
 `envs.generators` (perfect mazes, perfect mazes with loops, a random maze, open rooms) with
-generator seeds disjoint per split. Each run is `python train.py --algo ppo --env maze:FILE --seed S`, a
-subprocess, so its wall seconds and CPU seconds (user + sys, from the children's rusage) are its
-own. The final optimality ratio is eval.json's. Runs go under benchmarks/results/runs/tenstarts/
-(git-ignored); the rows are printed and, for a whole split with the defaults, written to
-benchmarks/results/tenstarts-<split>.json.
+generator seeds disjoint per split. Each run is `python train.py --algo ppo --env maze:FILE
+--seed S`, a subprocess, so its wall seconds and CPU seconds (user + sys, from the children's
+rusage) are its own. The final optimality ratio is eval.json's. Runs go under
+benchmarks/results/runs/tenstarts/ (git-ignored); the rows are printed and, for a whole split
+with the defaults, written to benchmarks/results/tenstarts-<split>.json.
 """
 
 from __future__ import annotations
