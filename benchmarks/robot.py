@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 
 from benchmarks.common import RESULTS, Target, machine_lines, write_results
-from benchmarks.engine import add_engine_flag, run_all, start_engine
+from benchmarks.engine import FAILED, add_engine_flag, run_all, start_engine
 from benchmarks.robot_common import (
     POLICY_KINDS,
     RUNS,
@@ -48,12 +48,16 @@ from benchmarks.robot_common import (
 )
 from safeio import atomic
 
-NAO = ["--hp", "env.robot=nao"]
+# Trained on the NAO-like profile with a state that knows the commands in flight
+# (envs/swing/robot.py, `in_flight`): the phase advanced by the delay ("predicted", phase states)
+# or the last commands ("history", es's standing harmonics: a Box).
+NAO = ["--hp", "env.robot=nao", "env.in_flight=predicted"]
+NAO_BOX = ["--hp", "env.robot=nao", "env.in_flight=history"]
 POLICIES = {
     **POLICY_KINDS,
     "bqsa, trained robot=nao (table)": ("bqsa", NAO),
     "ppo, trained robot=nao (onnx)": ("ppo", NAO),
-    "es, trained robot=nao (onnx)": ("es", NAO),
+    "es, trained robot=nao (onnx)": ("es", {"rotational": NAO, "parametric": NAO_BOX}),
 }
 REFERENCE = "reference"
 DELAY_AWARE = "reference, delay-aware"
@@ -77,6 +81,21 @@ def world_options(delay_ms: float, error: float, noise: bool) -> dict:
     if noise:
         options.update(NOISE)
     return options
+
+
+def unusable(export: str) -> str | None:
+    """Why the exported controller cannot run `export` (it refuses to load it, or its first
+    observation), or None."""
+    import swingmaze_controller as controller
+    from benchmarks.robot_loop import first_observation
+
+    try:
+        policy = controller.load(export)
+        policy.reset()
+        policy.act(first_observation(export))
+    except controller.ControllerError as exc:
+        return str(exc)
+    return None
 
 
 def delay_aware(mode: str, delay_s: float):
@@ -195,6 +214,11 @@ def main(argv: list[str] | None = None) -> int:
     trained = run_all(train_and_export, [j[2] for j in train_jobs], args.workers, "policies")
     exports = {(label, mode): export for (label, mode, _), export
                in zip(train_jobs, trained, strict=True) if export is not None}  # fmt: skip
+    for key, export in list(exports.items()):
+        why = unusable(export)
+        if why is not None:  # reported with the runs that failed; its cells left out
+            FAILED.append(f"{key[1]} {key[0]}: the exported controller refuses it: {why}"[:300])
+            del exports[key]
 
     labels = [REFERENCE, *([DELAY_AWARE] if delay_aware(modes[0], 0.0) is not None else []),
               *POLICIES]  # fmt: skip
@@ -214,7 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     for job, amplitude in zip(jobs, amplitudes, strict=True):
         if amplitude is not None:
             cells.setdefault((job[0], job[1], job[3], job[4], job[5]), []).append(amplitude)
-    loops = loop_runs(exports, ("bqsa (table)", "ppo (onnx)"), modes, loop_seconds) \
+    looped = ("bqsa (table)", "ppo (onnx)", "bqsa, trained robot=nao (table)")
+    loops = loop_runs(exports, looped, modes, loop_seconds) \
         if loop_seconds > 0 else []  # fmt: skip
 
     # -- targets -------------------------------------------------------------------------------
@@ -239,6 +264,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"swing:{mode}: {nao} at {d} ms (ideal body, no noise), over the ideal "
                 f"reference at 0 ms ({base:.2f} deg)", ">= 0.85 (aim 0.95)",
                 f"{got / base:.3f} ({got:.2f} deg)", got >= 0.85 * base))  # fmt: skip
+            for net in ("ppo, trained robot=nao (onnx)", "es, trained robot=nao (onnx)"):
+                other = median(cells.get((net, mode, d, 0.0, False), []))
+                if other is not None:
+                    targets.append(Target(
+                        f"swing:{mode}: {net} at {d} ms against {nao}", ">= bqsa's",
+                        f"{other:.2f} vs {got:.2f} deg", other >= got))  # fmt: skip
         worst = max(errors)
         ideal_body = median(cells.get((nao, mode, 200, 0.0, False), []))
         off_body = median(cells.get((nao, mode, 200, worst, False), []))

@@ -21,8 +21,9 @@ from typing import Any
 
 from benchmarks.common import RESULTS
 
-# The discrete observations' options: the controller discretizes the Box observation itself.
-DISCRETE_ONLY = ("observation", "grid", "phase_bins", "hold_until_change")
+# The observation's options: the controller discretizes the Box observation itself and keeps the
+# commands in flight (`in_flight`) itself.
+OBSERVATION_OPTIONS = ("observation", "grid", "phase_bins", "hold_until_change", "in_flight")
 # Swing-v0's robot model (issue 35, part A): the benchmarks set these, not the policy's world.
 ROBOT_OPTIONS = (
     "robot",
@@ -58,9 +59,11 @@ QUICK_WORLD = ["env.episode_seconds=5", "env.eval_seconds=5"]
 
 
 def policy_argv(label: str, mode: str, quick: bool, seed: int = 0, kinds=POLICY_KINDS) -> list[str]:
-    """`train.py` arguments of the run behind policy `label` (of `kinds`) on `swing:MODE` (the
-    preset's budget, or a tiny one with `quick`)."""
+    """`train.py` arguments of the run behind policy `label` (of `kinds`: algo and flags, or
+    algo and {mode: flags}) on `swing:MODE` (the preset's budget, or a tiny one with `quick`)."""
     algo, flags = kinds[label]
+    if isinstance(flags, dict):
+        flags = flags[mode]
     argv = ["--algo", algo, "--env", f"swing:{mode}", "--seed", str(seed), *flags]
     if quick:
         budget, hp = QUICK_BUDGET[algo]
@@ -99,7 +102,7 @@ def exported_world(export_dir: str | Path) -> tuple[str, dict[str, Any]]:
     if family != "swing":
         raise ValueError(f"{export_dir}: a policy for {world['env']!r}, not the swing")
     kwargs = judged_kwargs(world.get("env_kwargs") or {})
-    dropped = (*DISCRETE_ONLY, *ROBOT_OPTIONS, "render_mode")
+    dropped = (*OBSERVATION_OPTIONS, *ROBOT_OPTIONS, "render_mode")
     return mode, {k: v for k, v in kwargs.items() if k not in dropped}
 
 

@@ -136,6 +136,15 @@ class ControllerProcess:
             self.process.wait()
 
 
+def first_observation(export_dir: str):
+    """The first observation of the world `export_dir`'s policy runs in (the Box one)."""
+    import envs
+    from benchmarks.robot_common import exported_world
+
+    mode, options = exported_world(export_dir)
+    return envs.make(f"swing:{mode}", observation="box", **options).reset(seed=0)[0]
+
+
 def delay_decisions(delay_s: float, decision_dt: float) -> int:
     n = round(delay_s / decision_dt)
     if delay_s < 0 or abs(n * decision_dt - delay_s) > 1e-9:
