@@ -195,6 +195,11 @@ def main(argv: list[str] | None = None) -> int:
         default=60.0,
         help="each robot-in-the-loop run's length, wall-clock s (0: none)",
     )
+    parser.add_argument(
+        "--reuse-policies",
+        action="store_true",
+        help="keep the exports of an earlier run of the same commands",
+    )
     add_engine_flag(parser)
     args = parser.parse_args(argv)
     start_engine(args, "benchmarks.robot")
@@ -211,7 +216,8 @@ def main(argv: list[str] | None = None) -> int:
     train_jobs = [(label, mode, (policy_argv(label, mode, quick, kinds=POLICIES),
                                  str(root / mode / label.split()[0].strip(",") / str(i))))
                   for mode in modes for i, label in enumerate(POLICIES)]  # fmt: skip
-    trained = run_all(train_and_export, [j[2] for j in train_jobs], args.workers, "policies")
+    trained = run_all(train_and_export, [(*j[2], args.reuse_policies) for j in train_jobs],
+                      args.workers, "policies")  # fmt: skip
     exports = {(label, mode): export for (label, mode, _), export
                in zip(train_jobs, trained, strict=True) if export is not None}  # fmt: skip
     for key, export in list(exports.items()):

@@ -71,23 +71,28 @@ def policy_argv(label: str, mode: str, quick: bool, seed: int = 0, kinds=POLICY_
     return argv
 
 
-def train_and_export(job: tuple[list[str], str]) -> str:
+def train_and_export(job: tuple) -> str:
     """Train `train.py ARGV` into `DIR/run` and export its policy (the learner's default format)
-    into `DIR/export`; returns the export directory. `job`: (argv, DIR). Quiet: their output
-    goes nowhere (a module-level function, for `benchmarks.engine.run_all`)."""
+    into `DIR/export`; returns the export directory. `job`: (argv, DIR) or (argv, DIR, reuse):
+    with reuse, an export that DIR holds already from the same ARGV (`DIR/argv.json`) is kept.
+    Quiet: their output goes nowhere (a module-level function, for `benchmarks.engine.run_all`)."""
     import evaluate
     import train
 
-    argv, where = job
+    argv, where, *rest = job
     root = Path(where)
+    run_dir, export_dir, recorded = root / "run", root / "export", root / "argv.json"
+    if rest and rest[0] and recorded.is_file() and (export_dir / "policy.json").is_file():
+        if json.loads(recorded.read_text()) == argv:
+            return str(export_dir)
     shutil.rmtree(root, ignore_errors=True)
     root.mkdir(parents=True)
-    run_dir, export_dir = root / "run", root / "export"
     with contextlib.redirect_stdout(io.StringIO()):
         if train.main([*argv, "--run-dir", str(run_dir)]) != 0:
             raise RuntimeError(f"python train.py {' '.join(argv)} failed")
         if evaluate.main([str(run_dir), "--export", str(export_dir)]) != 0:
             raise RuntimeError(f"python evaluate.py {run_dir} --export failed")
+    recorded.write_text(json.dumps(argv))
     return str(export_dir)
 
 
