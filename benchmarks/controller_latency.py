@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{worst['input']})", f"<= {limit:g} ms", f"{worst['p99_ms']:.3f} ms",
             worst["p99_ms"] <= limit))  # fmt: skip
     seconds = time.perf_counter() - started
-    command = "python -m benchmarks.controller_latency" + (" --quick" if args.quick else "")
+    command = " ".join(["python -m benchmarks.controller_latency", *(argv or sys.argv[1:])])
     lines = [
         "# Controller latency",
         "",

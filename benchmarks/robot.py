@@ -296,7 +296,8 @@ def main(argv: list[str] | None = None) -> int:
 
     # -- the report ----------------------------------------------------------------------------
     seconds = time.perf_counter() - started
-    command = "python -m benchmarks.robot" + (" --quick" if quick else "")
+    given = sys.argv[1:] if argv is None else argv
+    command = " ".join(["python -m benchmarks.robot", *given])
     png = RESULTS / f"robot{'-quick' if quick else ''}.png"
     plot(cells, labels, modes, delays, errors, png)
     lines = [
