@@ -6,7 +6,8 @@ over a pipe in real time, the way a robot calls its controller (issue 35).
 
 The simulator (this process) runs Swing-v0 in the world the policy was exported from
 (`benchmarks.robot_common.exported_world`, `--hp` adds or overrides Swing-v0 options: model
-error, noise) and paces itself to the wall clock: at each decision boundary k (every
+error, noise; not `robot`, `action_delay_s` or the jitter, since the simulator applies the
+delay itself, whole decisions, no jitter) and paces itself to the wall clock: at each decision boundary k (every
 `decision_dt`, 50 ms) it sends the observation, one JSON line, to the controller process
 (`python -m benchmarks.robot_loop --serve EXPORT_DIR`, which imports `swingmaze_controller`
 and numpy only: it calls `reset()` once, then `act(observation)` per message and answers with the
@@ -173,8 +174,14 @@ def run_loop(
 
     mode, options = exported_world(export_dir)
     options = {**options, **(world or {}), "episode_seconds": seconds}
-    if options.get("action_delay_s"):
-        raise ValueError("give the robot's delay as --delay-ms; the simulator applies it")
+    timing = sorted(
+        set(world or {}) & {"robot", "action_delay_s", "delay_jitter_s", "delay_jitter"}
+    )
+    if timing:
+        raise ValueError(
+            f"--hp env.{timing[0]}: the simulator applies the robot's delay itself (--delay-ms; "
+            "no jitter); give model error and noise option by option"
+        )
     env = envs.make(f"swing:{mode}", observation="box", **options).unwrapped
     dt = env.decision_dt
     n = delay_decisions(delay_s, dt)

@@ -87,6 +87,8 @@ def test_bad_input_is_one_error_line(table_export, tmp_path):
         ([table_export, "--delay-ms", "70"], "whole number of decisions"),
         ([table_export, "--delay-ms", "-50"], "whole number of decisions"),
         ([table_export, "--hp", "env.mass"], "expected KEY=VALUE"),
+        ([table_export, "--hp", "env.robot=nao"], "applies the robot's delay itself"),
+        ([table_export, "--hp", "env.mass_scale=[1.2,0.8]"], "reversed"),
     ):
         proc = run_cli("-m", "benchmarks.robot_loop", *argv, "--seconds", "1")
         assert proc.returncode == 2, proc.stderr
