@@ -5,6 +5,8 @@ clock per case; nothing in it is timed (a late command skips the comparison inst
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 import swingmaze_controller as controller
@@ -94,3 +96,26 @@ def test_bad_input_is_one_error_line(table_export, tmp_path):
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: "), proc.stderr
         assert message in proc.stderr
+
+
+def test_the_controller_process_needs_neither_the_sim_nor_torch(table_export):
+    """The controller side answers reset and one observation, importing no training stack."""
+    script = (
+        "import io, json, sys\n"
+        "from benchmarks.robot_loop import serve\n"
+        "out = io.StringIO()\n"
+        "lines = [json.dumps({'reset': True}), json.dumps({'k': 0, 'obs': [0.1, -0.2, 0, 0]}),"
+        " json.dumps({'bye': True})]\n"
+        f"serve({table_export!r}, io.StringIO('\\n'.join(lines) + '\\n'), out)\n"
+        "loaded = [m for m in ('torch', 'gymnasium', 'envs', 'pymunk') if m in sys.modules]\n"
+        "print(json.dumps({'replies': out.getvalue().splitlines(), 'loaded': loaded}))\n"
+    )
+    proc = run_cli("-c", script)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["loaded"] == []
+    expected = controller.load(table_export).act([0.1, -0.2, 0, 0])
+    assert [json.loads(r) for r in result["replies"]] == [
+        {"ready": True},
+        {"k": 0, "action": expected},
+    ]
