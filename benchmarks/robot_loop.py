@@ -6,21 +6,22 @@ over a pipe in real time, the way a robot calls its controller (issue 35).
 
 The simulator (this process) runs Swing-v0 in the world the policy was exported from
 (`benchmarks.robot_common.exported_world`, `--hp` adds or overrides Swing-v0 options: model
-error, noise; not `robot`, `action_delay_s` or the jitter, since the simulator applies the
-delay itself, whole decisions, no jitter) and paces itself to the wall clock: at each decision boundary k (every
-`decision_dt`, 50 ms) it sends the observation, one JSON line, to the controller process
-(`python -m benchmarks.robot_loop --serve EXPORT_DIR`, which imports `swingmaze_controller`
-and numpy only: it calls `reset()` once, then `act(observation)` per message and answers with the
-action). The command decided on observation k takes effect at boundary k + n, n = delay /
-decision_dt (the robot's delay, a whole number of decisions), if it has arrived by
-`--deadline-ms` after that boundary's wall-clock time; with no delay the simulator waits for it
-there, up to the deadline, so a prompt reply is applied at once. A command that misses its
-deadline is *late*: the robot keeps its last command and applies the late one at the first
-boundary it has arrived by (unless a newer one is due there). Late commands are counted and
-reported, as is each reply's round trip. So a run where no command is late is deterministic: it
-is the offline run of the same policy with every command applied n decisions late, and the
-report puts it beside that run (`controller_rollout` with Swing-v0's own `action_delay_s`;
-delay 0: none), amplitudes and whether the two episodes' half swings agree bit for bit.
+error, noise; not `robot`, `action_delay_s` or the jitter, since the simulator applies the delay
+itself, whole decisions, no jitter) and paces itself to the wall clock: at each decision
+boundary k (every `decision_dt`, 50 ms) it sends the observation, one JSON line, to the
+controller process (`python -m benchmarks.robot_loop --serve EXPORT_DIR`, which imports
+`swingmaze_controller` and numpy only: it calls `reset()` once, then `act(observation)` per
+message and answers with the action). The command decided on observation k takes effect at
+boundary k + n, n = delay / decision_dt (the robot's delay, a whole number of decisions), if it
+has arrived by `--deadline-ms` after that boundary's wall-clock time; with no delay the
+simulator waits for it there, up to the deadline, so a prompt reply is applied at once. A
+command that misses its deadline is *late*: the robot keeps its last command and applies the
+late one at the first boundary it has arrived by (unless a newer one is due there). Late
+commands are counted and reported, as is each reply's round trip. So a run where no command is
+late is deterministic: it is the offline run of the same policy with every command applied n
+decisions late, and the report puts it beside that run (`controller_rollout` with Swing-v0's own
+`action_delay_s`; delay 0: none), amplitudes and whether the two episodes' half swings agree bit
+for bit.
 
 Bad input (no export, a policy for a maze, a delay that is not a whole number of decisions, a
 bad option) gives one `error:` line and exit 2; a controller process that dies or refuses an
