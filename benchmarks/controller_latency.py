@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from benchmarks.common import Target, machine_lines, write_results
+from benchmarks.engine import FAILED
 from benchmarks.robot import POLICIES
 from benchmarks.robot_common import RUNS, policy_argv, train_and_export
 
@@ -92,7 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     for i, label in enumerate(POLICIES):
         argv = policy_argv(label, MODE, quick=True, kinds=POLICIES)
         export = train_and_export((argv, str(where / str(i))))
-        policy = controller.load(export)
+        try:
+            policy = controller.load(export)
+            policy.reset()
+            policy.act(observations[0])
+        except controller.ControllerError as exc:  # reported with the failed runs, no row
+            FAILED.append(f"{label}: the exported controller refuses it: {exc}"[:300])
+            continue
         kind = policy.meta["kind"]
         inputs = [("raw Box vector [angle, rate, lean, knee]", list(observations))]
         if kind == "table":  # also the state index the world's discrete observation gives

@@ -153,12 +153,30 @@ def plot(cells: dict, labels: list[str], modes, delays, errors, path: Path) -> N
             ax.set_xlabel("command delay (ms)")
             ax.set_ylabel("settled amplitude, median over seeds (deg)")
             ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize="small")
+            ax.legend(fontsize="x-small")
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=90)
     plt.close(fig)
     atomic.write_bytes(path, buffer.getvalue())
+
+
+def replot(quick: bool) -> int:
+    """Redraw the plot from the last run's robot.json."""
+    from benchmarks.common import read_results
+
+    _, record = read_results("robot", quick)
+    if record is None:
+        print("error: no robot.json to redraw from", file=sys.stderr)
+        return 2
+    cells = {(c["policy"], c["mode"], c["delay_ms"], c["model_error"], c["noise"]):
+             c["amplitudes_deg"] for c in record["cells"]}  # fmt: skip
+    labels = list(dict.fromkeys(key[0] for key in cells))
+    modes = list(dict.fromkeys(key[1] for key in cells))
+    delays = sorted({key[2] for key in cells})
+    errors = sorted({key[3] for key in cells})
+    plot(cells, labels, modes, delays, errors, RESULTS / f"robot{'-quick' if quick else ''}.png")
+    return 0
 
 
 def cell_text(values: list[float]) -> str:
@@ -196,12 +214,19 @@ def main(argv: list[str] | None = None) -> int:
         help="each robot-in-the-loop run's length, wall-clock s (0: none)",
     )
     parser.add_argument(
+        "--plot-only",
+        action="store_true",
+        help="redraw robot.png from robot.json (robot-quick's with --quick); run nothing",
+    )
+    parser.add_argument(
         "--reuse-policies",
         action="store_true",
         help="keep the exports of an earlier run of the same commands",
     )
     add_engine_flag(parser)
     args = parser.parse_args(argv)
+    if args.plot_only:
+        return replot(args.quick)
     start_engine(args, "benchmarks.robot")
     quick = args.quick
     modes = QUICK["modes"] if quick else MODES
