@@ -82,6 +82,7 @@ def summary(wall: np.ndarray, used: np.ndarray) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2,000 calls per row")
+    given = list(sys.argv[1:] if argv is None else argv)  # (train.main below changes sys.argv)
     args = parser.parse_args(argv)
     import swingmaze_controller as controller
 
@@ -119,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{worst['input']})", f"<= {limit:g} ms", f"{worst['p99_ms']:.3f} ms",
             worst["p99_ms"] <= limit))  # fmt: skip
     seconds = time.perf_counter() - started
-    command = " ".join(["python -m benchmarks.controller_latency", *(argv or sys.argv[1:])])
+    command = " ".join(["python -m benchmarks.controller_latency", *given])
     lines = [
         "# Controller latency",
         "",
