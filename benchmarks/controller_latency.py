@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from benchmarks.common import Target, machine_lines, write_results
+from benchmarks.engine import FAILED
 from benchmarks.robot import POLICIES
 from benchmarks.robot_common import RUNS, policy_argv, train_and_export
 
@@ -81,6 +82,7 @@ def summary(wall: np.ndarray, used: np.ndarray) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2,000 calls per row")
+    given = list(sys.argv[1:] if argv is None else argv)  # (train.main below changes sys.argv)
     args = parser.parse_args(argv)
     import swingmaze_controller as controller
 
@@ -92,7 +94,13 @@ def main(argv: list[str] | None = None) -> int:
     for i, label in enumerate(POLICIES):
         argv = policy_argv(label, MODE, quick=True, kinds=POLICIES)
         export = train_and_export((argv, str(where / str(i))))
-        policy = controller.load(export)
+        try:
+            policy = controller.load(export)
+            policy.reset()
+            policy.act(observations[0])
+        except controller.ControllerError as exc:  # reported with the failed runs, no row
+            FAILED.append(f"{label}: the exported controller refuses it: {exc}"[:300])
+            continue
         kind = policy.meta["kind"]
         inputs = [("raw Box vector [angle, rate, lean, knee]", list(observations))]
         if kind == "table":  # also the state index the world's discrete observation gives
@@ -112,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{worst['input']})", f"<= {limit:g} ms", f"{worst['p99_ms']:.3f} ms",
             worst["p99_ms"] <= limit))  # fmt: skip
     seconds = time.perf_counter() - started
-    command = "python -m benchmarks.controller_latency" + (" --quick" if args.quick else "")
+    command = " ".join(["python -m benchmarks.controller_latency", *given])
     lines = [
         "# Controller latency",
         "",
