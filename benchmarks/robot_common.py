@@ -20,23 +20,11 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import RESULTS
+from envs.options import SWING_ROBOT_OPTIONS as ROBOT_OPTIONS  # the benchmarks set these
 
 # The observation's options: the controller discretizes the Box observation itself and keeps the
 # commands in flight (`in_flight`) itself.
 OBSERVATION_OPTIONS = ("observation", "grid", "phase_bins", "hold_until_change", "in_flight")
-# Swing-v0's robot model (issue 35, part A): the benchmarks set these, not the policy's world.
-ROBOT_OPTIONS = (
-    "robot",
-    "action_delay_s",
-    "delay_jitter_s",
-    "delay_jitter",
-    "angle_noise_deg",
-    "rate_noise_deg_s",
-    "mass_scale",
-    "rod_length_scale",
-    "geometry_scale",
-    "damping_scale",
-)
 RUNS = RESULTS / "runs" / "robot"  # git-ignored (benchmarks/results/runs/)
 
 # Label -> (algo, train.py flags): one run per exported policy kind. `--quick` budgets below.

@@ -25,10 +25,13 @@ import numpy as np
 
 from safeio.errors import InputError
 
+# N, E, S, W as (row, col) changes and the free moves: one code with the robot side's planner.
+from swingmaze_controller.planner import DELTAS as DELTAS
+from swingmaze_controller.planner import free_moves
+
 # The single steps every grid world has, its actions 0-3, in this order: N, E, S, W.
 NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3
 STEP_NAMES = ("NORTH", "EAST", "SOUTH", "WEST")
-DELTAS = ((-1, 0), (0, 1), (1, 0), (0, -1))  # (row, col) change of each step
 
 # The size limit: 2**20 cells (1024x1024; 1000x1000 loads) keeps the model arrays ~100 MB.
 MAX_CELLS = 1 << 20
@@ -63,14 +66,9 @@ class Grid:
 
 
 def neighbour_free(free: np.ndarray) -> np.ndarray:
-    """`[r, c, a]`: cell (r, c) is free and its neighbour in direction a exists and is free."""
-    rows, cols = free.shape
-    padded = np.zeros((rows + 2, cols + 2), dtype=bool)
-    padded[1:-1, 1:-1] = free
-    result = np.zeros((rows, cols, 4), dtype=bool)
-    for a, (dr, dc) in enumerate(DELTAS):
-        result[:, :, a] = free & padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-    return result
+    """`[r, c, a]`: cell (r, c) is free and its neighbour in direction a exists and is free
+    (one code with the exported planner's, which the robot side runs without envs/)."""
+    return free_moves(free)
 
 
 def block_grid(

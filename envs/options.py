@@ -21,8 +21,9 @@ MAX_EPISODE_STEPS = 2**31 - 1
 MAX_GRID_STATES = 1 << 20  # the swing's `grid`: as many states as the largest maze has cells
 MAX_SUBSTEPS = 10_000  # physics steps per swing decision (decision_dt / physics_dt)
 
-# The swing's robot-model options (envs/swing/robot.py's ROBOT_OPTIONS; a test checks they
-# agree), named here so the swing's options are checked without importing the swing.
+# The swing's robot-model options (issue 35; envs/swing/robot.py reads them from here), named
+# here so the swing's options are checked without importing the swing.
+SWING_SCALE_OPTIONS = ("mass_scale", "rod_length_scale", "geometry_scale", "damping_scale")
 SWING_ROBOT_OPTIONS = (
     "robot",
     "action_delay_s",
@@ -30,10 +31,7 @@ SWING_ROBOT_OPTIONS = (
     "delay_jitter",
     "angle_noise_deg",
     "rate_noise_deg_s",
-    "mass_scale",
-    "rod_length_scale",
-    "geometry_scale",
-    "damping_scale",
+    *SWING_SCALE_OPTIONS,
 )
 FLAG = Rule("bool")
 NUMBER = Rule("number")
