@@ -21,8 +21,9 @@ MAX_EPISODE_STEPS = 2**31 - 1
 MAX_GRID_STATES = 1 << 20  # the swing's `grid`: as many states as the largest maze has cells
 MAX_SUBSTEPS = 10_000  # physics steps per swing decision (decision_dt / physics_dt)
 
-# The swing's robot-model options (issue 35; envs/swing/robot.py reads them from here), named
-# here so the swing's options are checked without importing the swing.
+# The swing's robot-model options, named here so the swing's options are checked without
+# importing the swing. envs/swing/robot.py keeps the same tuple (importing this module from
+# there would close a circle: this one imports it to check the values); a test checks they agree.
 SWING_SCALE_OPTIONS = ("mass_scale", "rod_length_scale", "geometry_scale", "damping_scale")
 SWING_ROBOT_OPTIONS = (
     "robot",

@@ -44,15 +44,22 @@ from typing import Any
 
 import numpy as np
 
-from envs.options import SWING_ROBOT_OPTIONS, SWING_SCALE_OPTIONS
 from envs.swing.geometry import BodyScales
 from safeio.errors import InputError
 
 MAX_DELAY_S = 1.0
 JITTERS = ("uniform", "normal")
-# The env's options of the robot model, in SwingEnv's order (None: the profile's value);
-# declared once, in envs/options.py, which checks them without importing the swing.
-SCALE_OPTIONS, ROBOT_OPTIONS = SWING_SCALE_OPTIONS, SWING_ROBOT_OPTIONS
+SCALE_OPTIONS = ("mass_scale", "rod_length_scale", "geometry_scale", "damping_scale")
+# The env's options of the robot model, in SwingEnv's order (None: the profile's value).
+ROBOT_OPTIONS = (
+    "robot",
+    "action_delay_s",
+    "delay_jitter_s",
+    "delay_jitter",
+    "angle_noise_deg",
+    "rate_noise_deg_s",
+    *SCALE_OPTIONS,
+)
 MAX_SCALE = 10.0  # a body ten times the model's is no longer the model's robot
 
 # The NAO-like profile (``robot="nao"``). Sources:
