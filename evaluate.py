@@ -141,7 +141,7 @@ def render_gif(path: Path, config: dict, env, policy) -> None:
     if path.suffix.lower() != ".gif":
         raise InputError(f"--gif {path}: name a .gif file")
     if declared(env, "family") == "mazes":
-        from envs.maze_family import first_test_episode
+        from envs.family_evaluation import first_test_episode
 
         grid, cells = first_test_episode(env, policy)
     elif finite_world(env) is None:
@@ -166,7 +166,7 @@ def render_swing(path: Path, spec: str, env_kwargs: dict, policy) -> None:
 
 def render_mazes(path: Path, env, policy) -> None:
     """The first 16 test mazes of a `mazes:` world with the policy's arrows (None: optimal)."""
-    from envs.maze_family import mosaic
+    from envs.family_evaluation import mosaic
 
     if path.suffix.lower() != ".png":
         raise InputError(f"--render {path}: mazes are drawn as a .png")

@@ -17,9 +17,10 @@ import evaluate
 import train
 from agents.value_propagation import ValuePropagation
 from envs.evaluation import world_evaluator, world_optimum
+from envs.family_evaluation import mosaic
 from envs.generators import perfect_maze
 from envs.grid import DELTAS
-from envs.maze_family import TRAIN_START, mosaic
+from envs.maze_family import TRAIN_START
 from safeio.errors import InputError
 from tests.conftest import run_here
 
