@@ -249,7 +249,7 @@ def phase_rule(world) -> dict:
     raw vector's posture entries (scaled 0 to 1) by the env's own weights (the lean says
     extended, the lift raised)."""
     from envs.swing import small_oscillation_omega
-    from envs.swing.env import PHASE_POSTURE_WEIGHTS
+    from envs.swing.observing import PHASE_POSTURE_WEIGHTS
 
     names = list(world.posture_names)
     return {

@@ -24,7 +24,7 @@ from agents.export import dump_json
 from envs.compound import ACTION_NAMES
 from envs.grid import MAX_CELLS
 from envs.swing import discrete_state, small_oscillation_omega
-from envs.swing.env import _bin
+from envs.swing.states import _bin
 from tests.test_export import train_and_export
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py

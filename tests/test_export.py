@@ -21,7 +21,7 @@ import evaluate
 import swingmaze_controller as controller
 import train
 from envs.swing import SwingEnv, discrete_state, small_oscillation_omega
-from envs.swing.env import _bin
+from envs.swing.states import _bin
 from tests.conftest import HANG_CEILING_S, ROOT, run_cli, run_here
 
 N_SAMPLES = 1000

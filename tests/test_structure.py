@@ -120,7 +120,7 @@ def test_the_swing_option_table_names_the_swings_damping_keys():
 def test_the_swing_option_table_names_the_swings_observations_rewards_and_modes():
     from envs.options import WORLD_OPTIONS
     from envs.swing import MODES, REWARDS
-    from envs.swing.env import OBSERVATIONS
+    from envs.swing.observing import OBSERVATIONS
 
     rules = WORLD_OPTIONS["Swing-v0"]
     assert rules["observation"].choices == OBSERVATIONS

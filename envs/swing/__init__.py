@@ -11,6 +11,8 @@ The package's rooms, each importing only rooms above it:
   Python (the reference the compiled one follows) and the turning points;
 * ``render``: ``render_rgb``, the picture of a world;
 * ``robot``: the robot model (commands applied late, sensor noise, model error, profiles);
+* ``states``: the discrete and phase states and the harmonic features, pure functions;
+* ``observing``: ``SwingEnv``'s observations (the spaces, what it reads from the state);
 * ``env``: ``SwingEnv``, the Gymnasium env;
 * ``control``: the reference controllers and the evaluation of swing policies against them;
 * ``animation``: GIFs of episodes (Pillow; import it as ``envs.swing.animation``).
@@ -41,16 +43,11 @@ from envs.swing.control import (
 )
 from envs.swing.env import (
     DEFAULT_PUSH_DEG,
-    DISCRETE_STATES,
     EVAL_SECONDS,
     HOLD_LIMIT_S,
-    MAX_ANGULAR_VELOCITY,
     RANDOM_START_DEG,
     REWARDS,
     SwingEnv,
-    discrete_state,
-    harmonics,
-    phase_state,
 )
 from envs.swing.geometry import (
     BODY_INERTIA,
@@ -59,6 +56,7 @@ from envs.swing.geometry import (
     resting_energy,
     small_oscillation_omega,
 )
+from envs.swing.observing import MAX_ANGULAR_VELOCITY
 from envs.swing.params import (
     ACTION_NAMES,
     AIR_DENSITY,
@@ -116,6 +114,7 @@ from envs.swing.robot import (
     RobotSettings,
     robot_settings,
 )
+from envs.swing.states import DISCRETE_STATES, discrete_state, harmonics, phase_state
 from envs.swing.world import STATE_OFFSETS, SwingWorld, passive, servo
 
 __all__ = [

@@ -1,7 +1,8 @@
 """``Swing-v0``: the Gymnasium env of a NAO-sized robot pumping a hinged swing (seed 002).
 
 The physics is ``envs.swing.world``'s ``SwingWorld``, one per episode; this module adds the
-actions, the observations, the reward and the episode's end (see ``SwingEnv``).
+actions, the reward and the episode's end (see ``SwingEnv``), ``envs.swing.observing`` the
+observations.
 """
 
 from __future__ import annotations
@@ -10,7 +11,6 @@ import math
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 from gymnasium import spaces
 
 from envs.options import check_substeps, check_world_options
@@ -21,6 +21,7 @@ from envs.swing.geometry import (
     resting_energy,
     small_oscillation_omega,
 )
+from envs.swing.observing import OBSERVATIONS, SwingObservations, observation_space
 from envs.swing.params import (
     ACTION_NAMES,
     KNEE_RANGE,
@@ -40,14 +41,6 @@ from envs.swing.robot import (
     InFlight,
     robot_settings,
     widen_space,
-    with_history,
-)
-from envs.swing.states import (  # noqa: F401 - re-exported: envs.swing.env's public names
-    DISCRETE_STATES,
-    _bin,
-    discrete_state,
-    harmonics,
-    phase_state,
 )
 from envs.swing.world import STATE_OFFSETS, SwingWorld
 from safeio.errors import InputError
@@ -63,15 +56,6 @@ DEFAULT_PUSH_DEG = {"rotational": 0.0, "parametric": 30.0, "combined": 30.0}
 REWARDS = ("energy", "oscillation", "pendulum")
 HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
 RANDOM_START_DEG = 20.0  # deg, the widest exploring start (``random_start``)
-MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
-OBSERVATIONS = ("box", "discrete", "phase", "harmonics")
-# The phase observation's posture: the sum of the weights of the actuators past half their range
-# (lean: extended, lift: raised), which is the index of the action with that posture.
-PHASE_POSTURE_WEIGHTS = {
-    "rotational": {"lean": 1},
-    "parametric": {"lift": 1},
-    "combined": {"lean": 1, "lift": 2},
-}
 # The evaluation episode's length (``eval_seconds``): long enough for the reference controllers
 # to settle under the default bearings (seated pumping from rest is within 10% of its final
 # amplitude from 323 s on; benchmarks/results/swing_bearings.md), so a score is the settled
@@ -79,7 +63,7 @@ PHASE_POSTURE_WEIGHTS = {
 EVAL_SECONDS = 600.0
 
 
-class SwingEnv(gym.Env):
+class SwingEnv(SwingObservations, gym.Env):
     """
     ## Description
 
@@ -337,22 +321,9 @@ class SwingEnv(gym.Env):
         self._n_actions = int(self.action_space.n)
         self.action_names = ACTION_NAMES[mode]
         self.posture_names = POSTURE_NAMES[mode]
-        if observation == "box":
-            n = len(self.posture_names)
-            low = np.array([-math.pi, -MAX_ANGULAR_VELOCITY] + [0.0] * n, dtype=np.float32)
-            high = np.array([math.pi, MAX_ANGULAR_VELOCITY] + [1.0] * n, dtype=np.float32)
-            self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        elif observation == "harmonics":
-            n = len(self.posture_names)
-            low = np.array([-1.0] * 4 + [0.0] * n, dtype=np.float32)
-            high = np.array([1.0] * 4 + [1.0] * n, dtype=np.float32)
-            self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        elif observation == "phase":
-            self.observation_space = spaces.Discrete(self.phase_bins * int(self.action_space.n))
-        elif self.grid is None:
-            self.observation_space = spaces.Discrete(4)
-        else:
-            self.observation_space = spaces.Discrete(self.grid[0] * self.grid[1])
+        self.observation_space = observation_space(
+            observation, len(self.posture_names), self.phase_bins, self._n_actions, self.grid
+        )
         self._omega0 = small_oscillation_omega()
         self._in_flight = None  # what the state knows of the commands in flight (robot.py)
         if in_flight != "none":
@@ -384,37 +355,6 @@ class SwingEnv(gym.Env):
         self.world: SwingWorld | None = None
         self._steps = self._landing = 0
         self._energy = 0.0
-
-    # --- state, for tests and controllers -------------------------------------------------------
-    @property
-    def angle(self) -> float:
-        """Swing angle, rad."""
-        return self._world.angle
-
-    @property
-    def angular_velocity(self) -> float:
-        """Swing angular velocity, rad/s."""
-        return self._world.angular_velocity
-
-    def energy(self) -> float:
-        """Total mechanical energy, J."""
-        return self._world.energy()
-
-    def posture(self) -> dict[str, float]:
-        """Actuator positions: lean and knee in rad, lift in m."""
-        w = self._world
-        return {"lean": w.lean, "knee": w.knee, "lift": w.lift}
-
-    def amplitude_deg(self) -> float:
-        """The latest half swing's amplitude, deg (0 before two turning points)."""
-        ex = self._world.extremes
-        return math.degrees(abs(ex[-1][1] - ex[-2][1]) / 2) if len(ex) > 1 else 0.0
-
-    @property
-    def _world(self) -> SwingWorld:
-        if self.world is None:
-            raise RuntimeError("call reset() first")
-        return self.world
 
     # --- Gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -506,72 +446,6 @@ class SwingEnv(gym.Env):
                 reference = obs
             elif over or truncated or held >= self._max_hold or obs != reference:
                 return state, energy, obs, over, truncated
-
-    def _observe_with_history(self, state: list[float] | None = None):
-        return with_history(self._observe_now(state), self._in_flight)
-
-    def _observe(self, state: list[float] | None = None):
-        world = self._world
-        if state is None:
-            state = world.read_state()
-        rod = self._rod_angle
-        # Keep the angle in [-pi, pi) when the swing may loop over the top.
-        angle = (state[rod] + math.pi) % (2 * math.pi) - math.pi
-        w = state[rod + _W]
-        if self.robot is not None and self.robot.noisy:  # what the robot's sensors read
-            angle, w = self._sensed(angle, w)
-        seat = self._seat_angle
-        if self.observation == "phase":
-            posture = self._posture_index(state[seat] - state[rod], world.lift)
-            offset = angle - self.phase_centres[posture]
-            flight = self._in_flight
-            if flight is not None and flight.kind == "predicted":  # when a command sent lands
-                offset = angle - self.phase_centres[flight.last]  # about the posture asked for
-                bin_ = phase_state(offset, w, self._omega0, self.phase_bins, flight.shift)
-                return bin_ * self._n_actions + flight.last
-            return phase_state(offset, w, self._omega0, self.phase_bins) * self._n_actions + posture
-        if self.observation == "harmonics":
-            posture = self._posture_index(state[seat] - state[rod], world.lift)
-            features = harmonics(angle - self.phase_centres[posture], w, self._omega0)
-            return np.array(features + self._posture_values(state), dtype=np.float32)
-        if self.observation == "discrete":
-            if self.grid is None:
-                return discrete_state(angle, w)
-            n_angle, n_velocity = self.grid
-            i = _bin(angle, self.grid_angle, n_angle)
-            j = _bin(w, self.grid_angle * self._omega0, n_velocity)
-            return i * n_velocity + j
-        # Clipped by comparisons: the same floats as min/max, faster (envs/SWING.md).
-        top = MAX_ANGULAR_VELOCITY
-        values = [angle, top if w > top else (-top if w < -top else w)]
-        return np.array(values + self._posture_values(state), dtype=np.float32)
-
-    def _sensed(self, angle: float, w: float) -> tuple[float, float]:
-        """The angle and rate with the robot's sensor noise (Gaussian, from the env's RNG)."""
-        noise = self.np_random.standard_normal(2)
-        angle += math.radians(self.robot.angle_noise_deg) * float(noise[0])
-        return angle, w + math.radians(self.robot.rate_noise_deg_s) * float(noise[1])
-
-    def _posture_values(self, state: list[float]) -> list[float]:
-        """The actuator positions, each from 0 (seated, lowered) to 1 (extended, raised)."""
-        seat, shank, rod = self._seat_angle, self._shank_angle, self._rod_angle
-        values = []
-        for name, scale in self._posture_scales:
-            if name == "lean":  # as SwingWorld.lean and .knee, from the state just read
-                value = (state[seat] - state[rod]) / scale
-            elif name == "knee":
-                value = (state[shank] - state[seat]) / scale
-            else:
-                value = self._world.lift / scale
-            values.append(0.0 if value < 0.0 else (1.0 if value > 1.0 else value))
-        return values
-
-    def _posture_index(self, lean: float, lift: float) -> int:
-        """The action whose posture is nearest the robot's (`PHASE_POSTURE_WEIGHTS`): extended
-        if leaning back more than half the range, raised if lifted more than half the stroke."""
-        weights = PHASE_POSTURE_WEIGHTS[self.mode]
-        extended = weights.get("lean", 0) if lean > LEAN_RANGE / 2 else 0
-        return extended + (weights.get("lift", 0) if lift > LIFT_STROKE / 2 else 0)
 
     def _rewarded_energy(self, state: list[float]) -> float:
         """The energy whose change is the reward: the total (seed 002), the oscillation's (the

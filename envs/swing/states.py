@@ -1,5 +1,5 @@
 """The swing's discrete and phase states and its harmonic features: pure functions of the
-swing's angle and rate, for ``SwingEnv``'s observations (``envs.swing.env`` re-exports them)."""
+swing's angle and rate, for ``SwingEnv``'s observations (``envs.swing.observing``)."""
 
 from __future__ import annotations
 
