@@ -56,8 +56,8 @@ from agents.qtable import load_qtable
 from agents.run_config import read_config
 from envs.compound import parse_layout, resolve_layout
 from envs.grid import load_grid, parse_csv
-from envs.maze import MAZE_DIR, resolve_maze
 from envs.options import WORLD_OPTIONS
+from envs.maze import MAZE_DIR, resolve_maze
 from safeio.errors import InputError
 
 pytestmark = pytest.mark.hostile
@@ -355,6 +355,14 @@ def fresh(base_dir: Path, tmp_path: Path) -> Path:
 
 
 # --- pieces more than one fuzz file uses ----------------------------------------------------
+def write_zip(path: Path, members: dict[str, bytes]) -> None:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+    path.write_bytes(buffer.getvalue())
+
+
 def npy_bytes(header: str, payload: bytes) -> bytes:
     """A version 1.0 .npy file with this header text (padded as numpy pads it)."""
     raw = header.encode("latin1", errors="replace")

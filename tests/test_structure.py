@@ -1,5 +1,6 @@
-"""The code's shape (issue 16): no import circle among the project's modules, no source file
-over 600 lines. What is still left is listed here by name, so nothing new joins it."""
+"""The code's shape (issues 16 and 39): no import circle among the project's modules, no source
+file over 500 lines (the tests and the scripts included). What is still left is listed here by
+name, so nothing new joins it."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from tests.conftest import ROOT
 
 PACKAGES = ("safeio", "envs", "agents", "swingmaze_controller", "benchmarks")
 SCRIPTS = ("train.py", "evaluate.py")
-MAX_LINES = 600
+MAX_LINES = 500
 KNOWN_CIRCLES: list[set[str]] = []
 KNOWN_LONG: set[str] = set()
 
@@ -99,13 +100,30 @@ def test_no_import_circle_but_the_known_one():
     assert sorted(map(sorted, circles(graph))) == sorted(map(sorted, KNOWN_CIRCLES))
 
 
-def test_no_source_file_over_600_lines():
-    long = {
-        str(p.relative_to(ROOT))
-        for p in sources().values()
-        if len(p.read_text().splitlines()) > MAX_LINES
-    }
-    assert long == KNOWN_LONG
+def line_counted() -> list[Path]:
+    """Every Python file the line limit holds: the packages' modules, the tests and the scripts
+    at the top (train.py, evaluate.py, sweep.py, ...)."""
+    return [*sources().values(), *sorted(ROOT.glob("*.py")), *sorted((ROOT / "tests").glob("*.py"))]
+
+
+def long_files(paths: list[Path], limit: int = MAX_LINES) -> set[str]:
+    return {str(p.relative_to(ROOT)) for p in paths if len(p.read_text().splitlines()) > limit}
+
+
+def test_the_line_count_sees_a_long_file(tmp_path):
+    here = Path(__file__)
+    assert long_files([here], limit=10) == {"tests/test_structure.py"}
+    assert long_files([here], limit=10_000) == set()
+
+
+def test_the_line_limit_covers_the_tests_and_every_script():
+    counted = {str(p.relative_to(ROOT)) for p in line_counted()}
+    assert {"sweep.py", "train.py", "tests/test_structure.py", "tests/fuzzing.py"} <= counted
+    assert "envs/swing/env.py" in counted
+
+
+def test_no_source_file_over_500_lines():
+    assert long_files(line_counted()) == KNOWN_LONG
 
 
 def test_the_swing_option_table_names_the_swings_damping_keys():
