@@ -40,10 +40,11 @@ from typing import Any
 
 import yaml
 
+from envs.kinds import KINDS as WORLD_KINDS
 from safeio.errors import InputError, did_you_mean
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
-KINDS = ("maze", "mazes", "compound", "swing")
+KINDS = tuple(WORLD_KINDS)  # the world kinds (envs/kinds.py): maze, mazes, compound, swing
 PROPERTIES = ("free_cells", "starts", "goals", "optimal_steps", "loops", "rows", "cols")
 OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,
        "==": operator.eq, "!=": operator.ne}  # fmt: skip

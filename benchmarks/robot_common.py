@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import RESULTS
-from envs.options import SWING_ROBOT_OPTIONS as ROBOT_OPTIONS  # the benchmarks set these
+from envs.kinds import ROBOT_OPTIONS  # the benchmarks set these
 
 # The observation's options: the controller discretizes the Box observation itself and keeps the
 # commands in flight (`in_flight`) itself.

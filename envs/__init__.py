@@ -13,50 +13,39 @@ from pathlib import Path
 import gymnasium as gym
 from gymnasium.envs.registration import EnvSpec, load_env_creator
 
+from envs.kinds import KINDS
 from envs.options import check_world_options
 from safeio.errors import InputError, did_you_mean
 
-ENV_IDS = {
-    "maze": "Maze-v0",
-    "mazes": "Mazes-v0",
-    "compound": "CompoundMaze-v0",
-    "swing": "Swing-v0",
-}
-SWING_MODES = ("rotational", "parametric", "combined")
 DEFAULT_ENV = "maze:random-10x10"
 
-gym.register("Maze-v0", entry_point="envs.maze:MazeEnv")
-gym.register("Mazes-v0", entry_point="envs.maze_family:MazesEnv")
-gym.register("CompoundMaze-v0", entry_point="envs.compound:CompoundMazeEnv")
-gym.register("Swing-v0", entry_point="envs.swing:SwingEnv")
+for _kind in KINDS.values():
+    gym.register(_kind.env_id, entry_point=_kind.entry_point)
 
 
 def parse_spec(spec: str) -> tuple[str, dict]:
-    """`maze:random-10x10` -> ("Maze-v0", {"maze": "random-10x10"})."""
-    kind, _, arg = spec.partition(":")
-    if kind not in ENV_IDS:
+    """`maze:random-10x10` -> ("Maze-v0", {"maze": "random-10x10"}), by the kind's record
+    (envs/kinds.py): its id, the option its argument sets, the argument's default and choices."""
+    name, _, arg = spec.partition(":")
+    kind = KINDS.get(name)
+    if kind is None:
         raise InputError(
-            f"--env {spec!r}: unknown world '{kind}'{did_you_mean(kind, ENV_IDS)} "
-            f"(known: {', '.join(ENV_IDS)})"
+            f"--env {spec!r}: unknown world '{name}'{did_you_mean(name, KINDS)} "
+            f"(known: {', '.join(KINDS)})"
         )
-    if kind == "maze":
-        if not arg:
-            raise InputError(f"--env {spec!r}: name a maze, e.g. maze:random-10x10")
-        return ENV_IDS[kind], {"maze": arg}
-    if kind == "mazes":
-        if not arg:
-            raise InputError(f"--env {spec!r}: name a family and size, e.g. mazes:perfect-11x11")
-        return ENV_IDS[kind], {"mazes": arg}
-    if kind == "compound":
-        # `compound` is the bundled 22x17 layout; `compound:<name-or-path>` another one.
-        return ENV_IDS[kind], {"layout": arg} if arg else {}
-    mode = arg or "rotational"
-    if mode not in SWING_MODES:
+    if not arg:
+        if kind.default_argument is None:
+            raise InputError(f"--env {spec!r}: {kind.missing}")
+        if not kind.default_argument:  # the world's own default
+            return kind.env_id, {}
+        arg = kind.default_argument
+    choices = kind.choices
+    if choices is not None and arg not in choices:
         raise InputError(
-            f"--env {spec!r}: swing mode must be one of {', '.join(SWING_MODES)}"
-            f"{did_you_mean(mode, SWING_MODES)}"
+            f"--env {spec!r}: {name} {kind.argument} must be one of {', '.join(choices)}"
+            f"{did_you_mean(arg, choices)}"
         )
-    return ENV_IDS[kind], {"mode": mode}
+    return kind.env_id, {kind.argument: arg}
 
 
 def make(spec: str, **kwargs) -> gym.Env:
@@ -95,7 +84,6 @@ TRAINING_ONLY_OPTIONS = (
 # learner trained with (DQN's -1 per step, the swing's oscillation energy), so the curves of
 # every learner on one world share one scale.
 REWARD_OPTIONS = ("step_reward", "goal_reward", "reward")
-FINITE_KINDS = ("maze", "compound")
 
 
 def make_for_evaluation(spec: str, **kwargs) -> gym.Env:
@@ -109,7 +97,8 @@ def world_properties(spec: str) -> dict[str, int]:
     """What presets match on (`agents.presets`): a finite world's size, starts, goals, longest
     shortest path and loops (`GridWorld.properties`); a maze family's rows and cols; empty for
     the swing."""
-    if spec.partition(":")[0] not in (*FINITE_KINDS, "mazes"):
+    kind = KINDS.get(spec.partition(":")[0])
+    if kind is None or not kind.properties:
         return {}
     return make(spec).unwrapped.properties()
 

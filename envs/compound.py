@@ -314,7 +314,6 @@ class CompoundMazeEnv(GridWorld):
     """
 
     family = "compound"
-    reports_cost = True
 
     def __init__(
         self,

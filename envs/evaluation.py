@@ -10,8 +10,8 @@ on worlds of at most `TABLE_STATES` states, and on any world for a policy that d
 `tabulated = True`, a Q-table's greedy policy (`follow`, `greedy_paths`; how: envs/FINITE.md).
 
 `world_evaluator(env)` and `world_optimum(env)` serve every world family: each world class
-declares `evaluator_entry_point` and `optimum_entry_point` (envs/grid_world.py's `GridWorld`
-does), the `"module:name"` of `evaluator(world) -> (policy -> metrics)` and
+declares its `family`, whose record in envs/kinds.py names `evaluator_entry_point` and
+`optimum_entry_point`, the `"module:name"` of `evaluator(world) -> (policy -> metrics)` and
 `optimum(world) -> dict`.
 """
 
@@ -23,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from envs.finite import FiniteModel
+from envs.kinds import KINDS
 from envs.planning import cheapest_costs, shortest_steps
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -185,7 +186,7 @@ def optimum(world) -> dict:
         "optimal_steps": [int(steps[s]) for s in model.starts],
         "optimal_return": [float(r) for r in best["return"]],
     }
-    if getattr(world, "reports_cost", False):
+    if declared(world, "reports_cost"):
         result["optimal_cost"] = [float(to_go[s]) for s in model.starts]
     return result
 
@@ -273,9 +274,11 @@ def evaluate_finite(world, policy: Policy, opt: dict | None = None) -> dict:
 
 
 def declared(env, name: str):
-    """What the world class of `env` (any wrappers) declares as `name`: `family`,
-    `evaluator_entry_point`, `optimum_entry_point` ("module:function", as `gym.register`)."""
-    return getattr(getattr(env, "unwrapped", env), name)
+    """What is declared of the world of `env` (any wrappers): its class's `family`, and from
+    that family's record (envs/kinds.py) `evaluator_entry_point`, `optimum_entry_point`
+    ("module:function", as `gym.register`) or `reports_cost`."""
+    family = getattr(env, "unwrapped", env).family
+    return family if name == "family" else getattr(KINDS[family], name)
 
 
 def _load(entry_point: str):

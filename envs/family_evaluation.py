@@ -1,7 +1,7 @@
 """The maze family's test set (`Mazes-v0`, envs/maze_family.py): its BFS optimum
 (`test_set_optimum`, `--optimum`), the evaluator that plays every test maze at once
 (`TestSetEvaluator`, DESIGN.md's maze metrics) and its pictures (`mosaic`, `first_test_episode`).
-The world names the first two as its `evaluator_entry_point` and `optimum_entry_point`."""
+Its record in envs/kinds.py names the first two as its evaluator and optimum."""
 
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ from gymnasium import spaces
 
 from envs.finite import FiniteModel
 from envs.grid import DELTAS, STEP_NAMES, Cell, Grid
-from envs.options import MAX_EPISODE_STEPS
+from envs.kinds import MAX_EPISODE_STEPS
 from envs.planning import has_loops, shortest_steps
 from envs.render import grid_ansi, grid_rgb
 from envs.validate import Rule, check
@@ -79,20 +79,13 @@ class GridWorld(gym.Env):
     """What every grid world shares: the model, reset from its starts, a short `step`, render.
 
     Subclasses build a `Grid` and a `FiniteModel` and call `_setup`; each declares its
-    `family` (the name exports give the world) and may extend `action_names`.
-
-    Declared for the tools that serve every world family (envs/evaluation.py,
-    agents/export.py): `family`, `action_names`, `reports_cost` (the optimum and the metrics
-    include action costs), and `evaluator_entry_point` / `optimum_entry_point`, the
-    `"module:name"` of `evaluator(world) -> (policy -> metrics)` and `optimum(world) -> dict`.
+    `family` (the name exports give the world, the key of its record in envs/kinds.py, which
+    says how it is evaluated) and may extend `action_names`.
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
     family: str
     action_names: tuple[str, ...] = STEP_NAMES
-    reports_cost = False
-    evaluator_entry_point = "envs.evaluation:FiniteEvaluator"
-    optimum_entry_point = "envs.evaluation:optimum"
 
     def _setup(
         self,

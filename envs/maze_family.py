@@ -170,8 +170,6 @@ class MazesEnv(gym.Env):
     family = "mazes"
     action_names = STEP_NAMES
     image_observation = True  # agents/sb3.py puts a CNN on it
-    evaluator_entry_point = "envs.family_evaluation:TestSetEvaluator"
-    optimum_entry_point = "envs.family_evaluation:test_set_optimum"
 
     def __init__(
         self,

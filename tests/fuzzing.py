@@ -56,7 +56,7 @@ from agents.qtable import load_qtable
 from agents.run_config import read_config
 from envs.compound import parse_layout, resolve_layout
 from envs.grid import load_grid, parse_csv
-from envs.options import WORLD_OPTIONS
+from envs.kinds import WORLD_OPTIONS
 from envs.maze import MAZE_DIR, resolve_maze
 from safeio.errors import InputError
 

@@ -113,6 +113,8 @@ def test_exact_policy_evaluation_of_a_loop():
 
 def test_evaluation_scores_optimal_and_looping_policies():
     class World(GridWorld):
+        family = "maze"  # (GridWorld's subclasses declare theirs)
+
         def __init__(self):
             grid = block_grid(regular_maze(5, 5), None, None, "regular")
             self._setup(grid, grid_model(grid, STEP, GOAL), False, 100, None)

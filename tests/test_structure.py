@@ -135,12 +135,24 @@ def test_the_swing_option_table_names_the_swings_damping_keys():
     assert tuple(DAMPING_PRESETS) == DAMPING_PRESET_NAMES
 
 
-def test_the_swing_option_table_names_the_swings_observations_rewards_and_modes():
-    from envs.options import WORLD_OPTIONS
-    from envs.swing import MODES, REWARDS
-    from envs.swing.observing import OBSERVATIONS
+def test_each_world_kind_is_declared_once_and_its_world_takes_exactly_its_options():
+    """envs/kinds.py's records are what Gymnasium registers and what the constructors take: an
+    option a world grew without its record (or a record's option no world takes) fails here."""
+    import inspect
 
-    rules = WORLD_OPTIONS["Swing-v0"]
-    assert rules["observation"].choices == OBSERVATIONS
-    assert rules["reward"].choices == REWARDS
-    assert rules["mode"].choices == MODES
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    import envs
+    from envs.kinds import KINDS
+
+    for name, kind in KINDS.items():
+        assert kind.family == name
+        assert gym.spec(kind.env_id).entry_point == kind.entry_point
+        world = load_env_creator(kind.entry_point)
+        assert world.family == name
+        takes = set(inspect.signature(world.__init__).parameters) - {"self"}
+        assert takes == set(kind.options), (name, takes ^ set(kind.options))
+        assert envs.parse_spec(name if kind.default_argument is not None else f"{name}:x")[0] == (
+            kind.env_id
+        )

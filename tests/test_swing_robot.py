@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 
 import envs
-from envs.options import SWING_ROBOT_OPTIONS
 from envs.swing import SwingEnv, small_oscillation_omega
 from envs.swing.geometry import BodyScales
-from envs.swing.robot import NAO_PROFILE, ROBOT_OPTIONS, robot_settings
+from envs.swing.robot import NAO_PROFILE, robot_settings
 from safeio.errors import InputError
 from tests.conftest import run_here
 
@@ -24,10 +23,6 @@ def _episode(env, actions, seed=0):
         obs, *_ = env.step(a)
         out.append(np.asarray(obs).copy())
     return out
-
-
-def test_the_option_table_names_the_robot_options():
-    assert SWING_ROBOT_OPTIONS == ROBOT_OPTIONS
 
 
 def test_options_left_at_their_defaults_are_the_ideal_world():

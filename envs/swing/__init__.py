@@ -24,6 +24,7 @@ the physics notes and the measurements.
 
 from __future__ import annotations
 
+from envs.kinds import ROBOT_OPTIONS
 from envs.swing.control import (
     AMPLITUDE_WINDOW_S,
     PARAMETRIC_LEAD_S,
@@ -109,7 +110,6 @@ from envs.swing.params import (
 from envs.swing.render import render_rgb
 from envs.swing.robot import (
     NAO_PROFILE,
-    ROBOT_OPTIONS,
     ROBOT_PROFILES,
     RobotSettings,
     robot_settings,

@@ -35,10 +35,11 @@ from typing import Any
 import numpy as np
 
 from envs import REWARD_OPTIONS, TRAINING_ONLY_OPTIONS
+from envs.kinds import ROBOT_OPTIONS, SCALE_OPTIONS
 from envs.swing.env import EVAL_SECONDS, SwingEnv
 from envs.swing.geometry import resting_angle, small_oscillation_omega
 from envs.swing.params import KNEE_RANGE, LEAN_RANGE, LIFT_SPEED, LIFT_STROKE, MODES, POSTURE_NAMES
-from envs.swing.robot import ROBOT_OPTIONS, SCALE_OPTIONS, robot_settings
+from envs.swing.robot import robot_settings
 
 ROTATIONAL_LEAD_S = 0.25  # s, the study's best kick time before the peak
 # Half the stand-up time: the move then straddles the bottom (and the crouch the turning point).

@@ -13,6 +13,7 @@ from typing import Any
 import gymnasium as gym
 from gymnasium import spaces
 
+from envs.kinds import KINDS, ROBOT_OPTIONS
 from envs.options import check_substeps, check_world_options
 from envs.swing.chipmunk import _ANGLE, _W
 from envs.swing.geometry import (
@@ -36,7 +37,6 @@ from envs.swing.params import (
 from envs.swing.render import render_rgb
 from envs.swing.robot import (
     IN_FLIGHT,
-    ROBOT_OPTIONS,
     DelayedCommands,
     InFlight,
     robot_settings,
@@ -53,7 +53,7 @@ DEFAULT_PUSH_DEG = {"rotational": 0.0, "parametric": 30.0, "combined": 30.0}
 # The reward's energy (``reward=``): "energy" is the seed's total mechanical energy; "oscillation"
 # leaves out the gravitational energy of the posture itself, "pendulum" also the robot's own
 # motion (see SwingEnv's Rewards section).
-REWARDS = ("energy", "oscillation", "pendulum")
+REWARDS = KINDS["swing"].options["reward"].choices  # ("energy", "oscillation", "pendulum")
 HOLD_LIMIT_S = 1.0  # s, the longest an action holds with ``hold_until_change``
 RANDOM_START_DEG = 20.0  # deg, the widest exploring start (``random_start``)
 # The evaluation episode's length (``eval_seconds``): long enough for the reference controllers
@@ -212,11 +212,8 @@ class SwingEnv(SwingObservations, gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
-    # Declared for the tools that serve every world family (envs/evaluation.py, export).
+    # Its record in envs/kinds.py: options, evaluator and optimum (envs/evaluation.py, export).
     family = "swing"
-    reports_cost = False
-    evaluator_entry_point = "envs.swing.control:evaluator"
-    optimum_entry_point = "envs.swing.control:optimum"
 
     def __init__(
         self,

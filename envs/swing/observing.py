@@ -10,6 +10,7 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from envs.kinds import KINDS
 from envs.swing.chipmunk import _W
 from envs.swing.params import LEAN_RANGE, LIFT_STROKE
 from envs.swing.robot import with_history
@@ -17,7 +18,7 @@ from envs.swing.states import _bin, discrete_state, harmonics, phase_state
 from envs.swing.world import SwingWorld
 
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
-OBSERVATIONS = ("box", "discrete", "phase", "harmonics")
+OBSERVATIONS = KINDS["swing"].options["observation"].choices  # box, discrete, phase, harmonics
 # The phase observation's posture: the sum of the weights of the actuators past half their range
 # (lean: extended, lift: raised), which is the index of the action with that posture.
 PHASE_POSTURE_WEIGHTS = {

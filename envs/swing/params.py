@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 
+from envs.kinds import KINDS
 from safeio.errors import InputError
 
 # --- The swing ---------------------------------------------------------------------------------
@@ -152,7 +153,7 @@ TURNING_HYSTERESIS = math.radians(0.1)
 
 # --- Modes -------------------------------------------------------------------------------------
 # How the robot pumps (``SwingEnv``'s ``mode``): seated, standing, or both; the actions' names.
-MODES = ("rotational", "parametric", "combined")
+MODES = KINDS["swing"].choices  # ("rotational", "parametric", "combined"): the spec's argument
 ACTION_NAMES = {
     "rotational": ("seated", "extended"),
     "parametric": ("lowered", "raised"),

@@ -44,22 +44,12 @@ from typing import Any
 
 import numpy as np
 
+from envs.kinds import KINDS, SCALE_OPTIONS
 from envs.swing.geometry import BodyScales
 from safeio.errors import InputError
 
 MAX_DELAY_S = 1.0
 JITTERS = ("uniform", "normal")
-SCALE_OPTIONS = ("mass_scale", "rod_length_scale", "geometry_scale", "damping_scale")
-# The env's options of the robot model, in SwingEnv's order (None: the profile's value).
-ROBOT_OPTIONS = (
-    "robot",
-    "action_delay_s",
-    "delay_jitter_s",
-    "delay_jitter",
-    "angle_noise_deg",
-    "rate_noise_deg_s",
-    *SCALE_OPTIONS,
-)
 MAX_SCALE = 10.0  # a body ten times the model's is no longer the model's robot
 
 # The NAO-like profile (``robot="nao"``). Sources:
@@ -278,7 +268,7 @@ class DelayedCommands:
 # least ceil(delay / decision_dt) decisions), so its reward holds what the command did.
 # The exported controller keeps the same history itself (swingmaze_controller: ``reset()`` at an
 # episode's start, then ``act(observation)`` once per decision).
-IN_FLIGHT = ("none", "predicted", "history")
+IN_FLIGHT = KINDS["swing"].options["in_flight"].choices  # ("none", "predicted", "history")
 
 
 def in_flight_commands(delay_s: float, decision_dt: float) -> int:
