@@ -10,6 +10,9 @@ needs one, `end_episode`): its update rule on one screen, CleanRL style, named a
 - `bqsa`: backward Q-learning based SARSA (Wang, Li and Lin 2013; seed 002, section 2.3);
   `--hp backward_base=q` gives backward Q-learning on Q-learning.
 - `immune`: immune Q-learning (seed 000, section IV): Q-learning with hypermutation selection.
+
+This loop and these update rules are the reference: `agents/td_kernels.py` is their compiled
+twin, kept for speed, which reproduces them bit for bit (tests/test_fast.py checks it).
 """
 
 from __future__ import annotations

@@ -1,6 +1,10 @@
 """The TD learners' episode loop compiled (numba) for finite worlds, bit for bit the same
 Q-tables as the Python loop of `agents.tabular`.
 
+A twin kept for speed (the compiled loop is the one a large maze needs): the reference is
+`agents/tabular.py`, its episode loop and each learner's `step_update`, which this kernel
+follows statement for statement; tests/test_fast.py holds the two equal, Q-table for Q-table.
+
 `run_episodes` is a pure function of arrays and named scalars: the world's transition arrays,
 the Q-table and the two generators it updates in place, and the update rule as its parameters
 (`forward` rule, `alpha`, `gamma`, the optional `backward` pass with `alpha_b`, `gamma_b`), the

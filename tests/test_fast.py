@@ -1,5 +1,8 @@
 """The compiled episode loops (agents/td_kernels.py) give the Python loop's results bit for bit, and
-the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit for bit."""
+the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit for bit.
+
+Of each pair the slow one is the reference: the Python loop of agents/tabular.py (its update
+rules), which the kernel twins for speed, and the rollout, which the table evaluator twins."""
 
 from __future__ import annotations
 

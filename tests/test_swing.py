@@ -133,7 +133,8 @@ def _exact_episode(mode: str, damping, physics_dt: float = swing.PHYSICS_DT):
 def test_struct_access_gives_the_c_calls_and_public_apis_numbers(monkeypatch, damping):
     # SwingWorld runs its physics loop compiled (envs.swing.loop), reading and writing the bodies'
     # C structs (for speed); the Python loop (with and without the struct views), and on
-    # pymunk's public API, must all give the very same episode, bit for bit.
+    # pymunk's public API, must all give the very same episode, bit for bit. The reference is
+    # the last (envs/swing/world.py's loop on pymunk's public API); the others are its twins.
     assert SwingWorld()._loop is not None
     for mode in ("combined", "parametric"):
         compiled = _exact_episode(mode, damping)

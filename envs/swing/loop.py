@@ -6,6 +6,10 @@ angular velocity back: the same seed gives the same numbers bit for bit (``tests
 compares the paths). After the last step it also writes every body's state and the total energy,
 as ``SwingWorld.read_state`` and ``energy`` give them (``SwingWorld.advance_read``).
 
+A twin kept for speed: the reference is ``envs.swing.world``'s Python loop on pymunk's public API
+(``SwingWorld.direct_chipmunk = False``); ``tests/test_swing.py``
+(``test_struct_access_gives_the_c_calls_and_public_apis_numbers``) holds every path equal to it.
+
 Every C address and the struct offsets (``envs.swing.chipmunk``) come in at run time, so the
 compiled code is cached on disk (``cache=True``); ``Loop`` calls it through cffi. How it reaches
 Chipmunk, and what it saves: ``envs/SWING.md``, Simulation speed. ``envs.swing.world`` imports
