@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from swingmaze_controller.swing import discretize, harmonics
+from swingmaze_controller.swing import discretize, harmonics, phase_state
 
 KINDS = ("predicted", "history")
 MAX_COMMANDS = 20  # 1 s of 0.05 s decisions: the robot model's longest delay
@@ -133,10 +133,8 @@ class CommandMemory:
         if self.kind == "predicted":  # the phase when a command sent now lands
             angle = (row[0] + math.pi) % (2 * math.pi) - math.pi
             offset = angle - float(d["centres"][self.last])  # about the posture asked for
-            phase = (math.atan2(offset, row[1] / float(d["omega"])) + self.shift) % (2 * math.pi)
-            bins = int(d["bins"])
-            phase_bin = min(int(phase * bins / (2 * math.pi)), bins - 1)
-            return phase_bin * len(d["centres"]) + self.last
+            phase = phase_state(offset, row[1], float(d["omega"]), int(d["bins"]), self.shift)
+            return phase * len(d["centres"]) + self.last
         return discretize(d, row[0], row[1], row) * self.n_codes + self.code()
 
     def box(self, policy, obs: np.ndarray) -> np.ndarray:

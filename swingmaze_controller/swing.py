@@ -1,5 +1,11 @@
-"""The swing's discretizations and phase features, as the controller reads them from
-`policy.json` (the same rules as envs/swing/env.py; tests check they agree)."""
+"""The swing's discretizations and phase features: the rules themselves (`discrete_state`,
+`phase_state`, `phase_harmonics`, `grid_bin`: pure functions of the swing's angle and rate), and
+the controller's reading of them from `policy.json` (`discretize`, `harmonics`).
+
+The rules are written once, here, in the numpy-only controller: `SwingEnv` computes its
+observations with these very functions (envs/swing/observing.py), so the exported policy and
+the trained one discretize alike by construction; tests/test_export.py checks that the rule an
+export writes (its bins, half-ranges, centres, omega) gives the env's states."""
 
 from __future__ import annotations
 
@@ -8,6 +14,48 @@ from pathlib import Path
 from typing import Any
 
 from swingmaze_controller.errors import ControllerError, _is_int
+
+
+def phase_state(
+    offset: float, angular_velocity: float, omega: float, bins: int, shift: float = 0.0
+) -> int:
+    """The bin, of ``bins`` equal ones, of the swing's phase ``atan2(offset, rate / omega)``
+    taken in [0, 2 pi): ``offset`` is the angle from where the swing hangs at rest in the current
+    posture. Bin 0 starts where the swing passes its centre going forward, and the bins follow
+    in the order the swing passes through them; with 4 bins they are the study's states.
+    ``shift``: the phase that much later (rad; the swing's phase grows at omega)."""
+    phase = (math.atan2(offset, angular_velocity / omega) + shift) % (2 * math.pi)
+    return min(int(phase * bins / (2 * math.pi)), bins - 1)
+
+
+def phase_harmonics(offset: float, angular_velocity: float, omega: float) -> list[float]:
+    """The swing's phase p = ``atan2(offset, rate / omega)`` (as `phase_state`) as its first two
+    harmonics, ``[cos p, sin p, cos 2p, sin 2p]``; all 0 at rest. Switching a fixed time before
+    each turning point (or each pass of the bottom) is the sign of a weighted sum of these (``a
+    cos kp + b sin kp = R sin(kp + c)``), so a linear policy holds the reference controllers'
+    families; like the phase states, it does not depend on the amplitude."""
+    x, y = angular_velocity / omega, offset  # p = atan2(y, x)
+    r = math.hypot(x, y)
+    if r == 0.0:
+        return [0.0] * 4
+    c, s = x / r, y / r
+    return [c, s, c * c - s * s, 2.0 * c * s]
+
+
+def discrete_state(angle: float, angular_velocity: float) -> int:
+    """The study's state: 0 (+angle, +velocity), 1 (+, -), 2 (-, -), 3 (-, +).
+
+    The study does not say where zero belongs; here zero counts as positive for both.
+    """
+    if angle >= 0.0:
+        return 0 if angular_velocity >= 0.0 else 1
+    return 2 if angular_velocity < 0.0 else 3
+
+
+def grid_bin(value: float, half_range: float, n: int) -> int:
+    """Index of ``value`` among ``n`` equal bins over [-half_range, half_range], clipped (before
+    int(), which a huge value would overflow; the same bin as clipping after)."""
+    return int(min(max((value + half_range) / (2 * half_range) * n, 0.0), n - 1))
 
 
 def _check_discretization(d: Any, n: int, where: Path) -> None:
@@ -72,22 +120,17 @@ def _phase_plane(d: dict, angle: float, values: list[float]) -> tuple[float, int
 
 
 def harmonics(d: dict, row: list[float]) -> list[float]:
-    """The swing's `harmonics` observation (envs/swing/env.py) from a raw [angle, angular
-    velocity, *posture] vector: [cos p, sin p, cos 2p, sin 2p, *posture], p the phase."""
+    """The swing's `harmonics` observation from a raw [angle, angular velocity, *posture]
+    vector: `phase_harmonics` [cos p, sin p, cos 2p, sin 2p], p the phase, then the posture."""
     angle = (row[0] + math.pi) % (2 * math.pi) - math.pi
     offset, _ = _phase_plane(d, angle, row)
-    x, y = row[1] / float(d["omega"]), offset
-    r = math.hypot(x, y)
-    if r == 0.0:
-        return [0.0] * 4 + row[2:]
-    c, s = x / r, y / r
-    return [c, s, c * c - s * s, 2.0 * c * s, *row[2:]]
+    return phase_harmonics(offset, row[1], float(d["omega"])) + row[2:]
 
 
 def discretize(
     d: dict, angle: float, angular_velocity: float, values: list[float] | None = None
 ) -> int:
-    """The swing's discrete state (envs/swing/env.py: `discrete_state`, the `grid` option and
+    """The swing's discrete state by the rule `d` (`discrete_state`, the `grid` option and
     the `phase` observation, which also reads the posture entries of the raw `values`);
     ControllerError for NaN or infinite values, which have no state."""
     if not (math.isfinite(angle) and math.isfinite(angular_velocity)):
@@ -97,16 +140,11 @@ def discretize(
     angle = (angle + math.pi) % (2 * math.pi) - math.pi
     if d["kind"] == "phase":
         offset, posture = _phase_plane(d, angle, values or [])
-        phase = math.atan2(offset, angular_velocity / float(d["omega"])) % (2 * math.pi)
-        bins = int(d["bins"])
-        return min(int(phase * bins / (2 * math.pi)), bins - 1) * len(d["centres"]) + posture
+        phase = phase_state(offset, angular_velocity, float(d["omega"]), int(d["bins"]))
+        return phase * len(d["centres"]) + posture
     if d["kind"] == "signs":  # 0 (+, +), 1 (+, -), 2 (-, -), 3 (-, +); zero counts as positive
-        if angle >= 0.0:
-            return 0 if angular_velocity >= 0.0 else 1
-        return 2 if angular_velocity < 0.0 else 3
+        return discrete_state(angle, angular_velocity)
     bins = []
     for quantity, value in (("angle", angle), ("angular_velocity", angular_velocity)):
-        half, n = float(d[quantity]["half_range"]), int(d[quantity]["bins"])
-        # Clipped before int(), which a huge value would overflow; the same bin as clipping after.
-        bins.append(int(min(max((value + half) / (2 * half) * n, 0.0), n - 1)))
+        bins.append(grid_bin(value, float(d[quantity]["half_range"]), int(d[quantity]["bins"])))
     return bins[0] * int(d["angular_velocity"]["bins"]) + bins[1]

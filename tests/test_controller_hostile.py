@@ -24,7 +24,7 @@ from agents.export import dump_json
 from envs.compound import ACTION_NAMES
 from envs.grid import MAX_CELLS
 from envs.swing import discrete_state, small_oscillation_omega
-from envs.swing.states import _bin
+from swingmaze_controller.swing import grid_bin
 from tests.test_export import train_and_export
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
@@ -217,14 +217,15 @@ def test_batches_of_state_indices(policies, exports, tmp_path):
 
 
 def env_state(grid_policy: bool, raw: np.ndarray, env) -> np.ndarray:
-    """The swing env's own discretization (envs/swing/env.py), independent of the controller."""
+    """The swing env's discretization (its own grid and bounds, envs/swing/observing.py; the
+    rules are swingmaze_controller/swing.py's, one copy): what the export's rule must give."""
     world = env.unwrapped
     if not grid_policy:
         return np.array([discrete_state(a, w) for a, w in raw[:, :2]])
     n_angle, n_velocity = world.grid
     half_w = world.grid_angle * small_oscillation_omega()
     return np.array(
-        [_bin(a, world.grid_angle, n_angle) * n_velocity + _bin(w, half_w, n_velocity)
+        [grid_bin(a, world.grid_angle, n_angle) * n_velocity + grid_bin(w, half_w, n_velocity)
          for a, w in raw[:, :2]]
     )  # fmt: skip
 
@@ -253,7 +254,7 @@ def test_batches_of_raw_swing_vectors(policies, exports, name):
 
 
 def test_huge_finite_swing_values_land_in_the_edge_bins(policies):
-    """Clipped like envs/swing/env.py's _bin, not an OverflowError; angle 0 is bin 2 of 5."""
+    """Clipped like `grid_bin`, not an OverflowError; angle 0 is bin 2 of 5."""
     grid = policies["swing-grid"]
     assert grid.state([0.0, 1e308]) == 2 * 6 + 5
     assert grid.state([0.0, -sys.float_info.max]) == 2 * 6 + 0

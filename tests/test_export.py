@@ -21,7 +21,7 @@ import evaluate
 import swingmaze_controller as controller
 import train
 from envs.swing import SwingEnv, discrete_state, small_oscillation_omega
-from envs.swing.states import _bin
+from swingmaze_controller.swing import grid_bin
 from tests.conftest import HANG_CEILING_S, ROOT, run_cli, run_here
 
 N_SAMPLES = 1000
@@ -123,7 +123,7 @@ def env_state(env, raw: np.ndarray) -> np.ndarray:
     half_w = world.grid_angle * small_oscillation_omega()
     return np.array(
         [
-            _bin(a, world.grid_angle, n_angle) * n_velocity + _bin(w, half_w, n_velocity)
+            grid_bin(a, world.grid_angle, n_angle) * n_velocity + grid_bin(w, half_w, n_velocity)
             for a, w in raw
         ]
     )

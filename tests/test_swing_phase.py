@@ -86,12 +86,12 @@ def test_the_harmonics_are_the_phase_of_the_phase_states():
     rng = np.random.default_rng(1)
     omega = swing.small_oscillation_omega()
     for offset, rate in rng.uniform(-1.0, 1.0, size=(200, 2)):
-        cos_p, sin_p, cos_2p, sin_2p = swing.harmonics(offset, rate, omega)
+        cos_p, sin_p, cos_2p, sin_2p = swing.phase_harmonics(offset, rate, omega)
         phase = math.atan2(sin_p, cos_p) % (2 * math.pi)
         assert int(phase * 8 / (2 * math.pi)) == swing.phase_state(offset, rate, omega, 8)
         assert math.hypot(cos_p, sin_p) == pytest.approx(1.0)
         assert (cos_2p, sin_2p) == pytest.approx((math.cos(2 * phase), math.sin(2 * phase)))
-    assert swing.harmonics(0.0, 0.0, omega) == [0.0] * 4  # at rest the phase has no value
+    assert swing.phase_harmonics(0.0, 0.0, omega) == [0.0] * 4  # at rest the phase has no value
 
 
 def test_a_linear_policy_on_the_harmonics_is_the_standing_reference_controller():

@@ -205,7 +205,7 @@ def test_the_in_flight_states_hold_the_commands_not_yet_applied():
     """history: the last k = ceil(0.12 / 0.05) = 3 commands, oldest first; predicted: the
     phase 0.2 s on (omega0 * 0.2 rad) about the centre of the posture last asked for, and that
     posture."""
-    from envs.swing.states import phase_state
+    from swingmaze_controller.swing import phase_state
 
     actions = [1, 1, 0, 1, 0, 0, 1]
     box = SwingEnv(action_delay_s=0.12, in_flight="history")

@@ -11,8 +11,8 @@ The package's rooms, each importing only rooms above it:
   Python (the reference the compiled one follows) and the turning points;
 * ``render``: ``render_rgb``, the picture of a world;
 * ``robot``: the robot model (commands applied late, sensor noise, model error, profiles);
-* ``states``: the discrete and phase states and the harmonic features, pure functions;
-* ``observing``: ``SwingEnv``'s observations (the spaces, what it reads from the state);
+* ``observing``: ``SwingEnv``'s observations (the spaces, what it reads from the state; the
+  states and features by the rules of ``swingmaze_controller/swing.py``);
 * ``env``: ``SwingEnv``, the Gymnasium env;
 * ``control``: the reference controllers and the evaluation of swing policies against them;
 * ``animation``: GIFs of episodes (Pillow; import it as ``envs.swing.animation``).
@@ -57,7 +57,7 @@ from envs.swing.geometry import (
     resting_energy,
     small_oscillation_omega,
 )
-from envs.swing.observing import MAX_ANGULAR_VELOCITY
+from envs.swing.observing import DISCRETE_STATES, MAX_ANGULAR_VELOCITY
 from envs.swing.params import (
     ACTION_NAMES,
     AIR_DENSITY,
@@ -114,8 +114,8 @@ from envs.swing.robot import (
     RobotSettings,
     robot_settings,
 )
-from envs.swing.states import DISCRETE_STATES, discrete_state, harmonics, phase_state
 from envs.swing.world import STATE_OFFSETS, SwingWorld, passive, servo
+from swingmaze_controller.swing import discrete_state, phase_harmonics, phase_state
 
 __all__ = [
     # params
@@ -195,7 +195,7 @@ __all__ = [
     "REWARDS",
     "SwingEnv",
     "discrete_state",
-    "harmonics",
+    "phase_harmonics",
     "phase_state",
     # control
     "AMPLITUDE_WINDOW_S",

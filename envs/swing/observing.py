@@ -1,7 +1,8 @@
 """``SwingEnv``'s observations (``observation=``): the spaces and what the env reads from the
 swing's state for each, with the robot's sensor noise (``envs/swing/robot.py``) and the commands
 in flight. ``SwingObservations`` holds the env's observing methods; the states and features
-themselves are the pure functions of ``envs/swing/states.py``."""
+themselves are the pure functions of ``swingmaze_controller/swing.py``, the one copy of the
+rules, which the exported controller applies too."""
 
 from __future__ import annotations
 
@@ -14,9 +15,17 @@ from envs.kinds import KINDS
 from envs.swing.chipmunk import _W
 from envs.swing.params import LEAN_RANGE, LIFT_STROKE
 from envs.swing.robot import with_history
-from envs.swing.states import _bin, discrete_state, harmonics, phase_state
 from envs.swing.world import SwingWorld
+from swingmaze_controller.swing import discrete_state, grid_bin, phase_harmonics, phase_state
 
+# The study's four states (seed 002, section 2.4.1), in its order, which is also the order in
+# which a swing passes through them.
+DISCRETE_STATES = (
+    "positive angle, positive velocity",
+    "positive angle, negative velocity",
+    "negative angle, negative velocity",
+    "negative angle, positive velocity",
+)
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s, the Box bound (over the top from 90 deg needs ~4 rad/s)
 OBSERVATIONS = KINDS["swing"].options["observation"].choices  # box, discrete, phase, harmonics
 # The phase observation's posture: the sum of the weights of the actuators past half their range
@@ -106,14 +115,14 @@ class SwingObservations:
             return phase_state(offset, w, self._omega0, self.phase_bins) * self._n_actions + posture
         if self.observation == "harmonics":
             posture = self._posture_index(state[seat] - state[rod], world.lift)
-            features = harmonics(angle - self.phase_centres[posture], w, self._omega0)
+            features = phase_harmonics(angle - self.phase_centres[posture], w, self._omega0)
             return np.array(features + self._posture_values(state), dtype=np.float32)
         if self.observation == "discrete":
             if self.grid is None:
                 return discrete_state(angle, w)
             n_angle, n_velocity = self.grid
-            i = _bin(angle, self.grid_angle, n_angle)
-            j = _bin(w, self.grid_angle * self._omega0, n_velocity)
+            i = grid_bin(angle, self.grid_angle, n_angle)
+            j = grid_bin(w, self.grid_angle * self._omega0, n_velocity)
             return i * n_velocity + j
         # Clipped by comparisons: the same floats as min/max, faster (envs/SWING.md).
         top = MAX_ANGULAR_VELOCITY
