@@ -48,9 +48,10 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
             robot_settings(robot, prefix)
 
 
-# The swing's damping coefficients and presets (the keys of envs/swing/params.py's
-# DEFAULT_DAMPING and DAMPING_PRESETS; a test checks they agree): named here so the swing's
-# options are checked without importing the swing.
+# The swing's damping coefficients and presets: a twin of the keys of envs/swing/params.py's
+# DEFAULT_DAMPING and DAMPING_PRESETS, which are the reference (each value with its source);
+# named here so the swing's options are checked without importing the swing (pymunk), and
+# tests/test_structure.py checks they agree.
 DAMPING_KEYS = ("pivot_friction", "hinge_friction", "rod_drag_width", "robot_drag_area")
 DAMPING_PRESET_NAMES = ("default", "plain", "low")
 

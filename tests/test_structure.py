@@ -127,6 +127,8 @@ def test_no_source_file_over_500_lines():
 
 
 def test_the_swing_option_table_names_the_swings_damping_keys():
+    """A twin: envs/swing/params.py's coefficients and presets are the reference, envs/options.py
+    names their keys to check options without importing the swing."""
     from envs.options import DAMPING_KEYS, DAMPING_PRESET_NAMES
     from envs.swing import DEFAULT_DAMPING
     from envs.swing.params import DAMPING_PRESETS
