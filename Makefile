@@ -48,14 +48,17 @@ format: $(STAMP)
 # benchmarks/RESULTS.md. Their runs are Ray tasks (benchmarks/engine.py: a local Ray, or the
 # cluster of RAY_ADDRESS). bench-quick does the same on tiny budgets with plain processes
 # (RESULTS-quick.md, ignored).
-BENCHMARKS := holdout stats tabular scale seed000 deep generalization planner swing_learning swing_bearings evolution speed swing_speed hostile faults sweeps controller_latency robot
+# The names live in benchmarks/registry.py (standard library only: read before .venv exists).
+BENCHMARKS := $(shell $(PYTHON) -m benchmarks.registry)
 
 bench: $(STAMP)
+	@test -n "$(BENCHMARKS)" || { echo "error: no benchmark names from benchmarks/registry.py"; exit 2; }
 	@for b in $(BENCHMARKS); do echo "== python -m benchmarks.$$b"; $(PY) -m benchmarks.$$b || exit 1; done
 	$(PY) -m benchmarks.report
 
 # Two at a time: a smoke test, not a measurement (the speed ratios of a quick run mean little).
 bench-quick: $(STAMP)
+	@test -n "$(BENCHMARKS)" || { echo "error: no benchmark names from benchmarks/registry.py"; exit 2; }
 	@$(MAKE) --no-print-directory -j2 $(BENCHMARKS:%=quick-%)
 	$(PY) -m benchmarks.report --quick
 

@@ -15,29 +15,9 @@ import re
 import sys
 
 from benchmarks.common import ROOT, machine_lines, read_results
+from benchmarks.registry import BENCHMARKS
 from safeio import atomic
 
-# (name, title, what it reproduces), in the order RESULTS.md shows them
-BENCHMARKS = [
-    ("holdout", "Held-out mazes", "what a user gets on mazes no preset was tuned on"),
-    ("stats", "Multi-seed statistics", "median and IQM with bootstrap intervals, profiles"),
-    ("tabular", "Tabular learners", "seed 001's mazes (q, bqsa), every learner and rule"),
-    ("scale", "Big mazes", "time to the optimum, evaluation's share and memory against size"),
-    ("seed000", "Seed 000 under each reading", "seed 000's Fig. 2 and Table 1, each reading"),
-    ("deep", "DQN and PPO", "seed 001's DQN table, and each exploration aid's effect"),
-    ("generalization", "Mazes never seen", "DeepMaze's held-out table, curve, overfitting"),
-    ("planner", "Maze planner", "the shipped planner on foreign mazes 11-101: optimal, seconds"),
-    ("swing_learning", "Learning to swing", "seed 002's amplitude curves, e / alpha / gamma"),
-    ("swing_bearings", "The swing's bearings", "which bearings let seated pumping self-start"),
-    ("evolution", "Evolved networks", "seed 002's evolutionary nets on the swing"),
-    ("speed", "Speed", "env.step, tabular throughput, SB3 overhead, swing real-time factor"),
-    ("swing_speed", "Swing simulation speed", "simulated seconds per wall-clock second"),
-    ("hostile", "Hostile input", "every hostile case ends in success or one clean error"),
-    ("faults", "Faults", "kill -9 and Ctrl-C at random moments, then --resume"),
-    ("sweeps", "Sweeps on Ray", "a sweep's best.yml against the preset, and Ray's overhead"),
-    ("controller_latency", "Controller latency", "p50/p99 of the exported controller's act()"),
-    ("robot", "The swing on a robot", "delay x model error x noise, and the robot in the loop"),
-]  # fmt: skip
 SEED001_LEARNERS = ["q", "bqsa", "dqn", "ppo"]
 
 

@@ -10,7 +10,8 @@ import time
 
 import pytest
 
-from benchmarks.report import BENCHMARKS, demoted
+from benchmarks.registry import BENCHMARKS, HELPERS, NAMES
+from benchmarks.report import demoted
 from tests.conftest import HANG_CEILING_S, ROOT
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -39,6 +40,46 @@ def test_bench_quick_runs_every_benchmark_and_gathers_them():
     # Every picture a report links is there.
     for link in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report):
         assert (ROOT / "benchmarks" / link).is_file(), link
+
+
+def has_main(path) -> bool:
+    """Whether a module runs as a command: an `if __name__ == "__main__":` at its top level."""
+    import ast
+
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Compare):
+            names = {getattr(x, "id", None) for x in [node.test.left, *node.test.comparators]}
+            values = {getattr(x, "value", None) for x in node.test.comparators}
+            if "__name__" in names and "__main__" in values:
+                return True
+    return False
+
+
+def test_has_main_reads_the_main_guard():
+    from pathlib import Path
+
+    assert has_main(Path(__file__).parents[1] / "benchmarks" / "report.py")
+    assert not has_main(Path(__file__).parents[1] / "benchmarks" / "common.py")
+
+
+def test_every_benchmark_command_is_registered_once_or_a_named_helper():
+    """benchmarks/registry.py is the one list (issue 39): every module of benchmarks/ with a
+    command line is a benchmark there or a helper with its reason, none both, none stale; the
+    Makefile's list is the registry's."""
+    commands = {p.stem for p in (ROOT / "benchmarks").glob("*.py") if has_main(p)}
+    assert len(NAMES) == len(set(NAMES))
+    assert not set(NAMES) & set(HELPERS)
+    assert commands == set(NAMES) | set(HELPERS), (commands ^ (set(NAMES) | set(HELPERS)))
+    for name in NAMES:  # a benchmark has a --quick run for make bench-quick
+        assert "--quick" in (ROOT / "benchmarks" / f"{name}.py").read_text(), name
+    made = subprocess.run(
+        ["make", "-s", "--no-print-directory", "-n", "bench"],
+        cwd=ROOT, capture_output=True, text=True, timeout=HANG_CEILING_S,
+    )  # fmt: skip
+    assert made.returncode == 0, made.stderr
+    assert " ".join(NAMES) in made.stdout
+    makefile = (ROOT / "Makefile").read_text()
+    assert "BENCHMARKS := $(shell $(PYTHON) -m benchmarks.registry)" in makefile
 
 
 def test_report_points_relative_links_into_results():
