@@ -1,13 +1,15 @@
-"""README.md's commands run as written (issue 37), so the README cannot rot.
+"""README.md's commands run as written (issue 37), so the README cannot rot; so do those of the
+notes in docs/ that README sends a user to (`NOTES`, issue 39).
 
-Every fenced block of README.md tagged `sh` (or untagged) is a list of shell commands. A block is
-run, line by line in order and in one scratch directory (so a later command reads what an earlier
-one wrote, as a user typing them would), unless the line before its fence is the marker
-`<!-- readme-test: skip: REASON -->` (a long budget, a server, the whole test suite); the
-marker is an HTML comment, so it does not show on the rendered page. `python` is this test's
-interpreter (the README says to activate `.venv` or write `.venv/bin/python`); `train.py`,
-`evaluate.py`, `sweep.py` and `checkpoints/pretrained/` are the repository's. `tensorboard`
-lines start a server and are not run. Every command must exit 0 and print no traceback.
+Every fenced block of README.md and of each note in `NOTES` tagged `sh` (or untagged) is a list
+of shell commands. A block is run, line by line in order and in one scratch directory (so a
+later command reads what an earlier one wrote, as a user typing them would), unless the line
+before its fence is the marker `<!-- readme-test: skip: REASON -->` (a long budget, a server,
+the whole test suite); the marker is an HTML comment, so it does not show on the rendered page.
+`python` is this test's interpreter (the README says to activate `.venv` or write
+`.venv/bin/python`); `train.py`, `evaluate.py`, `sweep.py` and `checkpoints/pretrained/` are
+the repository's. `tensorboard` lines start a server and are not run. Every command must exit 0
+and print no traceback.
 """
 
 from __future__ import annotations
@@ -52,20 +54,36 @@ def test_the_block_reader_sees_fences_tags_and_markers():
     assert shell_blocks(text) == [(2, ["x 1", "y"], False), (10, ["z"], True)]
 
 
-BLOCKS = shell_blocks((ROOT / "README.md").read_text(encoding="utf-8"))
+NOTES = ("README.md", *(f"docs/{n}.md" for n in ("USAGE", "MAZES", "LEARNERS", "SWING-GUIDE")))
+NOTES += ("docs/EXPORT.md", "docs/DEVELOPMENT.md")
+BLOCKS = {
+    note: shell_blocks((ROOT / note).read_text(encoding="utf-8")) for note in NOTES
+}  # fmt: skip
 
 
 def test_the_readme_has_runnable_blocks():
-    assert any(not skipped for _, _, skipped in BLOCKS)
+    assert any(not skipped for _, _, skipped in BLOCKS["README.md"])
     # (every skip names its reason: the marker's pattern demands one)
 
 
+def test_the_notes_read_are_the_ones_readme_links():
+    """Each docs/ note README.md links for how-to is read here, so its blocks are run too."""
+    linked = set(re.findall(r"\]\((docs/[A-Z-]+\.md)", (ROOT / "README.md").read_text()))
+    issue_notes = {"docs/NEWCOMER.md", "docs/CADENCE.md", "docs/PLANNER.md", "docs/RELIABILITY.md"}
+    assert linked - issue_notes == set(NOTES) - {"README.md"}
+
+
 @pytest.mark.parametrize(
-    "line, commands",
-    [(line, commands) for line, commands, skipped in BLOCKS if not skipped],
-    ids=lambda v: f"README.md:{v}" if isinstance(v, int) else "",
+    "where, commands",
+    [
+        (f"{note}:{line}", commands)
+        for note, blocks in BLOCKS.items()
+        for line, commands, skipped in blocks
+        if not skipped
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
 )
-def test_readme_commands_run_as_written(tmp_path, line, commands):
+def test_readme_commands_run_as_written(tmp_path, where, commands):
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     python = bin_dir / "python"  # (a script, not a link: a venv's python finds it by its path)
@@ -89,5 +107,5 @@ def test_readme_commands_run_as_written(tmp_path, line, commands):
         proc = subprocess.run(
             ["bash", "-c", command], cwd=work, env=env, capture_output=True, text=True
         )
-        assert proc.returncode == 0, f"README.md:{line}: {command}\n{proc.stderr[-2000:]}"
-        assert "Traceback" not in proc.stderr, f"README.md:{line}: {command}"
+        assert proc.returncode == 0, f"{where}: {command}\n{proc.stderr[-2000:]}"
+        assert "Traceback" not in proc.stderr, f"{where}: {command}"
