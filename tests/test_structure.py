@@ -126,3 +126,26 @@ def test_the_swing_option_table_names_the_swings_observations_rewards_and_modes(
     assert rules["observation"].choices == OBSERVATIONS
     assert rules["reward"].choices == REWARDS
     assert rules["mode"].choices == MODES
+
+
+# Issue 39, docs: README.md is the way in (<= 15 KB), the rest lives in docs/ (at least three
+# notes there), and a note beside the code stays short enough to walk (its measurements in docs/).
+README_MAX_BYTES = 15 * 1024
+NOTE_BESIDE_CODE_MAX_LINES = 400
+
+
+def test_readme_is_at_most_15_kb_and_docs_holds_the_notes():
+    assert len((ROOT / "README.md").read_bytes()) <= README_MAX_BYTES
+    assert len(list((ROOT / "docs").glob("*.md"))) >= 3
+
+
+def test_no_note_beside_the_code_over_400_lines():
+    notes = [p for package in PACKAGES for p in (ROOT / package).rglob("*.md")]
+    notes = [p for p in notes if "results" not in p.parts and p.name != "RESULTS.md"]
+    assert any(p.name == "SWING.md" for p in notes)  # the scan sees the notes
+    long = {
+        str(p.relative_to(ROOT)): n
+        for p in notes
+        if (n := len(p.read_text().splitlines())) > NOTE_BESIDE_CODE_MAX_LINES
+    }
+    assert long == {}
