@@ -60,6 +60,13 @@ def path_tokens(markdown: str) -> list[str]:
     return found
 
 
+def anchors(markdown: str) -> set[str]:
+    """The anchors of a note's headings, as GitHub makes them (lower case, punctuation dropped,
+    spaces to hyphens)."""
+    headings = re.findall(r"^#+\s+(.+?)\s*$", FENCED.sub("", markdown), re.M)
+    return {re.sub(r"[^\w\- ]", "", h.lower()).replace(" ", "-") for h in headings}
+
+
 def missing(where: Path, names: set[str]) -> list[str]:
     """The paths the note at `where` names that do not exist."""
     text = where.read_text(encoding="utf-8")
@@ -74,10 +81,14 @@ def missing(where: Path, names: set[str]) -> list[str]:
         elif token not in names and token not in RUN_FILES:
             out.append(token)
     for link in LINK.findall(FENCED.sub("", text)):
-        target = link.split("#")[0]
-        if target and not link.startswith(("http:", "https:", "mailto:")):
-            if not (where.parent / target).exists():
-                out.append(f"link {link}")
+        if link.startswith(("http:", "https:", "mailto:")):
+            continue
+        target, _, anchor = link.partition("#")
+        linked = where.parent / target if target else where
+        if not linked.exists():
+            out.append(f"link {link}")
+        elif anchor and linked.suffix == ".md" and anchor not in anchors(linked.read_text()):
+            out.append(f"link {link}")
     return out
 
 
@@ -94,10 +105,11 @@ def test_the_scan_finds_a_stale_path(tmp_path):
     names = {"grid.py"}
     note = tmp_path / "note.md"
     note.write_text(
-        "`agents/gone.py`, `gone.py`, `grid.py`, [x](gone.md), [y](note.md#top), `runs/x/y.json`,"
-        " `docs/CADENCE.md`, `results/holdout.json`, `config.yml`, [z](https://x.org/a)\n"
+        "# The top: it's here\n`agents/gone.py`, `gone.py`, `grid.py`, [x](gone.md), `runs/x.json`,"
+        " [y](note.md#the-top-its-here), [w](#the-top-its-here), [v](#gone), `docs/CADENCE.md`,"
+        " `results/holdout.json`, `config.yml`, [z](https://x.org/a)\n"
     )
-    assert missing(note, names) == ["agents/gone.py", "gone.py", "link gone.md"]
+    assert missing(note, names) == ["agents/gone.py", "gone.py", "link gone.md", "link #gone"]
 
 
 def test_every_backquoted_path_in_the_docs_exists():
