@@ -54,8 +54,9 @@ def test_the_block_reader_sees_fences_tags_and_markers():
     assert shell_blocks(text) == [(2, ["x 1", "y"], False), (10, ["z"], True)]
 
 
-NOTES = ("README.md", *(f"docs/{n}.md" for n in ("USAGE", "MAZES", "LEARNERS", "SWING-GUIDE")))
-NOTES += ("docs/EXPORT.md", "docs/DEVELOPMENT.md")
+HOW_TO = ("USAGE", "MAZES", "LEARNERS", "SWING-GUIDE", "EXPORT", "DEVELOPMENT")
+MEASURED = ("TABULAR-RESULTS", "MAZES-NEVER-SEEN", "SWING-LEARNING", "SWING-SPEED")
+NOTES = ("README.md", *(f"docs/{name}.md" for name in HOW_TO + MEASURED))
 BLOCKS = {
     note: shell_blocks((ROOT / note).read_text(encoding="utf-8")) for note in NOTES
 }  # fmt: skip

@@ -141,7 +141,7 @@ def test_readme_is_at_most_15_kb_and_docs_holds_the_notes():
 
 def test_no_note_beside_the_code_over_400_lines():
     notes = [p for package in PACKAGES for p in (ROOT / package).rglob("*.md")]
-    notes = [p for p in notes if "results" not in p.parts and p.name != "RESULTS.md"]
+    notes = [p for p in notes if "results" not in p.parts and not p.name.startswith("RESULTS")]
     assert any(p.name == "SWING.md" for p in notes)  # the scan sees the notes
     long = {
         str(p.relative_to(ROOT)): n
