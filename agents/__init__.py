@@ -2,6 +2,18 @@
 
 The classes are imported on first use, so a CLI that fails on bad input (or runs a tabular
 learner) does not pay for importing torch and SB3.
+
+The rooms, by job (each subpackage's docstring lists its modules):
+- `agents/tabular/`: Q-table learners, their compiled loop, exploration rules, exact planners;
+- `agents/deep/`: the SB3 DQN and PPO adapter, its settings, resume, networks, vec env;
+- `agents/evolution/`: evolved MLP policies (`es`);
+- `agents/runs/`: what a run is (`config.yml`), presets, training, resume, compare;
+- `agents/sweeps/`: hyperparameter sweeps;
+- `agents/export/`: a trained policy written for the robot controller;
+- `agents/cli/`: the command lines of `train.py`, `evaluate.py` and `sweep.py`.
+What every learner shares stays here: `base.py` (the protocol, `Budget`), `args.py` (typed
+settings), `monitor.py` (the training monitor), `checkpoint.py`, `schedules.py`, `memory.py`
+(caps) and `safe_load.py` (reading model files without unpickling).
 """
 
 from __future__ import annotations
@@ -13,16 +25,16 @@ from gymnasium.envs.registration import load_env_creator
 from agents.base import Budget, Learner
 
 _ALGO_PATHS = {
-    "q": "agents.tabular:QLearning",
-    "sarsa": "agents.tabular:SARSA",
-    "bqsa": "agents.tabular:BQSA",
-    "immune": "agents.tabular:ImmuneQLearning",
-    "vi": "agents.planners:ValueIteration",
-    "pi": "agents.planners:PolicyIteration",
-    "dqn": "agents.sb3:DQNLearner",
-    "ppo": "agents.sb3:PPOLearner",
-    "es": "agents.evolution:Evolution",
-    "planner": "agents.maze_planner:MazePlanner",
+    "q": "agents.tabular.learners:QLearning",
+    "sarsa": "agents.tabular.learners:SARSA",
+    "bqsa": "agents.tabular.learners:BQSA",
+    "immune": "agents.tabular.learners:ImmuneQLearning",
+    "vi": "agents.tabular.planners:ValueIteration",
+    "pi": "agents.tabular.planners:PolicyIteration",
+    "dqn": "agents.deep.sb3:DQNLearner",
+    "ppo": "agents.deep.sb3:PPOLearner",
+    "es": "agents.evolution.es:Evolution",
+    "planner": "agents.tabular.maze_planner:MazePlanner",
 }
 
 

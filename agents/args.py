@@ -11,7 +11,7 @@ validation. `Args.from_mapping(hyperparams, algo)` builds one from a preset merg
 2. a key that names no setting of the learner;
 3. a value not of its field's type: a `float` field takes an int or a float (never a bool or a
    string) and then holds a float; an `int` field only an int (2.5 is not truncated to 2); a
-   `bool` field only true or false; a `str` field only a string (`envs.validate` has the
+   `bool` field only true or false; a `str` field only a string (`safeio.validate` has the
    rules). Other annotations (`int | None`, lists, mappings) leave it to the field's rule;
 4. a value outside its field's rule;
 5. the class's `check`.
@@ -30,8 +30,8 @@ from dataclasses import MISSING, Field, dataclass, field, fields
 from functools import cache
 from typing import Any, ClassVar, TypeVar, get_type_hints
 
-from envs.validate import Rule, check, matches, shown
 from safeio.errors import InputError, did_you_mean
+from safeio.validate import Rule, check, matches, shown
 
 MAX_NESTING = 32  # levels of lists and mappings in one hyperparameter's value
 # The strict type each plain annotation asks for (step 3 of the module docstring).

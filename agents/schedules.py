@@ -8,8 +8,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from envs.validate import shown
 from safeio.errors import InputError
+from safeio.validate import shown
 
 Schedule = Callable[[int], float]  # episode index (0-based) -> value
 

@@ -41,8 +41,8 @@ HASH_RUNS = (
 
 def hashes() -> None:
     from agents.base import Budget
-    from agents.run_config import resolve_config
-    from agents.training import run_training
+    from agents.runs.run_config import resolve_config
+    from agents.runs.training import run_training
 
     for algo, env, kw, timesteps in HASH_RUNS:
         config = resolve_config(algo, env, **kw)

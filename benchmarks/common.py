@@ -39,12 +39,12 @@ def results_path(name: str, quick: bool, suffix: str) -> Path:
 
 def run_command(argv: list[str], run_dir: Path | None = None, hooks: Sequence = ()):
     """`python train.py ARGV` as a library call: the configuration train.py resolves for that
-    command line, trained by `agents.training.run_training` into `run_dir` (made afresh) or in
+    command line, trained by `agents.runs.training.run_training` into `run_dir` (made afresh) or in
     memory (None). Returns its `RunResult`."""
     import shutil
 
-    import train
-    from agents.training import run_training
+    from agents.cli import train
+    from agents.runs.training import run_training
 
     config = train.resolve(train.build_parser().parse_args(argv))
     if run_dir is not None:

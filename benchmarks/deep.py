@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.run_config import load_preset
+from agents.runs.run_config import load_preset
 from benchmarks.common import (
     RESULTS,
     ROOT,

@@ -21,8 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
-
+from agents.runs.run_config import read_config
 from benchmarks.common import RESULTS, ROOT, Target, machine_lines, run_command, write_results
 from envs.swing.env import RANDOM_START_DEG, REWARDS
 from safeio import atomic
@@ -45,7 +44,7 @@ def run(spec: str, seed: int, hp: list[str], budget: int | None, out: Path) -> d
     started = time.perf_counter()
     result = run_command(args, out).eval_json()
     seconds = time.perf_counter() - started
-    config = yaml.safe_load((out / "config.yml").read_text())
+    config = read_config(out)
     with (out / "progress.csv").open(newline="") as f:
         rows = [r for r in csv.DictReader(f) if r.get("evolution/generation")]
     return {"spec": spec, "result": result, "rows": rows, "seconds": seconds,

@@ -100,8 +100,8 @@ def pool_score(run_dir: Path, extra: tuple) -> float | None:
     if not pools:
         return None
     import envs
+    from agents.runs.training import load_run
     from envs.evaluation import world_evaluator
-    from evaluate import load_run
 
     config, _, learner = load_run(run_dir)
     # The run's own world (its pool, frame and curriculum), its pool's mazes made the test set.

@@ -167,10 +167,11 @@ def big_maze_startup(tmp: Path, side: int) -> float:
     script = tmp / "first_step.py"
     script.write_text(
         "import sys, time\n"
-        "import train\nfrom agents import tabular\nfrom agents.cli import run_main\n"
+        "from agents.cli import train\nfrom agents.tabular import learners\n"
+        "from agents.cli.common import run_main\n"
         "def learn(self, budget, monitor):\n"
         "    print('first-step', time.time(), flush=True)\n    raise SystemExit(0)\n"
-        "tabular.TabularLearner.learn = learn\n"
+        "learners.TabularLearner.learn = learn\n"
         "run_main(train.main, sys.argv[1:])\n"
     )
     started = time.time()

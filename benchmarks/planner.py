@@ -36,8 +36,8 @@ SCALE_SIZE = 999  # full runs only: beyond the targets' sizes, near the loader's
 
 
 def play_all(sizes, seeds: int, folder: Path) -> list[dict]:
-    from agents.play_maze import play_elsewhere
-    from evaluate import load_run
+    from agents.runs.play_maze import play_elsewhere
+    from agents.runs.training import load_run
 
     config, _, learner = load_run(RUN)
     rows = []
@@ -69,8 +69,8 @@ def startup_runs(folder: Path, n: int) -> list[dict]:
 
 def scale_runs(folder: Path) -> list[dict]:
     """The longest detours the loader allows room for: 999x999 serpentine and spiral."""
-    from agents.play_maze import play_elsewhere
-    from evaluate import load_run
+    from agents.runs.play_maze import play_elsewhere
+    from agents.runs.training import load_run
 
     config, _, learner = load_run(RUN)
     runs = []

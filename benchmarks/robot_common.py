@@ -64,8 +64,7 @@ def train_and_export(job: tuple) -> str:
     into `DIR/export`; returns the export directory. `job`: (argv, DIR) or (argv, DIR, reuse):
     with reuse, an export that DIR holds already from the same ARGV (`DIR/argv.json`) is kept.
     Quiet: their output goes nowhere (a module-level function, for `benchmarks.engine.run_all`)."""
-    import evaluate
-    import train
+    from agents.cli import evaluate, train
 
     argv, where, *rest = job
     root = Path(where)

@@ -62,7 +62,7 @@ def write_mazes(sizes) -> dict[str, Path]:
 def one_run(algo: str, maze: str, run_dir: str, extra: list[str]) -> dict:
     """Inside the run's own process: `train.main` with the evaluations timed."""
     from agents import monitor as monitor_module
-    from agents.training import TrainingHooks
+    from agents.runs.training import TrainingHooks
 
     spent = {"eval": 0.0}
     evaluate = monitor_module.TrainingMonitor.evaluate

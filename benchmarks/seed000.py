@@ -17,7 +17,7 @@ Readings (what the paper leaves open, and each choice we try):
 - Which clone becomes the action: `farthest` (the pseudo-code's loop: the drawn clone whose
   Q differs most from the greedy action's) or `roulette` (a clone with probability proportional
   to that affinity: "it will be used in the algorithm to decide the probability of next
-  action"); `--hp clone_selection`, agents/exploration.py.
+  action"); `--hp clone_selection`, agents/tabular/exploration.py.
 - Table 1's "iterations": episodes, or environment steps, to the threshold (the same runs).
 - Q0: 0 (the paper: "arbitrarily") and the optimistic 100 of the compound presets.
 """
@@ -37,7 +37,7 @@ import numpy as np
 
 import envs
 from agents.monitor import TrainingMonitor, is_optimal
-from agents.training import run_training
+from agents.runs.training import run_training
 from benchmarks.common import RESULTS, Target, machine_lines, write_results
 from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 from benchmarks.tabular import (
@@ -540,7 +540,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     sections = [f"# Seed 000 under each reading{' (quick)' if args.quick else ''}",
                 f"Written by `python -m benchmarks.seed000{' --quick' if args.quick else ''}`"
-                "; what the numbers mean: `agents/TABULAR.md`."]  # fmt: skip
+                "; what the numbers mean: `agents/tabular/TABULAR.md`."]  # fmt: skip
     fig2 = table1 = None
     if not compound_available():
         sections.append("Skipped: `envs.make('compound')` fails.")

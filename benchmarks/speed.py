@@ -1,7 +1,8 @@
 """Speed, as ratios measured in one process (robust to the load of a shared machine): our maze's
 `env.step` against Gymnasium's FrozenLake, tabular training throughput (the compiled path of
-`agents/td_kernels.py`) against a plain Python Q-learning loop that learns the same Q-table, SB3 DQN
-and PPO through our adapters against SB3 on FrozenLake, and the swing's real-time factor.
+`agents/tabular/td_kernels.py`) against a plain Python Q-learning loop that learns the same
+Q-table, SB3 DQN and PPO through our adapters against SB3 on FrozenLake, and the swing's real-time
+factor.
 
     .venv/bin/python -m benchmarks.speed            # full (about 2 minutes)
     .venv/bin/python -m benchmarks.speed --quick    # small budgets (under 30 s)
@@ -29,8 +30,8 @@ import numpy as np
 
 import envs
 from agents.base import Budget
-from agents.run_config import RunConfig
-from agents.training import TrainingHooks, run_training
+from agents.runs.run_config import RunConfig
+from agents.runs.training import TrainingHooks, run_training
 from benchmarks.common import ROOT, Target, write_results
 
 MAZE = "random-10x10"
@@ -255,7 +256,7 @@ def tabular_section(plan: Plan) -> tuple[list[str], float, bool]:
         )
     )
     rows.append(("our `q`, Python loop (`fast_path = False`)", steps, t_py, t_plain / t_py))
-    compiled = "our `q`, compiled loop (`agents/td_kernels.py`)"
+    compiled = "our `q`, compiled loop (`agents/tabular/td_kernels.py`)"
     rows.append((compiled, steps, t_fast, t_plain / t_fast))
     (q_e, steps_e, t_e), _ = best_of(rounds, lambda: train_ours("q", episodes, True, None, 500))
     (q_e_py, _, t_e_py), _ = best_of(rounds, lambda: train_ours("q", episodes, False, None, 500))
@@ -315,7 +316,7 @@ def compile_times(cold: bool) -> list[str]:
         "import sys, time\n"
         "t0 = time.perf_counter(); import numba; t_import = time.perf_counter() - t0\n"
         "from agents.base import Budget\n"
-        "from agents.training import RunConfig, run_training\n"
+        "from agents.runs.training import RunConfig, run_training\n"
         "def run(algo):\n"
         "    config = RunConfig.defaults(algo, 'maze:regular-5x5', budget=Budget(episodes=1),\n"
         "                                eval_every=10**12)\n"
@@ -427,7 +428,7 @@ def sb3_section(plan: Plan, open8: Path) -> tuple[list[str], float]:
         "`learn()` for the steps shown (PPO: whole rollouts of 2048), SB3's default "
         f"hyperparameters on both sides, one torch thread, CPU, best of {plan.sb3_rounds}. "
         "Ours: `DQNLearner` / `PPOLearner` "
-        "(`agents/sb3.py`: the maze's default `FiniteVecEnv`, which does Monitor's and the "
+        "(`agents/deep/sb3.py`: the maze's default `FiniteVecEnv`, which does Monitor's and the "
         "observation encoding's job, the monitor callback at every step, evaluation off) on an "
         "8x8 all-free maze (64 states). SB3: the same model class on FrozenLake-v1 with the "
         "same 8x8 board, holes frozen, is_slippery=False, its Discrete state one-hot encoded by "

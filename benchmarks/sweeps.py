@@ -23,8 +23,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from agents.monitor import is_optimal
-from agents.run_config import resolve_config
-from agents.training import run_training
+from agents.runs.run_config import resolve_config
+from agents.runs.training import run_training
 from benchmarks.common import RESULTS, Target, machine_lines, write_results
 from benchmarks.engine import reexec_on_loopback, run_all
 from safeio.errors import InputError
@@ -117,7 +117,7 @@ def two_nodes_same_table(seeds: int) -> tuple[bool, int, float, float]:
 def run_the_sweep(trials: int, seeds: int, episodes: int | None, where: Path) -> tuple:
     import yaml
 
-    import sweep
+    from agents.cli import sweep
 
     where.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(where / "sweeps", ignore_errors=True)

@@ -7,8 +7,8 @@ observation, and the study's e / alpha / gamma sweeps (its Figs. 2.5-2.10).
 
 Writes benchmarks/results/swing_learning.md (or swing_learning-quick.md) and PNG plots beside
 it. Every run is `train.py`'s own configuration for the command line printed beside it (preset +
-overrides), trained in memory by `agents.training.run_training` (`benchmarks.common.run_command`);
-the greedy policy is scored by the world's evaluator
+overrides), trained in memory by `agents.runs.training.run_training`
+(`benchmarks.common.run_command`); the greedy policy is scored by the world's evaluator
 (`envs.evaluation.world_evaluator`: one 600 s episode, `eval_seconds`, from rest, or from the
 30-degree push of standing pumping; amplitude = mean half swing of its last 10 s, the settled
 amplitude) every few episodes. Every world has the default bearings.
@@ -29,7 +29,7 @@ import numpy as np
 
 from agents import ALGOS
 from agents.monitor import TrainingMonitor
-from agents.training import TrainingHooks
+from agents.runs.training import TrainingHooks
 from benchmarks.common import RESULTS, Target, machine_lines, run_command, write_results
 from benchmarks.engine import add_engine_flag, run_all, start_engine
 from envs.swing import evaluate_swing_policy, reference_amplitude

@@ -33,8 +33,8 @@ import numpy as np
 import envs
 from agents.base import Budget
 from agents.monitor import TrainingMonitor, is_optimal
-from agents.run_config import RunConfig, resolve_config
-from agents.training import TrainingHooks, run_training
+from agents.runs.run_config import RunConfig, resolve_config
+from agents.runs.training import TrainingHooks, run_training
 from benchmarks.common import RESULTS, Target, machine_lines, write_results
 from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 from envs.evaluation import FiniteEvaluator, finite_world, optimum
@@ -462,7 +462,8 @@ def main(argv: list[str] | None = None) -> int:
         f"# Tabular learners{' (quick)' if args.quick else ''}",
         "Written by `python -m benchmarks.tabular`"
         + (" --quick" if args.quick else "")
-        + "; what the numbers mean and where they agree with the seeds: `agents/TABULAR.md`.",
+        + "; what the numbers mean and where they agree with the seeds: "
+        "`agents/tabular/TABULAR.md`.",
     ]
     text = merge_report(report, head, parts)
     if args.out == RESULTS:

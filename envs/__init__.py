@@ -106,7 +106,7 @@ def make_for_evaluation(spec: str, **kwargs) -> gym.Env:
 
 
 def world_properties(spec: str) -> dict[str, int]:
-    """What presets match on (`agents.presets`): a finite world's size, starts, goals, longest
+    """What presets match on (`agents.runs.presets`): a finite world's size, starts, goals, longest
     shortest path and loops (`GridWorld.properties`); a maze family's rows and cols; empty for
     the swing."""
     if spec.partition(":")[0] not in (*FINITE_KINDS, "mazes"):

@@ -27,7 +27,7 @@ from envs.planning import cheapest_costs, shortest_steps
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
-# Up to this many states the policy is tabulated in one batched call (agents/sb3.py tabulates
+# Up to this many states the policy is tabulated in one batched call (agents/deep/sb3.py tabulates
 # its network up to the same size; beyond it one batch of every state's observation, e.g. the
 # `image` encoding, could take gigabytes).
 TABLE_STATES = 4096

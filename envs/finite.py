@@ -5,8 +5,8 @@
 states and each state's `(row, col)` cell. It is the `P` table in array form:
 `P[s][a] == [(1.0, next_state[s, a], reward[s, a], terminated[s, a])]`, built on first use.
 `step(s, a)` is the one transition of every finite world: the env's `step`, the vectorized env
-and the evaluator all call it (agents/td_kernels.py's compiled loop reads the same arrays). Goal
-states are absorbing: every action stays put, reward 0, terminated. See envs/FINITE.md.
+and the evaluator all call it (agents/tabular/td_kernels.py's compiled loop reads the same arrays).
+Goal states are absorbing: every action stays put, reward 0, terminated. See envs/FINITE.md.
 """
 
 from __future__ import annotations

@@ -16,8 +16,8 @@ from envs.grid import DELTAS, STEP_NAMES, Cell, Grid
 from envs.options import MAX_EPISODE_STEPS
 from envs.planning import has_loops, shortest_steps
 from envs.render import grid_ansi, grid_rgb
-from envs.validate import Rule, check
 from safeio.errors import InputError
+from safeio.validate import Rule, check
 
 # The default step cap: four times the free cells leaves a random walk time to find the goal
 # of small mazes and keeps hopeless early episodes of large ones short.
@@ -82,7 +82,7 @@ class GridWorld(gym.Env):
     `family` (the name exports give the world) and may extend `action_names`.
 
     Declared for the tools that serve every world family (envs/evaluation.py,
-    agents/export.py): `family`, `action_names`, `reports_cost` (the optimum and the metrics
+    agents/export/export.py): `family`, `action_names`, `reports_cost` (the optimum and the metrics
     include action costs), and `evaluator_entry_point` / `optimum_entry_point`, the
     `"module:name"` of `evaluator(world) -> (policy -> metrics)` and `optimum(world) -> dict`.
     """
@@ -136,7 +136,7 @@ class GridWorld(gym.Env):
         return self.model.P
 
     def properties(self) -> dict[str, int]:
-        """What presets may match on (`agents.presets`): the size, the starts and goals, the
+        """What presets may match on (`agents.runs.presets`): the size, the starts and goals, the
         longest shortest path from a start, and whether some cells have several routes."""
         rows, cols = self.grid.shape
         return {

@@ -1,5 +1,5 @@
 """numba's `njit` (cached), or the plain Python function where numba is missing: the compiled
-loops of `envs.planning` and `agents.td_kernels` then run in Python, slower but the same.
+loops of `envs.planning` and `agents.tabular.td_kernels` then run in Python, slower but the same.
 
 `entry` is for the compiled functions Python calls (not those called from compiled code): it
 holds Ctrl-C and SIGTERM for each call and delivers them when the call returns, because two

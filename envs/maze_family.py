@@ -169,7 +169,7 @@ class MazesEnv(gym.Env):
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
     family = "mazes"
     action_names = STEP_NAMES
-    image_observation = True  # agents/sb3.py puts a CNN on it
+    image_observation = True  # agents/deep/sb3.py puts a CNN on it
     evaluator_entry_point = "envs.maze_family:TestSetEvaluator"
     optimum_entry_point = "envs.maze_family:test_set_optimum"
 

@@ -14,8 +14,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from envs.validate import Rule, check, is_int, is_number, shown
 from safeio.errors import InputError, did_you_mean
+from safeio.validate import Rule, check, is_int, is_number, shown
 
 MAX_EPISODE_STEPS = 2**31 - 1
 MAX_GRID_STATES = 1 << 20  # the swing's `grid`: as many states as the largest maze has cells

@@ -2,7 +2,7 @@
 # world, the same for every learner on it: tabular, planner, dqn, ppo and es curves are sampled
 # at the same steps in progress.csv and TensorBoard (issue 37). Not a learner's preset: the
 # learners' files (q.yml, dqn.yml, ...) set no cadence but the seed's `study` reproduction.
-# Same keys and formulas as those files (agents/presets.py: default, the world's kind, rules on
+# Same keys and formulas as those files (agents/runs/presets.py: default, the world's kind, rules on
 # its properties). `--eval-freq N` (alias `--eval-every`) or `--hp eval_every=N` override it.
 #
 # A learner evaluates at the first of its own boundaries (a tabular episode's end, SB3's vector

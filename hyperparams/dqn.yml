@@ -1,5 +1,5 @@
 # SB3 DQN presets (RL Zoo convention: exact --env spec, then world kind, then default).
-# Entries by world kind and properties (agents/presets.py); none names a bundled maze.
+# Entries by world kind and properties (agents/runs/presets.py); none names a bundled maze.
 # Measured with benchmarks/deep.py (bundled mazes) and benchmarks/holdout.py (held-out mazes).
 default:
   n_timesteps: 100000
@@ -42,7 +42,7 @@ maze:
   target_update_interval: 500
   exploration_fraction: 0.1
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0, max_episode_steps: 100}
-# Large mazes: the one-hot table trained as a table (agents/DQN.md). Adam moves each weight by
+# Large mazes: the one-hot table trained as a table (agents/deep/DQN.md). Adam moves each weight by
 # about the learning rate whatever its error, so a Q-value of -200 takes thousands of updates:
 # the `maze:` entry left the 61x61 tuning maze at 0.00 after 300,000 steps (learning rates 0.3
 # and 1.0, target every 50 steps: 0.00 at 700,000).
@@ -71,14 +71,14 @@ maze where free_cells >= 1000:
   exploration_final_eps: 1.0
   env_kwargs: {step_reward: =-1 / free_cells}
 # A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
-# image, read by the value-propagation network (agents/value_propagation.py) with a linear Q
+# image, read by the value-propagation network (agents/deep/value_propagation.py) with a linear Q
 # head, the study's reward (-1 per step) as for PPO's entry. Chosen while SB3 still spread its
 # exploration schedule over an unbounded number of steps under an episode budget, so that
 # epsilon stayed 1 and the Q-network learned off-policy from a random walk: on
 # mazes:perfect-11x11, run seed 0, test seeds 0-99, held-out optimality 0.52 after 872
 # episodes, 0.53 at 935, then 0.38 at 1,037 (PPO's entry: 0.98 at 691); lr 0.003 with gamma
 # 0.99 reached 0.35 at 121 episodes and fell back to 0.25-0.3. Since epsilon follows an episode
-# budget (agents/sb3.py `BudgetProgress`), a random behaviour policy has to be asked for: with
+# budget (agents/deep/sb3.py `BudgetProgress`), a random behaviour policy has to be asked for: with
 # SB3's default fall to 0.05 over the first 10% of episodes the greedy policy's loops ran each
 # episode to the step cap and the held-out ratio stayed at 0.01-0.12 for 711 episodes (run seed
 # 10 of a benchmark run, since stopped and its split retired; the setting below is not chosen

@@ -1,4 +1,4 @@
-# Evolutionary neural network presets (`--algo es`, agents/evolution.py; RL Zoo convention:
+# Evolutionary neural network presets (`--algo es`, agents/evolution/es.py; RL Zoo convention:
 # exact --env spec, then world kind, then default). Measured with benchmarks/evolution.py
 # (results: benchmarks/results/evolution.md).
 default:

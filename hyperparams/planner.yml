@@ -1,4 +1,4 @@
-# Maze planner presets (`--algo planner`, agents/maze_planner.py; docs/PLANNER.md). Its one
+# Maze planner presets (`--algo planner`, agents/tabular/maze_planner.py; docs/PLANNER.md). Its one
 # learned number settles within a few hundred episodes (each episode moves it 10 % of the way
 # to that episode's fit); it is scored and checkpointed at the world's cadence
 # (hyperparams/cadence.yml).

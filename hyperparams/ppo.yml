@@ -1,5 +1,5 @@
 # SB3 PPO presets (RL Zoo convention: exact --env spec, then world kind, then default).
-# Entries by world kind and properties (agents/presets.py); none names a bundled maze.
+# Entries by world kind and properties (agents/runs/presets.py); none names a bundled maze.
 # Measured with benchmarks/deep.py (bundled mazes) and benchmarks/holdout.py (held-out mazes).
 default:
   n_timesteps: 100000
@@ -34,7 +34,7 @@ maze:
 # runs ended at 0.93-0.98 of optimal; 0.01: 24 of 24 loop and room runs optimal).
 maze where loops == 0:
   learning_rate: 0.02
-# Large mazes: the image through the value-propagation network (agents/value_propagation.py), as
+# Large mazes: the image through the value-propagation network (agents/deep/value_propagation.py), as
 # for the maze families below, its map read from the walls and the goal only (one map per
 # maze, so the rounds run once per batch, not once per image), with the same PPO settings as
 # `mazes:`, exploring starts, and training episodes capped at 200 steps so that they end. The
@@ -57,7 +57,7 @@ maze where free_cells >= 1000:
   policy_kwargs: {net_arch: [], features_extractor_kwargs: {map_sees_agent: false}}
   env_kwargs: {random_start: true, step_reward: -1, goal_reward: 0, max_episode_steps: 200}
 # A maze drawn anew each episode (mazes:<family>-<rows>x<cols>), scored on its test mazes: the
-# image, read by the value-propagation network (agents/value_propagation.py) with linear heads,
+# image, read by the value-propagation network (agents/deep/value_propagation.py) with linear heads,
 # the policy's on the four step features, the value's on the distance. Chosen on
 # mazes:perfect-11x11, run seed 0, test seeds 0-99 (envs/GENERALIZATION.md has the variants
 # tried); benchmarks/generalization.py reports other run seeds on other test mazes. -1 per step

@@ -8,13 +8,13 @@ default:
   explore: egreedy
   epsilon: 0.1
   epsilon_schedule: constant
-# Any maze (as q.yml) (agents/presets.py: entries by kind and by the world's properties; none names a
+# Any maze (as q.yml) (agents/runs/presets.py: entries by kind and by the world's properties; none names a
 # bundled maze). Chosen on the tune split of benchmarks/holdout.py and reported on its report
 # split (results: benchmarks/results/holdout.md, seeds and mazes disjoint from the tuning ones).
 # Optimistic initial values (Q0 = 1: no return of a maze exceeds its goal reward, +1 by default,
 # 0 with the study's -1/0 reward) and greedy selection: every untried action looks best until
 # tried, so exploration is systematic and ends by itself, and the final greedy policy is stable
-# (e = 0.1 held constant never settles: the ALGORITHMS note in agents/TABULAR.md). The world is
+# (e = 0.1 held constant never settles: the ALGORITHMS note in agents/tabular/TABULAR.md). The world is
 # deterministic, so alpha = 1 is the exact backup. 50 episodes per start: an open room where
 # every cell is a start needs every start's path learned (500 episodes visit 91 starts ~5 times).
 # Big mazes (issue 21; measured on a tuning set of block mazes 81-161 a side and a 101x101 room,

@@ -1,11 +1,11 @@
 """The maze planner (`--algo planner`): propagation of the goals' value over a maze of any size.
 
-numpy only: the training side (agents/maze_planner.py), `evaluate.py --env` and the robot's
+numpy only: the training side (agents/tabular/maze_planner.py), `evaluate.py --env` and the robot's
 controller (`swingmaze_controller.load` of a `kind: "planner"` export) run this one code.
 
 The planner's map is `p = (1 - wall) * exp(log_p)`: a move into a wall, off the grid or through
 a thin wall passes nothing on (structure), and a free cell passes a goal's value on with the
-factor `exp(log_p)`, the one learned number (agents/maze_planner.py fits it). In log space,
+factor `exp(log_p)`, the one learned number (agents/tabular/maze_planner.py fits it). In log space,
 from `v = 0` on the goals and `-inf` elsewhere, rounds of
 
     v[c] = max(v[c], log_p + max over c's open moves a of v[neighbour(c, a)])

@@ -86,7 +86,7 @@ def run_here(main, capsys, *argv: str) -> subprocess.CompletedProcess:
     """A CLI's `main(ARGV)` in this process (4 s less than a new interpreter for a DQN run):
     its exit code and output as run_cli gives them. Cases whose warnings or interpreter
     matter run as real processes."""
-    from agents.cli import run_main
+    from agents.cli.common import run_main
 
     try:
         code = run_main(main, list(argv))

@@ -46,14 +46,14 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import envs
-import evaluate
 import swingmaze_controller as controller
-import train
 from agents import ALGOS
-from agents.cli import run_main
-from agents.genome import read_genome
-from agents.qtable import load_qtable
-from agents.run_config import read_config
+from agents.cli import evaluate, train
+from agents.cli.common import run_main
+from agents.evolution.genome import read_genome
+from agents.runs.run_config import read_config
+from agents.runs.training import load_run
+from agents.tabular.qtable import load_qtable
 from envs.compound import parse_layout, resolve_layout
 from envs.grid import load_grid, parse_csv
 from envs.maze import MAZE_DIR, resolve_maze

@@ -11,13 +11,14 @@ import math
 import pytest
 
 import envs
-from agents import ALGOS, td_kernels
+from agents import ALGOS
 from agents.args import Args, setting
 from agents.base import Learner
-from agents.evolution import ESArgs
-from agents.exploration import ExplorationArgs
-from agents.planners import PlannerArgs
-from agents.tabular import BQSA, BQSAArgs, ImmuneArgs, QLearning, TabularLearner, TDArgs
+from agents.evolution.es import ESArgs
+from agents.tabular import td_kernels
+from agents.tabular.exploration import ExplorationArgs
+from agents.tabular.learners import BQSA, BQSAArgs, ImmuneArgs, QLearning, TabularLearner, TDArgs
+from agents.tabular.planners import PlannerArgs
 from safeio.errors import InputError
 
 
@@ -101,7 +102,7 @@ def test_a_test_of_the_value_needs_its_words():
 
 
 def test_sb3_arguments_pass_through_as_one_field():
-    from agents.sb3 import DQNArgs, PPOArgs
+    from agents.deep.sb3 import DQNArgs, PPOArgs
 
     args = DQNArgs.from_mapping({"learning_rate": 1e-3, "n_envs": 2, "count_bonus": 1}, "dqn")
     assert (args.n_envs, args.count_bonus) == (2, 1.0)

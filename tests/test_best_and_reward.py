@@ -12,8 +12,8 @@ import pytest
 from conftest import run_cli
 
 import envs
-import evaluate
-import train
+from agents.cli import evaluate, train
+from agents.runs.training import load_run
 
 BEST_FILE = {"q": "best_qtable.npz", "vi": "best_qtable.npz", "es": "best_genome.npz",
              "dqn": "best_model.zip", "ppo": "best_model.zip"}  # fmt: skip
@@ -92,7 +92,7 @@ def test_eval_reward_is_the_worlds_whatever_training_used(tmp_path, algo):
     eval/mean_reward and mean_return are the world's default reward for all three."""
     spec = "maze:regular-3x3"
     run = train_run(tmp_path, algo, spec)
-    config, env, learner = evaluate.load_run(run)
+    config, env, learner = load_run(run)
     if algo != "q":
         assert config["env_kwargs"]["step_reward"] == -1  # trained on the shaped reward
     start = env.unwrapped.starts[0]

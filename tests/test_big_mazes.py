@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.exploration import ExplorationArgs, Greedy
-from agents.run_config import resolve_config
-from agents.training import run_training
+from agents.runs.run_config import resolve_config
+from agents.runs.training import run_training
+from agents.tabular.exploration import ExplorationArgs, Greedy
 from envs.generators import marked_csv, perfect_maze, room_maze
 from tests.conftest import bfs_block
 

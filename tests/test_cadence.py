@@ -14,9 +14,9 @@ import envs
 from agents import ALGOS
 from agents.base import Budget
 from agents.monitor import TrainingMonitor
-from agents.presets import HYPERPARAMS_DIR, is_world_key
-from agents.run_config import resolve_config
-from agents.training import TrainingHooks, build_learner, run_training
+from agents.runs.presets import HYPERPARAMS_DIR, is_world_key
+from agents.runs.run_config import resolve_config
+from agents.runs.training import TrainingHooks, build_learner, run_training
 from envs.evaluation import world_evaluator
 from envs.maze import MAZE_DIR
 

@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
-import evaluate
-import train
+from agents.cli import evaluate, train
 from envs.generators import BUNDLED
 from tests.conftest import HANG_CEILING_S, ROOT, anchor, run_cli, run_here
 

@@ -12,8 +12,8 @@ import pytest
 
 import envs
 from agents import ALGOS
-from agents.exploration import ExplorationArgs, Hypermutation, make_explorer
-from agents.td_kernels import supported
+from agents.tabular.exploration import ExplorationArgs, Hypermutation, make_explorer
+from agents.tabular.td_kernels import supported
 from safeio.errors import InputError
 
 
@@ -97,4 +97,4 @@ def test_default_is_farthest_and_other_values_are_input_errors():
 def test_only_farthest_clones_run_compiled(selection, compiled):
     env = envs.make("maze:regular-3x3")
     learner = ALGOS["q"](env, {"explore": "hypermutation", "clone_selection": selection}, 0)
-    assert supported(learner) == compiled  # agents/td_kernels.py compiles `farthest` only
+    assert supported(learner) == compiled  # agents/tabular/td_kernels.py compiles `farthest` only

@@ -18,9 +18,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import evaluate
 import swingmaze_controller as controller
-from agents.export import dump_json
+from agents.cli import evaluate
+from agents.export.export import dump_json
+from agents.runs.training import load_run
 from envs.compound import ACTION_NAMES
 from envs.grid import MAX_CELLS
 from envs.swing import discrete_state, small_oscillation_omega
@@ -205,7 +206,7 @@ def test_batches_of_state_indices(policies, exports, tmp_path):
     lookup = controller.load(tmp_path)
     np.testing.assert_array_equal(assert_batch_is_elementwise(lookup, states), greedy)
     # The DQN's graph against the trained network.
-    _, _, learner = evaluate.load_run(exports["maze-onnx"][0])
+    _, _, learner = load_run(exports["maze-onnx"][0])
     network = policies["maze-onnx"]
     np.testing.assert_array_equal(
         assert_batch_is_elementwise(network, states), learner.policy()(states)
@@ -232,7 +233,7 @@ def env_state(grid_policy: bool, raw: np.ndarray, env) -> np.ndarray:
 @pytest.mark.parametrize("name", ["swing-signs", "swing-grid"])
 def test_batches_of_raw_swing_vectors(policies, exports, name):
     policy = policies[name]
-    _, env, _ = evaluate.load_run(exports[name][0])
+    _, env, _ = load_run(exports[name][0])
     rng = np.random.default_rng(1)
     raw = np.column_stack(
         [rng.uniform(-math.pi, math.pi, 300), rng.uniform(-6, 6, 300), rng.uniform(0, 1, (300, 2))]
@@ -263,7 +264,7 @@ def test_huge_finite_swing_values_land_in_the_edge_bins(policies):
 
 def test_batches_of_box_vectors(policies, exports):
     policy = policies["swing-box-onnx"]
-    _, env, learner = evaluate.load_run(exports["swing-box-onnx"][0])
+    _, env, learner = load_run(exports["swing-box-onnx"][0])
     rng = np.random.default_rng(2)
     low, high = np.maximum(env.observation_space.low, -4), np.minimum(env.observation_space.high, 4)
     batch = rng.uniform(low, high, size=(200, 3)).astype(np.float32)

@@ -13,10 +13,10 @@ import pytest
 import torch
 
 import envs
-import train
 from agents.base import Budget
-from agents.evolution import Evolution, rollout_seeds
-from agents.genome import GENOME_FILE, read_genome
+from agents.cli import train
+from agents.evolution.es import Evolution, rollout_seeds
+from agents.evolution.genome import GENOME_FILE, read_genome
 from agents.monitor import TrainingMonitor
 from safeio.errors import InputError
 from tests.conftest import ROOT, run_cli

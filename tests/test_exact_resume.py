@@ -1,7 +1,7 @@
 """Issue 38: DQN and PPO resume bit for bit. A run SIGKILLed right after one of its checkpoints
 and resumed with `train.py --resume` ends with the uninterrupted run's weights (every tensor,
 byte for byte), progress.csv rows and eval.json (wall-clock columns aside), with the same seed;
-and the state a checkpoint adds for it (agents/sb3_resume.py) is data, checked like the rest.
+and the state a checkpoint adds for it (agents/deep/sb3_resume.py) is data, checked like the rest.
 
 The kill is real: a forked copy of this process runs train.py's main and SIGKILLs itself once
 its K-th checkpoint is on disk (a fork: no second interpreter to start, torch already loaded)."""
@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 import torch
 
-import agents.sb3 as sb3
-import train
-from agents.sb3_resume import RESUME_MEMBER
+import agents.deep.sb3 as sb3
+from agents.cli import train
+from agents.deep.sb3_resume import RESUME_MEMBER
 from tests.fuzzing import limits
 from tests.test_hostile_kinds import refused
 

@@ -17,9 +17,9 @@ import onnx
 import pytest
 
 import envs.swing as swing
-import evaluate
 import swingmaze_controller as controller
-import train
+from agents.cli import evaluate, train
+from agents.runs.training import load_run
 from envs.swing import SwingEnv, discrete_state, small_oscillation_omega
 from envs.swing.env import _bin
 from tests.conftest import HANG_CEILING_S, ROOT, run_cli, run_here
@@ -144,7 +144,7 @@ def phase_of(world, row: np.ndarray) -> int:
 @pytest.mark.parametrize("name", list(RUNS))
 def test_controller_acts_as_the_trained_policy(runs, name):
     run_dir, export_dir = runs[name]
-    _, env, learner = evaluate.load_run(run_dir)
+    _, env, learner = load_run(run_dir)
     obs = sample_observations(env, np.random.default_rng(0))
     policy = controller.load(export_dir)
     if "discretization" in policy.observation and obs.ndim == 2:
@@ -191,7 +191,7 @@ def test_export_files_are_valid(runs, name):
 
 def test_json_export_holds_the_table_exactly(runs):
     run_dir, export_dir = runs["q-maze"]
-    _, env, learner = evaluate.load_run(run_dir)
+    _, env, learner = load_run(run_dir)
     meta = json.loads((export_dir / "policy.json").read_text())
     assert np.array_equal(np.array(meta["q_table"]), learner.Q)  # floats round-trip
     assert meta["world"]["states"] == env.unwrapped.model.cells.tolist()
@@ -215,7 +215,7 @@ def test_swing_table_records_its_thresholds(runs):
 def test_a_table_exports_to_onnx_too(runs, tmp_path):
     run_dir, _ = runs["q-maze"]
     assert evaluate.main([str(run_dir), "--export", str(tmp_path), "--format", "onnx"]) == 0
-    _, env, learner = evaluate.load_run(run_dir)
+    _, env, learner = load_run(run_dir)
     states = np.arange(env.observation_space.n)
     got = controller.load(tmp_path).act(states.astype(np.float32))
     np.testing.assert_array_equal(got, learner.policy()(states))
@@ -385,7 +385,7 @@ def maze_images(env) -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("name", list(MAZES_RUNS))
 def test_image_controller_acts_as_the_trained_policy(image_runs, name):
     run_dir, export_dir = image_runs[name]
-    _, env, learner = evaluate.load_run(run_dir)
+    _, env, learner = load_run(run_dir)
     policy = controller.load(export_dir)
     starts, every = maze_images(env)
     assert every.shape[1:] == env.observation_space.shape
@@ -421,10 +421,10 @@ def test_image_export_files_are_valid(image_runs):
 
 
 def test_export_traces_every_round_and_restores_the_extractor(image_runs):
-    from agents import export
-    from agents.value_propagation import ValuePropagation
+    from agents.deep.value_propagation import ValuePropagation
+    from agents.export import export
 
-    _, env, learner = evaluate.load_run(image_runs["ppo-mazes-vprop"][0])
+    _, env, learner = load_run(image_runs["ppo-mazes-vprop"][0])
     module = export.policy_module(learner, env)
     parts = [m for m in module.modules() if isinstance(m, ValuePropagation)]
     assert parts

@@ -1,5 +1,5 @@
-"""The compiled episode loops (agents/td_kernels.py) give the Python loop's results bit for bit, and
-the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit for bit."""
+"""The compiled episode loops (agents/tabular/td_kernels.py) give the Python loop's results bit for
+bit, and the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit for bit."""
 
 from __future__ import annotations
 
@@ -14,11 +14,12 @@ import pytest
 from stable_baselines3.common.logger import Logger
 
 import envs
-from agents import ALGOS, td_kernels
+from agents import ALGOS
 from agents.base import Budget
-from agents.exploration import EpsilonGreedy
 from agents.monitor import TrainingMonitor
-from agents.qtable import GreedyTable
+from agents.tabular import td_kernels
+from agents.tabular.exploration import EpsilonGreedy
+from agents.tabular.qtable import GreedyTable
 from envs import evaluation
 from envs.evaluation import (
     TABLE_STATES,

@@ -11,8 +11,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import envs
-import train
-from envs.finite_vec_env import FiniteVecEnv
+from agents.cli import train
+from agents.deep.finite_vec_env import FiniteVecEnv
 from envs.observations import CountBonus, EncodeObservation
 from tests.conftest import run_cli
 
@@ -93,7 +93,7 @@ def test_training_through_it_gives_the_dummy_vec_envs_weights(tmp_path, algo):
 
 
 def test_auto_picks_it_for_grid_worlds_only():
-    from agents.sb3 import PPOLearner
+    from agents.deep.sb3 import PPOLearner
 
     maze = PPOLearner(envs.make("maze:regular-3x3"), {}, seed=0)
     assert isinstance(maze.vec_env, FiniteVecEnv)

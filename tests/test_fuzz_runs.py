@@ -379,7 +379,7 @@ def test_compare_progress_csv(base, tmp_path, capfd, data):
 # --- model.zip ----------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def dqn_learner(base):
-    _, _, learner = evaluate.load_run(base["dqn"])
+    _, _, learner = load_run(base["dqn"])
     return learner
 
 

@@ -22,10 +22,9 @@ import pytest
 import yaml
 
 import envs
-import evaluate
 import swingmaze_controller as controller
-import train
-from agents.training import build_learner
+from agents.cli import evaluate, train
+from agents.runs.training import build_learner
 from safeio.errors import InputError
 from tests.conftest import HANG_CEILING_S, ROOT
 from tests.fuzzing import limits
@@ -61,7 +60,7 @@ def copy(runs, tmp_path):
 
 def refused(capfd, main, *argv: str, names: tuple[str, ...]) -> str:
     """Run a CLI in this process: exit 2, one `error:` line holding every one of `names`."""
-    from agents.cli import run_main
+    from agents.cli.common import run_main
 
     capfd.readouterr()
     with limits(BOUND_S, megabytes=None):
@@ -299,7 +298,7 @@ def test_an_edited_network_size_is_refused_before_allocation(copy, tmp_path):
 
 def test_readers_of_sweep_records_and_yaml_never_open_a_fifo(tmp_path):
     """A FIFO would block `read_text` forever: a trial record is skipped, YAML refused."""
-    from agents.sweep import read_trial
+    from agents.sweeps.sweep import read_trial
     from safeio.reading import read_yaml
 
     trial = tmp_path / "trial-1"

@@ -13,9 +13,8 @@ import torch
 import yaml
 
 import envs
-import evaluate
-import train
-from agents.value_propagation import ValuePropagation
+from agents.cli import evaluate, train
+from agents.deep.value_propagation import ValuePropagation
 from envs.evaluation import world_evaluator, world_optimum
 from envs.generators import perfect_maze
 from envs.grid import DELTAS
@@ -410,7 +409,7 @@ def test_a_growing_curriculum_ends_on_full_size_mazes_and_keeps_each_seeds_maze(
 
 
 def test_a_resumed_run_goes_on_from_its_curriculum():
-    from agents.sb3 import PPOLearner
+    from agents.deep.sb3 import PPOLearner
 
     env = envs.make("mazes:perfect-9x9", min_train_size=5, final_min_train_size=9,
                     curriculum_episodes=10, test_seeds=[0, 2])  # fmt: skip
@@ -423,9 +422,9 @@ def test_a_resumed_run_goes_on_from_its_curriculum():
 
 def test_ppo_over_value_propagation_reads_steps_for_actions_and_distance_for_value():
     """PPO's heads over ValuePropagation: the action logits move with the step features only,
-    the value with the distance only (agents/value_propagation.py `SplitHeads`); DQN's Q-values
+    the value with the distance only (agents/deep/value_propagation.py `SplitHeads`); DQN's Q-values
     need both, so its network reads all five."""
-    from agents.sb3 import DQNLearner, PPOLearner
+    from agents.deep.sb3 import DQNLearner, PPOLearner
 
     env = envs.make("mazes:perfect-7x7", test_seeds=[0, 2])
     hp = {"obs": "image", "image_net": "vprop", "policy_kwargs": {"net_arch": []}}

@@ -26,7 +26,7 @@ GYM = {
 
 
 def optimum_json(capsys, spec: str) -> dict:
-    import evaluate
+    from agents.cli import evaluate
 
     assert evaluate.main(["--optimum", "--env", spec, "--json"]) == 0
     return json.loads(capsys.readouterr().out)

@@ -1,7 +1,7 @@
-"""The maze planner (`--algo planner`, agents/maze_planner.py, swingmaze_controller/planner.py):
-shortest paths at any size and detour length against an independent BFS, its training against
-a hand computation, `evaluate.py RUN --env` (played, refused, unreachable starts) and the
-export at two sizes against the in-process policy."""
+"""The maze planner (`--algo planner`, agents/tabular/maze_planner.py,
+swingmaze_controller/planner.py): shortest paths at any size and detour length against an
+independent BFS, its training against a hand computation, `evaluate.py RUN --env` (played, refused,
+unreachable starts) and the export at two sizes against the in-process policy."""
 
 from __future__ import annotations
 
@@ -14,10 +14,9 @@ import numpy as np
 import pytest
 
 import envs
-import evaluate
 import swingmaze_controller
-import train
 from agents import ALGOS
+from agents.cli import evaluate, train
 from benchmarks.maze_kinds import KINDS, make, marked_csv
 from swingmaze_controller.planner import free_moves, log_values, plan
 from tests.conftest import anchor, bfs_block, bfs_gym_maze, run_here
@@ -110,7 +109,7 @@ def test_the_planner_gives_the_floats_and_rounds_of_whole_grid_sweeps(kind):
 
 
 def test_thin_walls_of_a_gym_maze_file():
-    from agents.maze_planner import grid_plan
+    from agents.tabular.maze_planner import grid_plan
     from envs.grid import load_grid
 
     path = anchor("gym-maze/maze2d_10x10.npy")
@@ -226,7 +225,7 @@ def test_env_is_refused_for_a_q_table_run(tmp_path, capsys):
 
 @pytest.mark.parametrize("n", [11, 41])
 def test_the_export_plays_as_the_run_at_two_sizes(tmp_path, capsys, planner_run, n):
-    from agents.maze_planner import MazePlanner
+    from agents.tabular.maze_planner import MazePlanner
 
     out = tmp_path / "export"
     result = run_here(evaluate.main, capsys, str(planner_run), "--export", str(out))
@@ -285,8 +284,8 @@ def test_an_image_network_plays_a_maze_that_fits_its_frame(tmp_path):
     # does not declare plays_any_maze, so the maze goes through the framed images.
     from types import SimpleNamespace
 
-    from agents.maze_planner import ImagePolicy
-    from agents.play_maze import play_elsewhere
+    from agents.runs.play_maze import play_elsewhere
+    from agents.tabular.maze_planner import ImagePolicy
     from safeio.errors import InputError
 
     frame_env = envs.make("mazes:perfect-9x9")

@@ -13,10 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
-import evaluate
-import sweep
-import train
-from agents.cli import run_main
+from agents.cli import evaluate, sweep, train
+from agents.cli.common import run_main
 from safeio.errors import did_you_mean
 
 TYPOS = {  # argv of train.py -> the name the error must suggest
@@ -193,7 +191,7 @@ def fake_run(algo: str, seed: int, alpha: float, ratio, curve) -> tuple:
 def test_compare_groups_by_setting_with_a_bootstrap_interval_of_the_mean():
     """Groups: the seeds of one setting; label: what tells it apart; the interval: rliable's
     percentile bootstrap of the mean, checked against an independent numpy bootstrap."""
-    from agents.compare import group_runs, group_table, mean_intervals
+    from agents.runs.compare import group_runs, group_table, mean_intervals
 
     values = [0.2, 0.4, 0.9, 1.0, 0.6]
     rows = [fake_run("q", s, 0.5, v, {}) for s, v in enumerate(values)]
@@ -221,7 +219,7 @@ def test_compare_groups_by_setting_with_a_bootstrap_interval_of_the_mean():
 
 
 def test_compare_curves_are_step_functions_on_the_union_of_steps():
-    from agents.compare import group_curve
+    from agents.runs.compare import group_curve
 
     steps, values = group_curve([[(100, 0.0), (300, 1.0)], [(150, 0.5), (200, 1.0)]])
     assert steps.tolist() == [150, 200, 300]  # from the first step both seeds have a value
@@ -271,7 +269,7 @@ def test_renders_draw_the_path_taken_and_gifs_walk_it(tmp_path, monkeypatch, cap
 
 
 def test_a_long_curve_is_thinned_to_its_cap_keeping_both_ends():
-    from agents.compare import CURVE_POINTS, group_curve
+    from agents.runs.compare import CURVE_POINTS, group_curve
 
     steps, values = group_curve([[(x, x % 7) for x in range(1, 5001)]])
     assert len(steps) == CURVE_POINTS and (steps[0], steps[-1]) == (1, 5000)

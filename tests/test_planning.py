@@ -155,8 +155,8 @@ def test_planners_solve_a_path_of_thousands_of_moves_with_their_presets(tmp_path
     the resolution of the summed step penalties and the greedy policy is lost far from the goal;
     the planners' preset for paths past 4,000 moves raises gamma and plans it exactly."""
     import envs
-    from agents.run_config import resolve_config
-    from agents.training import run_training
+    from agents.runs.run_config import resolve_config
+    from agents.runs.training import run_training
     from envs.generators import marked_csv
 
     free = regular_maze(99, 101)

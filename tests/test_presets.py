@@ -1,4 +1,4 @@
-"""Presets chosen by what the world is (agents/presets.py), formulas, named presets, and the
+"""Presets chosen by what the world is (agents/runs/presets.py), formulas, named presets, and the
 record of which entry chose what in config.yml."""
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import yaml
 from conftest import ROOT, bfs_block
 
 import envs
-import train
-from agents.presets import evaluate_formula, named_presets, parse_rule, resolve_preset
-from agents.run_config import load_preset
+from agents.cli import train
+from agents.runs.presets import evaluate_formula, named_presets, parse_rule, resolve_preset
+from agents.runs.run_config import load_preset
 from envs.generators import marked_csv, perfect_maze, room_maze
 from safeio.errors import InputError
 
@@ -129,7 +129,7 @@ def test_named_preset_brings_back_the_first_wave_settings():
 def test_unknown_named_preset_is_one_error_line(capsys):
     with pytest.raises(SystemExit) as exc:
         train.build_parser()  # the parser exists; the error comes from resolving
-        from agents.cli import run_main
+        from agents.cli.common import run_main
 
         run_main(train.main, ["--algo", "q", "--env", "maze:regular-3x3", "--preset", "nope"])
     assert exc.value.code == 2

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import train
 from agents import checkpoint
-from agents.cli import run_main
+from agents.cli import train
+from agents.cli.common import run_main
 from agents.monitor import TrainingMonitor
 from tests.conftest import HANG_CEILING_S, ROOT, run_cli
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import envs
-import train
+from agents.cli import train
 from envs.observations import CountBonus, encode, observation_space
 from tests.conftest import run_cli
 
@@ -39,7 +39,7 @@ def test_reaches_the_optimum_on_a_small_maze(tmp_path, algo):
     scored = run_cli("-X", "importtime", "evaluate.py", str(run_dir), "--json")
     assert scored.returncode == 0, scored.stderr
     assert json.loads(scored.stdout)["optimality_ratio"] == 1.0
-    # agents.sb3 spares evaluation torch._dynamo's import (1.4 s of its start)
+    # agents.deep.sb3 spares evaluation torch._dynamo's import (1.4 s of its start)
     assert "| torch._dynamo\n" not in scored.stderr and "| torch\n" in scored.stderr
 
 
@@ -61,8 +61,8 @@ def test_encodings():
 def test_image_observation_goes_through_the_grid_cnn(tmp_path):
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
-    from agents.networks import GridCNN
-    from agents.sb3 import PPOLearner
+    from agents.deep.networks import GridCNN
+    from agents.deep.sb3 import PPOLearner
 
     env = envs.make("maze:regular-5x5")
     cnn = PPOLearner(env, {"obs": "image"}, 0).model.policy.features_extractor
@@ -84,7 +84,7 @@ def test_image_observation_goes_through_the_grid_cnn(tmp_path):
     scored = run_cli("-X", "importtime", "evaluate.py", str(run_dir), "--json")
     assert scored.returncode == 0, scored.stderr
     assert json.loads(scored.stdout)["optimality_ratio"] == 1.0
-    # agents.sb3 spares evaluation torch._dynamo's import (1.4 s of its start)
+    # agents.deep.sb3 spares evaluation torch._dynamo's import (1.4 s of its start)
     assert "| torch._dynamo\n" not in scored.stderr and "| torch\n" in scored.stderr
 
 
@@ -155,13 +155,13 @@ ONE_HOT_CASES = [
 
 @pytest.mark.parametrize(("algo", "policy_kwargs"), ONE_HOT_CASES)
 def test_one_hot_policy_reads_columns_with_the_same_numbers(algo, policy_kwargs):
-    """The adapter's policy on the one-hot state (agents/networks.py's lookup) against SB3's own
-    MlpPolicy built with the same seed: same parameters under the same names, the same outputs
+    """The adapter's policy on the one-hot state (agents/deep/networks.py's lookup) against SB3's
+    own MlpPolicy built with the same seed: same parameters under the same names, the same outputs
     bit for bit, the same gradients."""
     import torch
     from stable_baselines3 import DQN, PPO
 
-    from agents.sb3 import DQNLearner, PPOLearner
+    from agents.deep.sb3 import DQNLearner, PPOLearner
 
     learner_class = DQNLearner if algo == "dqn" else PPOLearner
     env = envs.make("maze:random-10x10")
@@ -199,7 +199,7 @@ def test_one_hot_policy_reads_columns_with_the_same_numbers(algo, policy_kwargs)
 
 def test_dqn_epsilon_follows_an_episode_budget(tmp_path):
     """Under `--episodes N` SB3 has no step total; epsilon still falls from 1 to its final
-    value over `exploration_fraction` of the N episodes (agents/sb3.py `BudgetProgress`)."""
+    value over `exploration_fraction` of the N episodes (agents/deep/sb3.py `BudgetProgress`)."""
     import csv
 
     run_dir = tmp_path / "run"
@@ -223,7 +223,7 @@ def test_a_run_that_diverges_stops_with_an_error_line(tmp_path):
     distribution: the run stops with an InputError naming the step, not a traceback."""
     import torch
 
-    from agents.training import TrainingHooks, run_training
+    from agents.runs.training import TrainingHooks, run_training
     from safeio.errors import InputError
 
     class Poison(TrainingHooks):
@@ -243,7 +243,7 @@ def test_dqn_sgd_table_moves_a_sampled_value_its_share_of_the_way():
     tabular update, hand-computed here), leaving the other values and the biases as they were."""
     import torch
 
-    from agents.sb3 import DQNLearner
+    from agents.deep.sb3 import DQNLearner
 
     env = envs.make("maze:regular-5x5")
     hp = {"optimizer": "sgd", "q_init": -1.5, "learning_rate": 0.5, "batch_size": 1,
@@ -276,7 +276,7 @@ def test_dqn_sgd_table_moves_a_sampled_value_its_share_of_the_way():
     ({"optimizer": "rmsprop"}, "--hp optimizer=rmsprop"),
 ])  # fmt: skip
 def test_bad_dqn_optimizer_settings_are_one_line_errors(hp, says):
-    from agents.sb3 import DQNLearner
+    from agents.deep.sb3 import DQNLearner
     from safeio.errors import InputError
 
     with pytest.raises(InputError, match="^" + says.replace("(", r"\(").replace(".", r"\.")):
@@ -284,7 +284,7 @@ def test_bad_dqn_optimizer_settings_are_one_line_errors(hp, says):
 
 
 def test_dqn_large_maze_preset_trains_the_table_and_learns(tmp_path):
-    """From 1,000 free cells DQN's preset trains the one-hot table by SGD (agents/DQN.md): the
+    """From 1,000 free cells DQN's preset trains the one-hot table by SGD (agents/deep/DQN.md): the
     preset resolves on a 61x61 maze, and the same settings reach a small maze's optimum."""
     import yaml
 

@@ -1,5 +1,6 @@
-"""The code's shape (issue 16): no import circle among the project's modules, no source file
-over 600 lines. What is still left is listed here by name, so nothing new joins it."""
+"""The code's shape (issues 16, 39): no import circle among the project's modules, no source file
+over 600 lines, agents/ in rooms by job, the command-line scripts entry points only, one reader
+of config.yml. What is still left is listed here by name, so nothing new joins it."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 from tests.conftest import ROOT
 
 PACKAGES = ("safeio", "envs", "agents", "swingmaze_controller", "benchmarks")
-SCRIPTS = ("train.py", "evaluate.py")
+SCRIPTS = ("train.py", "evaluate.py", "sweep.py")
 MAX_LINES = 600
 KNOWN_CIRCLES: list[set[str]] = []
 KNOWN_LONG: set[str] = set()
@@ -126,3 +127,100 @@ def test_the_swing_option_table_names_the_swings_observations_rewards_and_modes(
     assert rules["observation"].choices == OBSERVATIONS
     assert rules["reward"].choices == REWARDS
     assert rules["mode"].choices == MODES
+
+
+# --- issue 39: rooms by job -------------------------------------------------------------------
+
+MAX_FLAT_AGENTS = 8  # modules left at the top of agents/ (what every learner shares)
+SCRIPT_MODULES = {name[:-3] for name in SCRIPTS}
+
+
+def test_agents_has_at_most_8_flat_modules_and_each_room_says_what_it_holds():
+    flat = sorted(p.name for p in (ROOT / "agents").glob("*.py") if p.name != "__init__.py")
+    assert len(flat) <= MAX_FLAT_AGENTS, flat
+    rooms = sorted(p.parent for p in (ROOT / "agents").glob("*/__init__.py"))
+    assert len(rooms) >= 5
+    for room in rooms:
+        doc = ast.get_docstring(ast.parse((room / "__init__.py").read_text()))
+        assert doc, f"{room}/__init__.py: no docstring saying what lives there"
+        named = {p.name for p in room.glob("*.py")} - {"__init__.py"}
+        # each of the room's modules is named in its docstring, so the list cannot go stale
+        assert all(name in doc for name in named), (room, sorted(named))
+
+
+def test_the_scripts_import_no_script_and_none_imports_them():
+    """train.py, evaluate.py and sweep.py: their logic lives in agents/cli/, so no module (tests
+    included) imports a script, and a script defines nothing (imports and a call only)."""
+    modules = sources()
+    names = set(modules)
+    tests = {f"tests.{p.stem}": p for p in sorted((ROOT / "tests").glob("*.py"))}
+    found = {
+        name: sorted(imports(path, name, names) & SCRIPT_MODULES)
+        for name, path in {**modules, **tests}.items()
+    }
+    assert {name: hit for name, hit in found.items() if hit} == {}
+    for script in SCRIPTS:
+        tree = ast.parse((ROOT / script).read_text())
+        defined = [type(node).__name__ for node in tree.body
+                   if isinstance(node, ast.FunctionDef | ast.ClassDef | ast.Assign)]  # fmt: skip
+        assert defined == [], (script, defined)
+
+
+def test_the_scan_sees_a_script_imported(tmp_path):
+    fake = tmp_path / "probe.py"
+    fake.write_text("import train\nfrom evaluate import main\nfrom agents.cli import sweep\n")
+    found = imports(fake, "tests.probe", set(sources()))
+    assert found & SCRIPT_MODULES == {"train", "evaluate"}
+
+
+def test_worlds_and_safeio_import_no_learner():
+    """envs/ holds worlds only (the vec env went to agents/deep/, the value rules to safeio/):
+    nothing in envs imports agents; safeio imports neither."""
+    modules = sources()
+    names = set(modules)
+    wrong = {
+        name: sorted(m for m in imports(path, name, names) if m.split(".")[0] in below)
+        for name, path in modules.items()
+        for top, below in (("envs", {"agents"}), ("safeio", {"agents", "envs"}))
+        if name.split(".")[0] == top
+    }
+    assert {name: hit for name, hit in wrong.items() if hit} == {}
+
+
+YAML_READS = ("yaml.safe_load", "yaml.load", "yaml.full_load", "read_yaml", "reading.read_yaml")
+
+
+def config_readers(path: Path) -> list[str]:
+    """The functions of `path` that parse a run's config.yml themselves: they name `config.yml`
+    (or `CONFIG_FILE`) and call a YAML load (`yaml.safe_load`, `read_yaml`...)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        text = ast.unparse(node)
+        if "config.yml" not in text and "CONFIG_FILE" not in text:
+            continue
+        calls = [n for n in ast.walk(node) if isinstance(n, ast.Call)]
+        if any(ast.unparse(c.func) in YAML_READS for c in calls):
+            found.append(node.name)
+    return found
+
+
+def test_one_reader_of_config_yml():
+    """`agents.runs.run_config.read_config` (file-and-field errors, every field checked) is the
+    only code that parses a run's config.yml; train.py --resume, evaluate.py and the benchmarks
+    call it. (Tests read the file raw on purpose: they check what was written.)"""
+    readers = {
+        str(p.relative_to(ROOT)): config_readers(p)
+        for p in sources().values()
+        if config_readers(p)
+    }
+    assert readers == {"agents/runs/run_config.py": ["read_config"]}
+
+
+def test_the_reader_scan_sees_a_second_reader(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text(
+        "import yaml\ndef hp(run):\n    return yaml.safe_load((run / 'config.yml').read_text())\n"
+    )
+    assert config_readers(probe) == ["hp"]

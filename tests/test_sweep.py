@@ -7,9 +7,9 @@ from __future__ import annotations
 import pytest
 import yaml
 
-import sweep
-from agents.cli import run_main
-from agents.search_space import read_space
+from agents.cli import sweep
+from agents.cli.common import run_main
+from agents.sweeps.search_space import read_space
 from safeio.errors import InputError
 from tests.conftest import needs_loopback_namespace, run_on_loopback
 
@@ -91,7 +91,7 @@ def test_a_sweep_on_ray_survives_a_killed_worker_and_ctrl_c_and_resumes(tmp_path
         dim = space[name]
         assert value in dim.choices if dim.type == "categorical" else dim.low <= value <= dim.high
     # Each seed of each completed trial is a normal run directory.
-    from agents.run_config import read_config
+    from agents.runs.run_config import read_config
 
     runs = sorted(root.glob("trials/trial-*/seed-*/eval.json"))
     assert len(runs) >= 12  # 4 trials x 3 seeds

@@ -569,7 +569,7 @@ def test_bqsa_learns_seated_pumping_within_100_episodes(tmp_path):
     settled amplitude within 100 episodes, seed 0 (benchmarks/results/swing_learning.md has 5)."""
     import json
 
-    import train
+    from agents.cli import train
 
     run_dir = tmp_path / "bqsa"
     args = ["--algo", "bqsa", "--env", "swing:rotational", "--episodes", "100", "--seed", "0"]

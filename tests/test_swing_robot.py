@@ -170,7 +170,7 @@ def test_bad_robot_options_are_refused_by_name(options, message):
 
 
 def test_train_refuses_an_unknown_profile_with_one_line_and_exit_2(capsys, tmp_path):
-    import train
+    from agents.cli import train
 
     run = tmp_path / "run"
     out = run_here(

@@ -11,9 +11,8 @@ import jsonschema
 import numpy as np
 import pytest
 
-import evaluate
 import swingmaze_controller as controller
-import train
+from agents.cli import evaluate, train
 from envs.swing import SwingEnv
 
 SCHEMA = json.loads(controller.SCHEMA_FILE.read_text())

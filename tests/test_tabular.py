@@ -14,10 +14,12 @@ import pytest
 from stable_baselines3.common.logger import Logger
 
 import envs
-import train
 from agents import ALGOS
 from agents.base import Budget
-from agents.exploration import (
+from agents.cli import train
+from agents.monitor import TrainingMonitor
+from agents.schedules import make_schedule
+from agents.tabular.exploration import (
     Boltzmann,
     EpsilonGreedy,
     ExplorationArgs,
@@ -26,10 +28,8 @@ from agents.exploration import (
     SimulatedAnnealing,
     round_half_up,
 )
-from agents.monitor import TrainingMonitor
-from agents.qtable import load_qtable
-from agents.schedules import make_schedule
-from agents.tabular import BQSA, TabularLearner
+from agents.tabular.learners import BQSA, TabularLearner
+from agents.tabular.qtable import load_qtable
 from envs.evaluation import world_evaluator
 from safeio.errors import InputError
 

@@ -1,4 +1,4 @@
-"""`agents.training.run_training`, the one entry point for a training job: the same run in
+"""`agents.runs.training.run_training`, the one entry point for a training job: the same run in
 memory as through `train.py`, hooks that see every evaluation, config.yml as `RunConfig`."""
 
 from __future__ import annotations
@@ -8,10 +8,10 @@ import json
 import numpy as np
 import pytest
 
-import train
 from agents.base import Budget
-from agents.run_config import RunConfig, read_config, resolve_config
-from agents.training import TrainingHooks, run_training
+from agents.cli import train
+from agents.runs.run_config import RunConfig, read_config, resolve_config
+from agents.runs.training import TrainingHooks, run_training
 from safeio.errors import InputError
 
 MAZE = "maze:regular-5x5"

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 import torch
 
-import evaluate
 import swingmaze_controller as controller
-import train
 from agents import safe_load
+from agents.cli import evaluate, train
+from agents.runs.training import load_run
 from envs.evaluation import world_evaluator
 from safeio.errors import InputError
 from tests.conftest import run_cli, run_here
@@ -91,7 +91,7 @@ def runs(tmp_path_factory):
     for algo, args in RUNS.items():
         run_dir = root / algo
         assert train.main([*args, "--run-dir", str(run_dir)]) == 0
-        _, env, learner = evaluate.load_run(run_dir)
+        _, env, learner = load_run(run_dir)
         metrics = world_evaluator(env)(learner.policy())
         made[algo] = (run_dir, json.loads(json.dumps(metrics)))
     return made
@@ -132,10 +132,10 @@ def test_the_payload_is_live_for_sb3s_own_loader(copy_run, tmp_path):
 @pytest.mark.parametrize("algo", list(RUNS))
 def test_the_loader_gives_sb3s_weights_and_actions(runs, algo):
     """Behaviour for good files is unchanged: the same tensors, bit for bit, and actions."""
-    from agents.sb3 import MODEL_FILE
+    from agents.deep.sb3 import MODEL_FILE
 
     run_dir, _ = runs[algo]
-    _, env, learner = evaluate.load_run(run_dir)
+    _, env, learner = load_run(run_dir)
     trusted = learner.sb3_class.load(run_dir / MODEL_FILE, device="cpu")  # our own honest file
     mine, sb3s = learner.model.policy.state_dict(), trusted.policy.state_dict()
     assert mine.keys() == sb3s.keys()
@@ -169,21 +169,21 @@ def test_planted_payloads_never_run_on_export(runs, copy_run, tmp_path, capsys, 
     proc = run_cli("evaluate.py", *argv) if algo == "ppo" else evaluate_here(capsys, *argv)
     assert not marker.exists()
     assert proc.returncode == 0, proc.stderr
-    _, env, honest = evaluate.load_run(runs[algo][0])
+    _, env, honest = load_run(runs[algo][0])
     states = np.arange(env.observation_space.n)
     got = controller.load(export_dir).act(states.astype(np.float32))
     np.testing.assert_array_equal(np.asarray(got), np.asarray(honest.policy()(states)))
 
 
 def test_best_model_payloads_never_run(copy_run, tmp_path, capsys):
-    from agents.sb3 import BEST_MODEL_FILE
+    from agents.deep.sb3 import BEST_MODEL_FILE
 
     run_dir, marker = copy_run("ppo"), tmp_path / "pwned"
     honest = torch.load(io.BytesIO(policy_bytes(run_dir / BEST_MODEL_FILE)), weights_only=True)
     plant_payloads(run_dir / BEST_MODEL_FILE, marker)
     proc = evaluate_here(capsys, str(run_dir), "--json")  # reads model.zip beside it
     assert proc.returncode == 0, proc.stderr
-    _, _, learner = evaluate.load_run(run_dir)
+    _, _, learner = load_run(run_dir)
     learner.load_best(run_dir)
     assert not marker.exists()
     loaded = learner.model.policy.state_dict()
@@ -302,26 +302,26 @@ def test_malformed_zips_are_input_errors(runs, copy_run, tmp_path, damage):
     model = run_dir / "model.zip"
     damaged(model, damage, marker, runs["ppo"][0] / "model.zip")
     with pytest.raises(InputError, match=str(model)):
-        evaluate.load_run(run_dir)
+        load_run(run_dir)
     assert not marker.exists()
 
 
 def test_sizes_are_capped(copy_run, monkeypatch):
     run_dir = copy_run("dqn")
     model = run_dir / "model.zip"
-    evaluate.load_run(run_dir)  # within the real caps
+    load_run(run_dir)  # within the real caps
     size = model.stat().st_size
     monkeypatch.setattr(safe_load, "MAX_ZIP_BYTES", size - 1)
     with pytest.raises(InputError, match="bytes, more than"):
-        evaluate.load_run(run_dir)
+        load_run(run_dir)
     monkeypatch.setattr(safe_load, "MAX_ZIP_BYTES", size)
     monkeypatch.setattr(safe_load, "MAX_MEMBER_BYTES", len(policy_bytes(model)) - 1)
     with pytest.raises(InputError, match="member .* at most"):
-        evaluate.load_run(run_dir)
+        load_run(run_dir)
     monkeypatch.setattr(safe_load, "MAX_MEMBER_BYTES", 2**20)
     monkeypatch.setattr(safe_load, "MAX_MEMBERS", 3)
     with pytest.raises(InputError, match="members, more than"):
-        evaluate.load_run(run_dir)
+        load_run(run_dir)
 
 
 def test_a_model_that_is_not_a_regular_file_is_refused(copy_run):
@@ -329,6 +329,6 @@ def test_a_model_that_is_not_a_regular_file_is_refused(copy_run):
     (run_dir / "model.zip").unlink()
     (run_dir / "model.zip").mkdir()
     with pytest.raises(InputError, match="model.zip: a directory, not a regular file"):
-        evaluate.load_run(run_dir)
+        load_run(run_dir)
     with pytest.raises(InputError, match="not a regular file"):
         safe_load.read_capped(Path("/dev/null"))

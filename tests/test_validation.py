@@ -18,18 +18,17 @@ import pytest
 import yaml
 
 import envs
-import evaluate
-import train
 from agents import ALGOS
-from agents.cli import fail, parse_hp, run_main
-from agents.presets import named_presets
-from agents.run_config import RUN_KEYS, new_run_dir, resolve_settings
-from agents.sb3 import SB3Learner
-from agents.sb3_args import ARGS, RESERVED
+from agents.cli import evaluate, train
+from agents.cli.common import fail, parse_hp, run_main
+from agents.deep.sb3 import SB3Learner
+from agents.deep.sb3_args import ARGS, RESERVED
+from agents.runs.presets import named_presets
+from agents.runs.run_config import RUN_KEYS, new_run_dir, resolve_settings
 from envs.evaluation import FiniteEvaluator
 from envs.grid import parse_csv
-from envs.validate import Rule, check, rule_of_default
 from safeio.errors import InputError
+from safeio.validate import Rule, check, rule_of_default
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py
 

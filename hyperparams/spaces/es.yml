@@ -1,5 +1,5 @@
-# Default search space of `sweep.py --algo es` (agents/search_space.py): the genetic
-# algorithm's population, selection pressure and mutation (agents/EVOLUTION.md).
+# Default search space of `sweep.py --algo es` (agents/sweeps/search_space.py): the genetic
+# algorithm's population, selection pressure and mutation (agents/evolution/EVOLUTION.md).
 population: {type: int, low: 8, high: 64}
 elite: {type: int, low: 1, high: 4}
 parents: {type: int, low: 2, high: 8}

@@ -1,4 +1,4 @@
-# Default search space of `sweep.py --algo ppo` (agents/search_space.py), the ranges RL Zoo's
+# Default search space of `sweep.py --algo ppo` (agents/sweeps/search_space.py), the ranges RL Zoo's
 # Optuna sampler uses for PPO (rl_zoo3/hyperparams_opt.py), narrowed to small worlds.
 learning_rate: {type: float, low: 1.0e-5, high: 1.0e-2, log: true}
 gamma: {type: float, low: 0.9, high: 0.9999}

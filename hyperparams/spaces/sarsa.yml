@@ -1,4 +1,4 @@
-# Default search space of `sweep.py --algo sarsa` (agents/search_space.py: float / int / categorical).
+# Default search space of `sweep.py --algo sarsa` (agents/sweeps/search_space.py: float / int / categorical).
 # The ranges every tabular learner's update and exploration rules are sensible over; a sweep
 # samples them with Optuna's TPE on top of the world's preset (the preset's other keys stay).
 alpha: {type: float, low: 0.05, high: 1.0}

@@ -26,8 +26,8 @@ import envs
 from agents import ALGOS
 from agents.base import Learner
 from agents.monitor import TrainingMonitor
-from agents.resume import resumed_logger
-from agents.run_config import CONFIG_FILE, EVAL_FILE, RunConfig
+from agents.runs.resume import resumed_logger
+from agents.runs.run_config import CONFIG_FILE, EVAL_FILE, RunConfig, read_config
 from envs.evaluation import world_evaluator
 from safeio.atomic import write_json, write_yaml
 from safeio.errors import InputError
@@ -85,6 +85,20 @@ class RunResult:
             "interrupted": self.interrupted,
             "best": self.best,
         }
+
+
+def load_run(run_dir: Path, best: bool = False):
+    """(config, evaluation env, learner) of a run, the model loaded from its files (the best
+    evaluated model's with `best`). config.yml is read (and checked) by `read_config`."""
+    config = read_config(run_dir)
+    hyperparams, env_kwargs = config.get("hyperparams") or {}, config.get("env_kwargs") or {}
+    env = envs.make_for_evaluation(config["env"], **env_kwargs)
+    learner = build_learner(config["algo"], hyperparams, config["seed"], env)
+    if best:
+        learner.load_best(Path(run_dir))
+    else:
+        learner.load(Path(run_dir))
+    return config, env, learner
 
 
 def run_training(

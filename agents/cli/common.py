@@ -1,6 +1,6 @@
 """What the CLIs (train.py, evaluate.py) share: one-line errors (exit 2, no traceback), Ctrl-C
 and SIGTERM as a clean stop, `--hp` parsing, and the metrics' printout. What a run is and how
-it is configured lives in the library: `agents.run_config`, `agents.training`."""
+it is configured lives in the library: `agents.runs.run_config`, `agents.runs.training`."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from typing import Any, NoReturn
 
 import yaml
 
-from agents.presets import Loader as YamlLoader
+from agents.runs.presets import Loader as YamlLoader
 from safeio.errors import InputError, did_you_mean
 
 
@@ -95,7 +95,7 @@ def parse_hp(pairs: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
         key, sep, text = pair.partition("=")
         if not sep or not key:
             raise InputError(f"--hp {pair!r}: expected key=value")
-        try:  # Loader: safe_load's, but 1e-3 is a number (agents/presets.py)
+        try:  # Loader: safe_load's, but 1e-3 is a number (agents/runs/presets.py)
             value = yaml.load(text, Loader=YamlLoader) if text else ""  # noqa: S506 (safe)
         except (yaml.YAMLError, ValueError, RecursionError):
             # not YAML, an integer of over 4300 digits (int() refuses it), nested too deeply:

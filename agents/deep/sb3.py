@@ -5,7 +5,7 @@ exploration aids, hands SB3 our logger so its `train/*` tags land in the same ev
 reports episodes and steps to the `TrainingMonitor` through an SB3 callback, which evaluates
 the deterministic policy with the world's own evaluator every `eval_every` steps.
 
-Settings (`agents.sb3_args.SB3Args`): the adapter's own plus any constructor argument of the
+Settings (`agents.deep.sb3_args.SB3Args`): the adapter's own plus any constructor argument of the
 SB3 class (`learning_rate`, `buffer_size`, `n_steps`, `policy_kwargs`, ...), checked against its
 signature.
 """
@@ -33,11 +33,10 @@ import envs
 from agents import checkpoint, memory
 from agents.args import setting
 from agents.base import Budget, Learner
-from agents.monitor import TrainingMonitor
-from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy, OneHotLinear
-from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
-from agents.sb3_args import SB3Args
-from agents.sb3_resume import (
+from agents.deep.finite_vec_env import FiniteVecEnv
+from agents.deep.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy, OneHotLinear
+from agents.deep.sb3_args import SB3Args
+from agents.deep.sb3_resume import (
     RESUME_MEMBER,
     ExactDQNMixin,
     ExactPPOMixin,
@@ -46,15 +45,16 @@ from agents.sb3_resume import (
     restore,
     restore_logged,
 )
-from agents.value_propagation import ValuePropagation, ValuePropagationPolicy
+from agents.deep.value_propagation import ValuePropagation, ValuePropagationPolicy
+from agents.monitor import TrainingMonitor
+from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from envs.evaluation import finite_world
-from envs.finite_vec_env import FiniteVecEnv
 from envs.grid_world import GridWorld
 from envs.observations import CountBonus, EncodeObservation, encode
-from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
 from safeio.reading import check_regular
+from safeio.validate import Rule
 
 MODEL_FILE = "model.zip"
 BEST_MODEL_FILE = "best_model.zip"
@@ -81,7 +81,7 @@ OPTIMIZERS = {"adam": torch.optim.Adam, "sgd": torch.optim.SGD}
 @dataclass(frozen=True)
 class DQNArgs(SB3Args):
     """DQN's settings; beside SB3Args the Q-network's optimizer and, for the one-hot table
-    (`obs=onehot`, `policy_kwargs.net_arch=[]`), its starting values (agents/DQN.md)."""
+    (`obs=onehot`, `policy_kwargs.net_arch=[]`), its starting values (agents/deep/DQN.md)."""
 
     sb3_class: ClassVar[type[BaseAlgorithm]] = DQN
     # SB3's Adam, or plain SGD: on the mean loss of a batch of B, learning rate B * a moves a
@@ -133,12 +133,12 @@ class BudgetProgress:
 
 class BudgetDQN(ExactDQNMixin, BudgetProgress, DQN):
     """SB3's DQN, its progress read from our budget (`BudgetProgress`), checkpointed between
-    steps (agents/sb3_resume.py)."""
+    steps (agents/deep/sb3_resume.py)."""
 
 
 class BudgetPPO(ExactPPOMixin, BudgetProgress, PPO):
     """SB3's PPO, its progress read from our budget (`BudgetProgress`), checkpointed between
-    steps (agents/sb3_resume.py)."""
+    steps (agents/deep/sb3_resume.py)."""
 
 
 class MonitorCallback(BaseCallback):
@@ -236,7 +236,7 @@ class SB3Learner(Learner):
 
     def _policy(self, policy_kwargs: dict | None):
         """`--hp policy`; SB3's MLP on the one-hot state of a finite world is `index_policy`,
-        the same network reading its first layer's columns (agents/networks.py), and over
+        the same network reading its first layer's columns (agents/deep/networks.py), and over
         ValuePropagation's features `vprop_policy` where the learner has one."""
         extractor = (policy_kwargs or {}).get("features_extractor_class")
         if extractor is ValuePropagation and self.vprop_policy is not None:
@@ -328,7 +328,7 @@ class SB3Learner(Learner):
         self.model.save(buffer)
         if monitor_state is not None:  # a checkpoint: our state as one more member, as JSON
             state = self.checkpoint_state(monitor_state)
-            if exact is not None:  # and what resumes it bit for bit (agents/sb3_resume.py)
+            if exact is not None:  # and what resumes it bit for bit (agents/deep/sb3_resume.py)
                 state["learner"]["exact"] = exact[0]
             with zipfile.ZipFile(buffer, "a") as archive:
                 archive.writestr(checkpoint.ZIP_MEMBER, checkpoint.to_json_bytes(state))
@@ -362,7 +362,7 @@ class SB3Learner(Learner):
 
     def _count_rows(self, logger) -> None:
         """Count the rows the logger writes (SB3's CSV writer: one a dump), so a resumed run
-        keeps exactly those its checkpoint had seen (agents/resume.py)."""
+        keeps exactly those its checkpoint had seen (agents/runs/resume.py)."""
         if self.progress_rows is None:  # a new run, or one resumed from an older checkpoint
             self.progress_rows = getattr(logger, "rows_kept", 0)
         if getattr(logger, "counted_by", None) is self:
@@ -377,7 +377,7 @@ class SB3Learner(Learner):
 
     def training_state(self) -> dict:
         """SB3's counters; the step counter drives its schedules. A checkpoint written between
-        steps adds `exact` (agents/sb3_resume.py): with it a resumed run replays the
+        steps adds `exact` (agents/deep/sb3_resume.py): with it a resumed run replays the
         uninterrupted one; without it (DummyVecEnv, a stopped run) it continues."""
         return {"num_timesteps": self.model.num_timesteps, "n_updates": self.model._n_updates}
 

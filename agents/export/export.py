@@ -32,8 +32,8 @@ import torch
 
 import envs
 from agents.base import Learner
-from agents.tabular import QTableAgent
-from agents.value_propagation import ValuePropagation
+from agents.deep.value_propagation import ValuePropagation
+from agents.tabular.learners import QTableAgent
 from envs.evaluation import declared, finite_world
 from envs.render import grid_ansi
 from safeio import atomic
@@ -76,7 +76,7 @@ def export_run(config: dict, env: gym.Env, learner: Learner, out_dir: Path, fmt:
     out_dir = Path(out_dir)
     check_folder_path(out_dir)  # before any work
     if getattr(learner, "plays_any_maze", False):  # the maze planner: its log_p, any size
-        from agents.maze_planner import export_meta
+        from agents.tabular.maze_planner import export_meta
 
         return write_files(out_dir, {POLICY_FILE: dump_json(export_meta(config, learner, fmt))})
     tabular = isinstance(learner, QTableAgent)

@@ -13,10 +13,10 @@ from typing import Any
 import envs
 from agents import ALGOS
 from agents.base import Budget
-from agents.presets import evaluate_formulas, matching_entries, read_presets, resolve_preset
-from envs.validate import Rule, check, shown
+from agents.runs.presets import evaluate_formulas, matching_entries, read_presets, resolve_preset
 from safeio.errors import InputError, did_you_mean
 from safeio.reading import check_regular, read_yaml
+from safeio.validate import Rule, check, shown
 
 CONFIG_FILE = "config.yml"
 EVAL_FILE = "eval.json"
@@ -45,7 +45,7 @@ class RunConfig:
     max_seconds: float | None
     hyperparams: dict  # every setting of the learner, its defaults included
     # Which preset entry (or --hp) chose each setting, and the world's properties the entries
-    # matched on (agents/presets.py).
+    # matched on (agents/runs/presets.py).
     preset: dict = field(default_factory=dict)
     # A world that draws its maze (`mazes:`): its training and test seeds, as it resolved
     # them (`MazesEnv.split`); empty for every other world.
@@ -61,7 +61,7 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
-        """From a `config.yml` document that `agents.run_config.read_config` has checked."""
+        """From a `config.yml` document that `agents.runs.run_config.read_config` has checked."""
         return cls(**{**d, "budget": Budget(**d["budget"])})
 
     @classmethod
@@ -159,7 +159,7 @@ def resolve_config(
 def load_preset(
     algo: str, env_spec: str, episodes: int | None = None, name: str | None = None
 ) -> dict[str, Any]:
-    """The preset of `hyperparams/<algo>.yml` for a world, formulas computed (`agents.presets`:
+    """The preset of `hyperparams/<algo>.yml` for a world, formulas computed (`agents.runs.presets`:
     `default`, the world's kind, the rules its properties match, the exact spec, the named
     preset). `episodes` stands for `n_episodes` in the formulas (the preset's own if None)."""
     settings, _, _ = resolve_settings(algo, env_spec, {}, episodes, name)

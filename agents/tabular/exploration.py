@@ -23,7 +23,7 @@ import numpy as np
 
 from agents.args import NON_NEGATIVE, PROBABILITY, Args, setting
 from agents.schedules import KINDS, checked_decay, schedule_from
-from envs.validate import Rule
+from safeio.validate import Rule
 
 CLONE_SELECTIONS = ("farthest", "roulette")
 TIES = ("random", "first")  # how the greedy action is picked among equally valued ones
@@ -188,8 +188,8 @@ class Hypermutation(Explorer):
     a_R when no clone differs (N_c = 0 is greedy). The clone count follows clonal selection,
     N_c = sum_{i=1..n} round(beta * N / i), recomputed after every episode ("update N_c").
 
-    Interpretations (the paper leaves these open; agents/TABULAR.md has the full list): a_R is
-    the action of the current policy R, the greedy one; clones are drawn with replacement, a_R
+    Interpretations (the paper leaves these open; agents/tabular/TABULAR.md has the full list): a_R
+    is the action of the current policy R, the greedy one; clones are drawn with replacement, a_R
     included; N, "the total number of Ab's", is the number of actions (the antibodies that can
     answer the antigen s); n, the number of selected antibodies, is `clone_n`; round() rounds
     halves up; the update after each episode moves beta along its schedule (`clone_beta_*`,

@@ -1,11 +1,11 @@
 """The TD learners' episode loop compiled (numba) for finite worlds, bit for bit the same
-Q-tables as the Python loop of `agents.tabular`.
+Q-tables as the Python loop of `agents.tabular.learners`.
 
 `run_episodes` is a pure function of arrays and named scalars: the world's transition arrays,
 the Q-table and the two generators it updates in place, and the update rule as its parameters
 (`forward` rule, `alpha`, `gamma`, the optional `backward` pass with `alpha_b`, `gamma_b`), the
 exploration rule, and the batch's limits. A learner declares its rule's name as its class's
-`kernel` (`agents/tabular.py`); `rule_parameters` reads the rule's values from its `args`.
+`kernel` (`agents/tabular/learners.py`); `rule_parameters` reads the rule's values from its `args`.
 
 `TabularLearner.learn` hands its run here when `supported` says the world and the learner are
 ones the kernel reproduces exactly:
@@ -235,7 +235,7 @@ def rule_parameters(kernel: str, args) -> dict[str, int | float | bool]:
 
 
 def _explore_kind(explorer) -> int | None:
-    from agents.exploration import EpsilonGreedy, Explorer, Greedy, Hypermutation
+    from agents.tabular.exploration import EpsilonGreedy, Explorer, Greedy, Hypermutation
 
     if type(explorer) in (Greedy, Explorer):
         return GREEDY

@@ -1,6 +1,7 @@
 """The network an evolved genome encodes, and its file: `Architecture` (layer sizes, activation,
 input encoding), the genome's layout as a flat float64 vector, the same network in torch for
-export, and `genome.npz` (never pickle; capped in size). agents/EVOLUTION.md has the reasons.
+export, and `genome.npz` (never pickle; capped in size). agents/evolution/EVOLUTION.md has the
+reasons.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ wherever Ray has CPUs (a local Ray, or a cluster), a scheduler prunes the trials
 evaluation curve falls behind. `sweep.py` is the CLI; `run_sweep(SweepConfig)` the library call.
 
 Each trial trains `algo` on `env` with the world's preset plus the sampled settings, once per
-seed, through `agents.training.run_training`: each seed is a normal run directory
+seed, through `agents.runs.training.run_training`: each seed is a normal run directory
 (`sweeps/<name>/trials/trial-<id>/seed-<S>/`: config.yml, TensorBoard, eval.json), which
 `evaluate.py` and TensorBoard read as any run. After every evaluation the trial reports to Tune
 the world's quality measure (`optimality_ratio`, `cost_ratio` where actions cost differently,
@@ -30,9 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from agents.monitor import TrainingMonitor, is_optimal
-from agents.run_config import resolve_config
-from agents.search_space import Dimension
-from agents.training import RunResult, TrainingHooks, run_training
+from agents.runs.run_config import resolve_config
+from agents.sweeps.search_space import Dimension
+from agents.runs.training import RunResult, TrainingHooks, run_training
 from safeio.errors import InputError
 from safeio.reading import check_regular, file_kind
 
@@ -340,7 +340,7 @@ def _fit_noting_ctrl_c(tuner_) -> bool:
 def run_sweep(sweep: SweepConfig) -> tuple[list[TrialRecord], bool]:
     """Run the sweep's trials on the Ray the caller connected to, after those it completed
     already (a resumed sweep); returns every trial, and whether a Ctrl-C stopped the sweep.
-    The caller writes the report (`agents.sweep_report.write_report`)."""
+    The caller writes the report (`agents.sweeps.sweep_report.write_report`)."""
     started = time.perf_counter()
     sweep = dataclasses.replace(sweep, directory=sweep.directory.resolve())  # (for the workers)
     earlier = [t for t in read_trials(sweep) if t.status == "completed"]

@@ -2,9 +2,9 @@
 
 Seed 002 names "Evolutionary Neural Networks" as its most promising swing learner and says
 nothing more; everything here is our choice, measured with benchmarks/evolution.py and
-explained in agents/EVOLUTION.md. In short: an MLP (`hidden`, `activation`; one-hot inputs on
-finite worlds, scaled Box inputs on the swing) whose flat float64 weights are the genome
-(`agents/genome.py`: the network, its torch twin and `genome.npz`). Each generation every
+explained in agents/evolution/EVOLUTION.md. In short: an MLP (`hidden`, `activation`; one-hot
+inputs on finite worlds, scaled Box inputs on the swing) whose flat float64 weights are the genome
+(`agents/evolution/genome.py`: the network, its torch twin and `genome.npz`). Each generation every
 genome plays `rollouts` episodes on the same seeds, the `elite` best survive unchanged, the
 others are children of truncation (or tournament) selection with optional uniform `crossover`
 and Gaussian mutation of scale `sigma` (on a schedule). Every rollout step counts as an
@@ -30,7 +30,7 @@ from gymnasium.envs.registration import load_env_creator
 from agents import checkpoint
 from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, setting
 from agents.base import Budget, Learner
-from agents.genome import (
+from agents.evolution.genome import (
     ACTIVATIONS,
     BEST_GENOME_FILE,
     FORMAT_VERSION,
@@ -44,10 +44,10 @@ from agents.genome import (
 from agents.monitor import TrainingMonitor
 from agents.safe_load import load_npz
 from agents.schedules import KINDS, checked_decay, schedule_from
-from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
 from safeio.reading import check_regular
+from safeio.validate import Rule
 
 FITNESS = ("return", "amplitude")
 SELECTIONS = ("truncation", "tournament")
@@ -136,7 +136,7 @@ def layer_sizes(value: Any) -> bool:
 
 @dataclass(frozen=True)
 class ESArgs(Args):
-    """The GA's settings (agents/EVOLUTION.md has the reasons for the defaults)."""
+    """The GA's settings (agents/evolution/EVOLUTION.md has the reasons for the defaults)."""
 
     population: int = setting(32, Rule("int", 2))  # genomes per generation
     elite: int = setting(2, Rule("int", 0))  # copied unchanged into the next generation

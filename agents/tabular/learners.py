@@ -2,8 +2,8 @@
 
 `QTableAgent` holds the table (greedy policy, save/load); `TabularLearner` adds the episode loop
 shared by every temporal-difference learner, and its behaviour policy is any exploration rule of
-`agents.exploration` (`--hp explore=...`). An algorithm only writes `step_update` (and, if it
-needs one, `end_episode`): its update rule on one screen, CleanRL style, named as in its seed.
+`agents.tabular.exploration` (`--hp explore=...`). An algorithm only writes `step_update` (and, if
+it needs one, `end_episode`): its update rule on one screen, CleanRL style, named as in its seed.
 
 - `q`: Watkins' Q-learning (seed 001; seed 002, Fig. 2.1).
 - `sarsa`: on-policy TD (seed 002, Fig. 2.2).
@@ -22,13 +22,14 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 
-from agents import checkpoint, td_kernels
+from agents import checkpoint
 from agents.args import setting
 from agents.base import Budget, Learner
-from agents.exploration import EXPLORE, ExplorationArgs, make_explorer
 from agents.memory import DEFAULT_MAX_MB, check_table
 from agents.monitor import TrainingMonitor
-from agents.qtable import (
+from agents.tabular import td_kernels
+from agents.tabular.exploration import EXPLORE, ExplorationArgs, make_explorer
+from agents.tabular.qtable import (
     BEST_QTABLE_FILE,
     QTABLE_FILE,
     GreedyTable,
@@ -36,8 +37,8 @@ from agents.qtable import (
     new_qtable,
     save_qtable,
 )
-from envs.validate import Rule
 from safeio.errors import InputError
+from safeio.validate import Rule
 
 STEP_SIZE = Rule("number", 0.0, 1.0, low_open=True)
 DISCOUNT = Rule("number", 0.0, 1.0)
@@ -129,18 +130,18 @@ class QTableAgent(Learner):
 class TabularLearner(QTableAgent):
     """Episode loop for TD learners. Subclasses implement `step_update`.
 
-    `learn` runs the compiled loop of `agents.td_kernels` when it reproduces this one exactly (a
-    bare finite world, q / sarsa / bqsa, greedy or e-greedy exploration): the same Q-table, bit
-    for bit, many times faster. `fast_path = False` forces the Python loop; `used_fast_path`
-    says which loop the last `learn` ran.
+    `learn` runs the compiled loop of `agents.tabular.td_kernels` when it reproduces this one
+    exactly (a bare finite world, q / sarsa / bqsa, greedy or e-greedy exploration): the same
+    Q-table, bit for bit, many times faster. `fast_path = False` forces the Python loop;
+    `used_fast_path` says which loop the last `learn` ran.
     """
 
     args_class = TDArgs
     args: TDArgs
     fast_path = True
-    # The compiled loop's name for this update rule (agents/td_kernels.py KERNELS), None: Python
-    # loop only. A subclass that overrides `step_update`, `end_episode` or `act` gets None unless
-    # it declares its own: the kernel cannot know what it changed.
+    # The compiled loop's name for this update rule (agents/tabular/td_kernels.py KERNELS), None:
+    # Python loop only. A subclass that overrides `step_update`, `end_episode` or `act` gets None
+    # unless it declares its own: the kernel cannot know what it changed.
     kernel: ClassVar[str | None] = None
 
     def __init_subclass__(cls, **kwargs):
@@ -297,13 +298,13 @@ class BQSA(TabularLearner):
 
 class ImmuneQLearning(QLearning):
     """Immune Q-learning (Ji, Wu and Sid-Ahmed 2007; seed 000, section IV): Q-learning whose
-    behaviour policy is hypermutation (`agents.exploration.Hypermutation`, which also owns the
-    N_c update after each episode). The seed's Rand(s), a random initial state per episode, is
+    behaviour policy is hypermutation (`agents.tabular.exploration.Hypermutation`, which also owns
+    the N_c update after each episode). The seed's Rand(s), a random initial state per episode, is
     the world's own start distribution: every cell on the compound maze; on the one-start
     bundled mazes pass `--hp env.random_start=true`.
 
     Interpretations of what the paper leaves open are listed on `Hypermutation` and in
-    agents/TABULAR.md. Any other `--hp explore=` turns it back into plain Q-learning.
+    agents/tabular/TABULAR.md. Any other `--hp explore=` turns it back into plain Q-learning.
     """
 
     algo = "immune"

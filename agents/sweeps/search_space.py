@@ -23,7 +23,7 @@ from agents import ALGOS
 from safeio.errors import InputError
 from safeio.reading import read_yaml
 
-SPACES_DIR = Path(__file__).resolve().parent.parent / "hyperparams" / "spaces"
+SPACES_DIR = Path(__file__).resolve().parents[2] / "hyperparams" / "spaces"
 TYPES = ("float", "int", "categorical")
 MAX_SPACE_BYTES = 1 << 16
 

@@ -16,10 +16,10 @@ import gymnasium as gym
 from agents.args import Args, setting
 from agents.base import Budget
 from agents.monitor import TrainingMonitor
-from agents.tabular import QTableAgent
+from agents.tabular.learners import QTableAgent
 from envs.planning import policy_iteration, q_from_v, value_iteration
-from envs.validate import Rule
 from safeio.errors import InputError
+from safeio.validate import Rule
 
 
 @dataclass(frozen=True)

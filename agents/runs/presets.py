@@ -42,7 +42,7 @@ import yaml
 
 from safeio.errors import InputError, did_you_mean
 
-HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
+HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
 KINDS = ("maze", "mazes", "compound", "swing")
 PROPERTIES = ("free_cells", "starts", "goals", "optimal_steps", "loops", "rows", "cols")
 OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge,

@@ -38,9 +38,9 @@ from agents.args import Args, setting
 from agents.base import Budget, Learner, Monitor
 from agents.safe_load import read_capped
 from envs.grid import Grid
-from envs.validate import Rule
 from safeio import atomic
 from safeio.errors import InputError
+from safeio.validate import Rule
 from swingmaze_controller import FORMAT, VERSION
 from swingmaze_controller.planner import CHANNELS, KIND, free_moves, greedy_actions, log_values
 

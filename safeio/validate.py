@@ -1,5 +1,6 @@
 """Value rules shared by every check of user input: hyperparameters (`agents.base`,
-`agents.sb3_args`), world options (`envs.options`) and run files (`agents.run_config.read_config`).
+`agents.deep.sb3_args`), world options (`envs.options`) and run files
+(`agents.runs.run_config.read_config`).
 
 A `Rule` says what one value may be: its kind (a real bool, an int, a number, a string, a
 mapping, a list, anything), an optional closed or open range, a set of choices, and whether None

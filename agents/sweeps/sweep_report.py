@@ -10,7 +10,7 @@ from pathlib import Path
 
 import yaml
 
-from agents.sweep import SweepConfig, TrialRecord
+from agents.sweeps.sweep import SweepConfig, TrialRecord
 from safeio import atomic
 
 BEST_FILE, SUMMARY_FILE = "best.yml", "summary.md"

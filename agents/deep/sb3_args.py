@@ -40,8 +40,8 @@ from typing import Any, ClassVar
 from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, pass_through, setting
 from agents.memory import DEFAULT_MAX_MB
 from envs.observations import ENCODINGS
-from envs.validate import Rule, check, is_int, shown
 from safeio.errors import InputError, did_you_mean
+from safeio.validate import Rule, check, is_int, shown
 
 MAX_LAYER = 16384  # units in one hidden layer (a 16384 x 16384 layer is already 1 GiB)
 MAX_LAYERS = 64
@@ -75,7 +75,7 @@ class SB3Args(Args):
     """An SB3 learner's settings: the adapter's own, then `sb3_kwargs`, the SB3 constructor
     arguments given (any of `sb3_class`'s but RESERVED, each by its rule in ARGS below)."""
 
-    sb3_class: ClassVar[type]  # DQN or PPO (agents/sb3.py)
+    sb3_class: ClassVar[type]  # DQN or PPO (agents/deep/sb3.py)
 
     policy: str = "MlpPolicy"  # SB3's policy, one of the class's aliases (`check`)
     # grid worlds only; the swing's Box observation is used as it is
@@ -86,10 +86,10 @@ class SB3Args(Args):
     count_bonus: float = setting(0.0, NON_NEGATIVE)  # beta of the bonus beta / sqrt(N(s')); 0 off
     # about 10% faster than the default for small MLPs on these CPUs
     torch_threads: int = setting(1, positive_int(MAX_COPIES))
-    # obs=image: `cnn` (GridCNN, agents/networks.py), `vprop` (ValuePropagation, a planner with
+    # obs=image: `cnn` (GridCNN, agents/deep/networks.py), `vprop` (ValuePropagation, a planner with
     # learned parts) or `mlp` (flattened)
     image_net: str = setting("cnn", Rule("str", choices=IMAGE_NETS))
-    # `finite`: FiniteVecEnv (envs/finite_vec_env.py) steps all copies of a grid world at
+    # `finite`: FiniteVecEnv (agents/deep/finite_vec_env.py) steps all copies of a grid world at
     # once; `dummy`: SB3's DummyVecEnv over the wrappers (the same transitions, slower);
     # `auto`: `finite` for grid worlds, `dummy` for the rest (the swing)
     vec_env: str = setting("auto", Rule("str", choices=VEC_ENVS))
@@ -211,7 +211,9 @@ def check_sb3_args(
     rules = ARGS[name]
     for key, value in sb3_kwargs.items():
         if key not in rules:
-            raise InputError(f"--hp {key}: no rule for this {name} argument (agents/sb3_args.py)")
+            raise InputError(
+                f"--hp {key}: no rule for this {name} argument (agents/deep/sb3_args.py)"
+            )
         check(f"--hp {key}", value, rules[key])
     hp = {**sb3_defaults(sb3_class), **adapter, **sb3_kwargs}
     check_policy_kwargs(name, hp)
