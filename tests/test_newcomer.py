@@ -16,6 +16,7 @@ import yaml
 from agents.cli import evaluate, sweep, train
 from agents.cli.common import run_main
 from safeio.errors import did_you_mean
+from tests.conftest import ROOT
 
 TYPOS = {  # argv of train.py -> the name the error must suggest
     "algo": (["--algo", "qq"], "'q'"),
@@ -119,7 +120,7 @@ def test_ctrl_c_prints_the_command_that_resumes_the_run(tmp_path, monkeypatch, c
     (line,) = [x for x in out if x.startswith("to continue it: ")]
     python, script, *rest = shlex.split(line.removeprefix("to continue it: "))
     assert Path(python).absolute() == Path(sys.executable).absolute()
-    assert Path(script).resolve() == Path(train.__file__).resolve()
+    assert Path(script).resolve() == ROOT / "train.py"  # the script, not agents/cli/train.py
     assert rest == ["--resume", "my run"]
     assert train.main(rest) == 0
     assert "resuming q on maze:regular-5x5 from its last checkpoint" in capsys.readouterr().out
