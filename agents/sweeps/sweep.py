@@ -31,8 +31,8 @@ from typing import Any
 
 from agents.monitor import TrainingMonitor, is_optimal
 from agents.runs.run_config import resolve_config
-from agents.sweeps.search_space import Dimension
 from agents.runs.training import RunResult, TrainingHooks, run_training
+from agents.sweeps.search_space import Dimension
 from safeio.errors import InputError
 from safeio.reading import check_regular, file_kind
 
