@@ -11,7 +11,7 @@ import numpy as np
 
 import envs
 from agents.monitor import TrainingMonitor, is_optimal
-from agents.training import run_training
+from agents.runs.training import run_training
 from benchmarks.tabular import (
     Config,
     Curve,

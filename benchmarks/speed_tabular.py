@@ -1,6 +1,6 @@
 """Section 2 of the speed report (benchmarks/speed.py): tabular training throughput, the
-compiled path of `agents/td_kernels.py` against a plain Python Q-learning loop that learns the
-same Q-table, and each TD learner compiled against its own Python loop."""
+compiled path of `agents/tabular/td_kernels.py` against a plain Python Q-learning loop that
+learns the same Q-table, and each TD learner compiled against its own Python loop."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import numpy as np
 
 import envs
 from agents.base import Budget
-from agents.run_config import RunConfig
-from agents.training import TrainingHooks, run_training
+from agents.runs.run_config import RunConfig
+from agents.runs.training import TrainingHooks, run_training
 
 MAZE = "random-10x10"
 
@@ -115,7 +115,7 @@ def tabular_section(episodes: int, rounds: int) -> tuple[list[str], float, bool]
         )
     )
     rows.append(("our `q`, Python loop (`fast_path = False`)", steps, t_py, t_plain / t_py))
-    compiled = "our `q`, compiled loop (`agents/td_kernels.py`)"
+    compiled = "our `q`, compiled loop (`agents/tabular/td_kernels.py`)"
     rows.append((compiled, steps, t_fast, t_plain / t_fast))
     (q_e, steps_e, t_e), _ = best_of(rounds, lambda: train_ours("q", episodes, True, None, 500))
     (q_e_py, _, t_e_py), _ = best_of(rounds, lambda: train_ours("q", episodes, False, None, 500))

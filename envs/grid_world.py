@@ -16,8 +16,8 @@ from envs.grid import DELTAS, STEP_NAMES, Cell, Grid
 from envs.kinds import MAX_EPISODE_STEPS
 from envs.planning import has_loops, shortest_steps
 from envs.render import grid_ansi, grid_rgb
-from envs.validate import Rule, check
 from safeio.errors import InputError
+from safeio.validate import Rule, check
 
 # The default step cap: four times the free cells leaves a random walk time to find the goal
 # of small mazes and keeps hopeless early episodes of large ones short.
@@ -129,7 +129,7 @@ class GridWorld(gym.Env):
         return self.model.P
 
     def properties(self) -> dict[str, int]:
-        """What presets may match on (`agents.presets`): the size, the starts and goals, the
+        """What presets may match on (`agents.runs.presets`): the size, the starts and goals, the
         longest shortest path from a start, and whether some cells have several routes."""
         rows, cols = self.grid.shape
         return {

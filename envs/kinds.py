@@ -3,7 +3,7 @@
 types and ranges (`--hp env.KEY=VALUE`, presets' `env_kwargs`), and how its worlds are scored
 and exported. `envs/__init__.py` registers and parses specs from these records,
 `envs/options.py` checks options by them, `envs/evaluation.py` finds the evaluator and the
-optimum here, `agents/presets.py` takes its kinds from here, and the worlds read their choices
+optimum here, `agents/runs/presets.py` takes its kinds from here, and the worlds read their choices
 (the swing's modes, observations, rewards and robot options) from here.
 
 This module imports no world (nothing of pymunk or numba): the records name classes and
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from envs.validate import Rule
+from safeio.validate import Rule
 
 MAX_EPISODE_STEPS = 2**31 - 1
 FLAG = Rule("bool")

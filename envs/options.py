@@ -15,8 +15,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from envs.kinds import KINDS, ROBOT_OPTIONS, WORLD_OPTIONS
-from envs.validate import Rule, check, is_int, is_number, shown
 from safeio.errors import InputError, did_you_mean
+from safeio.validate import Rule, check, is_int, is_number, shown
 
 MAX_GRID_STATES = 1 << 20  # the swing's `grid`: as many states as the largest maze has cells
 MAX_SUBSTEPS = 10_000  # physics steps per swing decision (decision_dt / physics_dt)

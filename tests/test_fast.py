@@ -1,8 +1,10 @@
-"""The compiled episode loops (agents/td_kernels.py) give the Python loop's results bit for bit, and
-the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit for bit.
+"""The compiled episode loops (agents/tabular/td_kernels.py) give the Python loop's results bit
+for bit, and the table-based evaluator (envs/evaluation.py) gives the rollout's metrics bit for
+bit.
 
-Of each pair the slow one is the reference: the Python loop of agents/tabular.py (its update
-rules), which the kernel twins for speed, and the rollout, which the table evaluator twins."""
+Of each pair the slow one is the reference: the Python loop of agents/tabular/learners.py (its
+update rules), which the kernel twins for speed, and the rollout, which the table evaluator
+twins."""
 
 from __future__ import annotations
 
@@ -17,11 +19,12 @@ import pytest
 from stable_baselines3.common.logger import Logger
 
 import envs
-from agents import ALGOS, td_kernels
+from agents import ALGOS
 from agents.base import Budget
-from agents.exploration import EpsilonGreedy
 from agents.monitor import TrainingMonitor
-from agents.qtable import GreedyTable
+from agents.tabular import td_kernels
+from agents.tabular.exploration import EpsilonGreedy
+from agents.tabular.qtable import GreedyTable
 from envs import evaluation
 from envs.evaluation import (
     TABLE_STATES,

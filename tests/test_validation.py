@@ -15,13 +15,13 @@ import pytest
 
 import envs
 from agents import ALGOS
-from agents.cli import parse_hp
-from agents.presets import named_presets
-from agents.run_config import RUN_KEYS, resolve_settings
-from agents.sb3 import SB3Learner
-from agents.sb3_args import ARGS, RESERVED
-from envs.validate import check, rule_of_default
+from agents.cli.common import parse_hp
+from agents.deep.sb3 import SB3Learner
+from agents.deep.sb3_args import ARGS, RESERVED
+from agents.runs.presets import named_presets
+from agents.runs.run_config import RUN_KEYS, resolve_settings
 from safeio.errors import InputError
+from safeio.validate import check, rule_of_default
 from tests.validating import MAZE, fails, hp, trains
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py

@@ -17,14 +17,13 @@ import pytest
 import yaml
 
 import envs
-import evaluate
-import train
-from agents.cli import fail, run_main
-from agents.run_config import new_run_dir
+from agents.cli import evaluate, train
+from agents.cli.common import fail, run_main
+from agents.runs.run_config import new_run_dir
 from envs.evaluation import FiniteEvaluator
 from envs.grid import parse_csv
-from envs.validate import Rule, check
 from safeio.errors import InputError
+from safeio.validate import Rule, check
 from tests.validating import MAZE, fails, hp, trains
 
 pytestmark = pytest.mark.hostile  # counted by benchmarks/hostile.py

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-import train
-from agents.cli import run_main
+from agents.cli import train
+from agents.cli.common import run_main
 
 MAZE = "maze:regular-3x3"
 
