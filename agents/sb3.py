@@ -36,7 +36,7 @@ from agents.base import Budget, Learner
 from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy, OneHotLinear
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
-from agents.sb3_args import SB3Args
+from agents.sb3_args import EntropyArgs, SB3Args
 from agents.sb3_resume import (
     RESUME_MEMBER,
     ExactDQNMixin,
@@ -46,6 +46,7 @@ from agents.sb3_resume import (
     restore,
     restore_logged,
 )
+from agents.schedules import EntropySchedule, schedule_from
 from agents.value_propagation import ValuePropagation, ValuePropagationPolicy
 from envs.evaluation import finite_world
 from envs.finite_vec_env import FiniteVecEnv
@@ -106,7 +107,7 @@ class DQNArgs(SB3Args):
 
 
 @dataclass(frozen=True)
-class PPOArgs(SB3Args):
+class PPOArgs(EntropyArgs):
     sb3_class: ClassVar[type[BaseAlgorithm]] = PPO
 
 
@@ -136,7 +137,7 @@ class BudgetDQN(ExactDQNMixin, BudgetProgress, DQN):
     steps (agents/sb3_resume.py)."""
 
 
-class BudgetPPO(ExactPPOMixin, BudgetProgress, PPO):
+class BudgetPPO(ExactPPOMixin, BudgetProgress, EntropySchedule, PPO):
     """SB3's PPO, its progress read from our budget (`BudgetProgress`), checkpointed between
     steps (agents/sb3_resume.py)."""
 
@@ -474,3 +475,8 @@ class PPOLearner(SB3Learner):
     args_class = PPOArgs
     index_policy = IndexActorCriticPolicy
     vprop_policy = ValuePropagationPolicy
+    args: PPOArgs
+
+    def _after_build(self) -> None:
+        if self.args.ent_coef_schedule != "constant":
+            self.model.ent_coef_at = schedule_from(self.args, "ent_coef")

@@ -39,6 +39,7 @@ from typing import Any, ClassVar
 
 from agents.args import NON_NEGATIVE, POSITIVE, PROBABILITY, Args, pass_through, setting
 from agents.memory import DEFAULT_MAX_MB
+from agents.schedules import KINDS, checked_decay
 from envs.observations import ENCODINGS
 from envs.validate import Rule, check, is_int, shown
 from safeio.errors import InputError, did_you_mean
@@ -119,6 +120,27 @@ class SB3Args(Args):
         check("--hp policy", self.policy, Rule("str", choices=tuple(self.sb3_class.policy_aliases)))
         adapter = {f.name: getattr(self, f.name) for f in self.settings()}
         check_sb3_args(self.sb3_class, self.sb3_kwargs, adapter)
+
+
+@dataclass(frozen=True)
+class EntropyArgs(SB3Args):
+    """PPO's: a schedule of SB3's `ent_coef` (the entropy bonus's weight) over env steps, from
+    `ent_coef` to `ent_coef_end` by `ent_coef_schedule` and `ent_coef_decay`
+    (agents/schedules.py), set before each update; `constant`, the default, leaves SB3's fixed
+    coefficient alone (the same run, bit for bit)."""
+
+    ent_coef_schedule: str = setting("constant", Rule("str", choices=KINDS))  # over env steps
+    ent_coef_end: float = setting(0.0, NON_NEGATIVE)  # where the schedule ends
+    ent_coef_decay: float = 1.0  # linear: env steps to the end; exponential: factor per step
+
+    @property
+    def ent_coef(self) -> float:
+        """The schedule's start: SB3's `ent_coef` as given, else SB3's default."""
+        return self.sb3_kwargs.get("ent_coef", sb3_defaults(self.sb3_class)["ent_coef"])
+
+    def check(self) -> None:
+        super().check()
+        checked_decay(self, "ent_coef")
 
 
 COMMON: dict[str, Rule] = {

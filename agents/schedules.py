@@ -1,6 +1,7 @@
-"""Schedules of a value over episodes (exploration rate, temperature): constant, linear,
-exponential. Built from the settings `<name>`, `<name>_schedule`, `<name>_end`, `<name>_decay`
-of a learner's `Args` so every learner and exploration rule reads them the same way.
+"""Schedules of a value over episodes (exploration rate, temperature) or, for PPO's entropy
+coefficient, over env steps: constant, linear, exponential. Built from the settings `<name>`,
+`<name>_schedule`, `<name>_end`, `<name>_decay` of a learner's `Args` so every learner and
+exploration rule reads them the same way.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Any
 from envs.validate import shown
 from safeio.errors import InputError
 
-Schedule = Callable[[int], float]  # episode index (0-based) -> value
+Schedule = Callable[[int], float]  # episode index (0-based; PPO's ent_coef: env steps) -> value
 
 KINDS = ("constant", "linear", "exponential")
 
@@ -50,3 +51,19 @@ def checked_decay(args: Any, name: str) -> None:
     except InputError as exc:
         decay = getattr(args, f"{name}_decay")
         raise InputError(f"--hp {name}_decay={shown(decay)}: {exc}") from None
+
+
+class EntropySchedule:
+    """A mixin for SB3's PPO: `ent_coef` read from `ent_coef_at` (env steps so far ->
+    coefficient) before each update; None (the default) leaves SB3's fixed coefficient. A
+    function of the step count only, so a resumed run sets what the uninterrupted one set."""
+
+    ent_coef_at: Schedule | None = None
+
+    def train(self) -> None:
+        if self.ent_coef_at is not None:
+            self.ent_coef = self.ent_coef_at(self.num_timesteps)
+        super().train()  # type: ignore[misc]
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "ent_coef_at"]  # type: ignore[misc]
