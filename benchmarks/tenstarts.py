@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import resource
 import shutil
 import subprocess
@@ -49,6 +50,8 @@ MAZES = {
         ("perfect-25x25-10s", perfect_maze, {"rows": 23, "cols": 23}),
         ("room-15x15-10s", room_maze, {"rows": 13, "cols": 13}),
         ("perfect-31x31-10s", perfect_maze, {"rows": 29, "cols": 29}),
+        ("loops-31x31-10s-b", perfect_maze, {"rows": 29, "cols": 29, "extra_openings": 40}),
+        ("loops-27x27-10s", perfect_maze, {"rows": 25, "cols": 25, "extra_openings": 34}),
     ),
     "check": (
         ("perfect-13x13-10s", perfect_maze, {"rows": 11, "cols": 11}),
@@ -114,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mazes", nargs="+", help="maze names (default: the split's)")
     parser.add_argument("--write", type=Path, help="only write both splits' maze files here")
     parser.add_argument("--hp", nargs="*", default=[], help="passed to train.py --hp")
+    parser.add_argument("--tag", default="", help="run folder suffix, to keep variants apart")
     args = parser.parse_args(argv)
     if args.write is not None:
         for split in MAZES:
@@ -124,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
         names = ", ".join(unknown)
         print(f"error: --mazes: not in the {args.split} split: {names}", file=sys.stderr)
         return 2
+    if args.tag and not re.fullmatch(r"[A-Za-z0-9._-]+", args.tag) or args.tag.startswith("."):
+        print(f"error: --tag {args.tag!r}: letters, digits, . _ - only", file=sys.stderr)
+        return 2
     base = RESULTS / "runs" / "tenstarts"
     paths = write_mazes(args.split, base / "mazes" / args.split)
     extra = ["--hp", *args.hp] if args.hp else []
@@ -132,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.mazes and name not in args.mazes:
             continue
         for seed in args.seeds or RUN_SEEDS[args.split]:
-            result = run_one(path, seed, base / args.split / f"{name}-s{seed}", extra)
+            folder = base / (f"{args.split}-{args.tag}" if args.tag else args.split)
+            result = run_one(path, seed, folder / f"{name}-s{seed}", extra)
             rows.append({"maze": name, "seed": seed, **result})
             print(json.dumps(rows[-1]), flush=True)
     if args.seeds or args.mazes or args.hp:

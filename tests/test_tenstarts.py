@@ -44,3 +44,15 @@ def test_ten_start_mazes(split, tmp_path):
         assert props["starts"] == 10, name
         assert props["optimal_steps"] == max(steps), name
     assert ten_start_mazes(split) == texts  # the same files every time
+
+
+def test_the_tune_split_has_a_loop_maze_as_large_as_the_checks():
+    """Item 1 of the second pass: a preset tuned on `tune` has met the check split's hardest
+    kind, loops at 31x31 (loops-31x31-10s failed there with the first defaults)."""
+
+    def largest_loop_maze(split: str) -> int:
+        return max(a["rows"] * a["cols"] for _, _, a in MAZES[split] if a.get("extra_openings"))
+
+    assert largest_loop_maze("tune") >= largest_loop_maze("check")
+    names = [{name for name, _, _ in MAZES[split]} for split in sorted(MAZES)]
+    assert not set.intersection(*names)
