@@ -3,6 +3,8 @@
     python -m benchmarks.tenstarts --split tune     # the mazes and seeds to tune a preset on
     python -m benchmarks.tenstarts --split check    # other mazes, other seeds: nobody tuned here
     python -m benchmarks.tenstarts --write DIR      # only write both splits' maze files
+    python -m benchmarks.tenstarts --split tune --mazes NAME --seeds 0 --tag T --hp KEY=VALUE
+                                                    # a variant, its runs under <split>-T/
 
 Each maze is a file a user would draw: a wall border, ten `S` cells and one `G`, drawn from
 `envs.generators` (perfect mazes, perfect mazes with loops, a random maze, open rooms) with

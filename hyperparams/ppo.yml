@@ -19,7 +19,10 @@ default:
 # 64 copies of 32 steps (a 2048-step rollout), all stepped at once by FiniteVecEnv, whose
 # forward pass costs about the same for 64 states as for 8. Chosen on the tune split of
 # benchmarks/holdout.py, reported on its report split. gamma 0.999, which DQN needs, left PPO
-# short of the tune split's 200-move maze (0/3 in 150 s).
+# short of the tune split's 200-move maze (0/3 in 150 s). Ten starts (benchmarks/tenstarts.py):
+# 1.0 on 29 of 32 runs; loop 31x31 mazes end 2-4 moves long on 3 runs (0.984-0.996 after
+# 5,000,000 steps, the actor's softmax saturated on a longer route); no change measured fixes
+# them without failing others (docs/RELIABILITY.md section 5).
 maze:
   n_timesteps: 5000000
   policy_kwargs: {net_arch: []}
