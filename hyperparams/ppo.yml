@@ -19,10 +19,7 @@ default:
 # 64 copies of 32 steps (a 2048-step rollout), all stepped at once by FiniteVecEnv, whose
 # forward pass costs about the same for 64 states as for 8. Chosen on the tune split of
 # benchmarks/holdout.py, reported on its report split. gamma 0.999, which DQN needs, left PPO
-# short of the tune split's 200-move maze (0/3 in 150 s). Ten starts (benchmarks/tenstarts.py):
-# 1.0 on 29 of 32 runs; loop 31x31 mazes end 2-4 moves long on 3 runs (0.984-0.996 after
-# 5,000,000 steps, the actor's softmax saturated on a longer route); no change measured fixes
-# them without failing others (docs/RELIABILITY.md section 5).
+# short of the tune split's 200-move maze (0/3 in 150 s).
 maze:
   n_timesteps: 5000000
   policy_kwargs: {net_arch: []}
@@ -37,6 +34,20 @@ maze:
 # runs ended at 0.93-0.98 of optimal; 0.01: 24 of 24 loop and room runs optimal).
 maze where loops == 0:
   learning_rate: 0.02
+# Loops, ten starts (issue 38 item 5, benchmarks/tenstarts.py): two routes a few moves apart.
+# With the fixed ent_coef 0.01 the actor's softmax saturated on a route 2 moves longer before
+# the critic told the routes apart (the shorter route's action at 1e-4, entropy 0.004 nats):
+# 3 loop 31x31 runs of 32 ended at 0.984-0.996 after 5,000,000 steps. An entropy bonus of 0.5
+# falling linearly to 0 over the first 1,500,000 steps keeps both routes sampled while the
+# critic learns; the greedy action is the shorter route's. Tuned on the tune split's
+# loops-31x31-10s-b seed 0 (0.984 -> 1.000 at 870,016 steps, 42.2 CPU s); then every loop run
+# of both splits reached 1.000 within 1,080,000 steps and 43 CPU s (docs/RELIABILITY.md
+# section 5, which lists ten other changes that failed). Not measured at 1000 free cells and
+# above (the image entry below), nor on benchmarks/holdout.py's loop mazes.
+maze where loops == 1 and free_cells < 1000:
+  ent_coef: 0.5
+  ent_coef_schedule: linear
+  ent_coef_decay: 1500000
 # Large mazes: the image through the value-propagation network (agents/value_propagation.py), as
 # for the maze families below, its map read from the walls and the goal only (one map per
 # maze, so the rounds run once per batch, not once per image), with the same PPO settings as
