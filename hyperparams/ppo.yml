@@ -42,8 +42,9 @@ maze where loops == 0:
 # critic learns; the greedy action is the shorter route's. Tuned on the tune split's
 # loops-31x31-10s-b seed 0 (0.984 -> 1.000 at 870,016 steps, 42.2 CPU s); then every loop run
 # of both splits reached 1.000 within 1,080,000 steps and 43 CPU s (docs/RELIABILITY.md
-# section 5, with ten other changes, none of which held on every run). Not measured at 1000 free cells and
-# above (the image entry below), nor on benchmarks/holdout.py's loop mazes.
+# section 5, with ten other changes, none of which held on every run); benchmarks/holdout.py's
+# report-split loop mazes: 24 of 24 runs optimal. Not measured at 1000 free cells and above
+# (the image entry below keeps its own settings).
 maze where loops == 1 and free_cells < 1000:
   ent_coef: 0.5
   ent_coef_schedule: linear
