@@ -37,6 +37,7 @@ from agents.monitor import TrainingMonitor
 from agents.networks import GridCNN, IndexActorCriticPolicy, IndexDQNPolicy, OneHotLinear
 from agents.safe_load import OPTIMIZER_MEMBER, load_sb3_optimizer, load_sb3_weights
 from agents.sb3_args import SB3Args
+from agents.sb3_replay import EpisodeRecorder, replayable
 from agents.sb3_resume import (
     RESUME_MEMBER,
     ExactDQNMixin,
@@ -185,8 +186,9 @@ class SB3Learner(Learner):
         if self.world is None and args.count_bonus > 0:
             raise InputError("--hp count_bonus: needs a world with discrete states")
         self.vec_env = self._vectorize(env, args.n_envs)
-        # checkpoints that resume bit for bit: a FiniteVecEnv's whole state is in arrays
-        self.exact = isinstance(self.vec_env, FiniteVecEnv)
+        # checkpoints that resume bit for bit: a FiniteVecEnv's whole state is in arrays, a
+        # DummyVecEnv's copies replay their episodes (agents/sb3_replay.py)
+        self.exact = isinstance(self.vec_env, FiniteVecEnv) or replayable(self.vec_env)
         self._pending: tuple[Path, dict] | None = None  # a checkpoint asked for mid-step
         self.progress_rows: int | None = None  # the rows progress.csv holds (exact runs)
         sb3_kwargs = dict(args.sb3_kwargs)
@@ -223,6 +225,7 @@ class SB3Learner(Learner):
                 f"--algo {self.algo}: out of memory building the model (buffer_size, "
                 "n_steps * n_envs or net_arch too large)"
             ) from None
+        self.exact = self.exact and self.model.env is self.vec_env  # no VecEnv wrapper of SB3's
         if isinstance(getattr(self.model, "rollout_buffer", None), SteppedRolloutBuffer):
             self.model.rollout_buffer.model = self.model
         self._after_build()
@@ -264,8 +267,9 @@ class SB3Learner(Learner):
         return policy_kwargs
 
     def _wrap(self, env: gym.Env) -> gym.Env:
-        """world -> Monitor (true returns) -> count bonus -> observation encoding."""
-        wrapped: gym.Env = Monitor(env)
+        """world -> EpisodeRecorder (what replays the episode on resume) -> Monitor (true
+        returns) -> count bonus -> observation encoding."""
+        wrapped: gym.Env = Monitor(EpisodeRecorder(env))
         if self.args.count_bonus > 0:
             wrapped = CountBonus(wrapped, self.args.count_bonus)
         if self.obs_kind is not None:
@@ -378,7 +382,7 @@ class SB3Learner(Learner):
     def training_state(self) -> dict:
         """SB3's counters; the step counter drives its schedules. A checkpoint written between
         steps adds `exact` (agents/sb3_resume.py): with it a resumed run replays the
-        uninterrupted one; without it (DummyVecEnv, a stopped run) it continues."""
+        uninterrupted one; without it (a stopped run) it continues."""
         return {"num_timesteps": self.model.num_timesteps, "n_updates": self.model._n_updates}
 
     def restore_training_state(self, state: dict, where: Path | str) -> None:
@@ -409,13 +413,14 @@ class SB3Learner(Learner):
             restore(self.model, self.vec_env, exact, members[RESUME_MEMBER], path)
             self.progress_rows = checkpoint.counter(exact, "progress_rows", path)
             state["progress_rows"] = self.progress_rows
-        self.restore_world_progress(state["monitor"]["episodes"])
+        else:  # the replay put each copy's counters back
+            self.restore_world_progress(state["monitor"]["episodes"])
         return state
 
     def restore_world_progress(self, episodes: int) -> None:
         """A world whose training draws follow a curriculum (`mazes:` `final_min_train_size`)
-        counts its copy's episodes in `draws`; resumed, each copy goes on from its share of the
-        run's episodes (not bit for bit: `mazes:` runs on DummyVecEnv, not resumed exactly)."""
+        counts its copy's episodes in `draws`; resumed without the exact state (a checkpoint
+        written at a stop), each copy goes on from its share of the run's episodes."""
         for world in self.worlds:
             if hasattr(world, "draws"):
                 world.draws = episodes // len(self.worlds)

@@ -44,8 +44,10 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.type_aliases import RolloutReturn, TrainFreq
 from stable_baselines3.common.utils import obs_as_tensor
 
-from agents import checkpoint
+from agents import checkpoint, sb3_replay
 from agents.safe_load import load_npz_bytes
+from agents.sb3_replay import worlds
+from envs.finite_vec_env import FiniteVecEnv
 from safeio.errors import InputError
 
 RESUME_MEMBER = "swingmaze_resume.npz"
@@ -171,11 +173,15 @@ def capture(model, vec_env, last_obs, episode_starts) -> tuple[dict[str, Any], b
     arrays.update({
         "last_obs": np.asarray(last_obs),
         "episode_starts": np.asarray(episode_starts),
-        "env.states": vec_env._states, "env.elapsed": vec_env._elapsed,
-        "env.returns": vec_env._returns, "env.counts": vec_env._counts,
         "torch_rng": torch.get_rng_state().numpy(),
         "numpy_rng": np_state[1],
     })  # fmt: skip
+    replayed = None
+    if isinstance(vec_env, FiniteVecEnv):
+        arrays.update(finite_arrays(vec_env))
+    else:  # DummyVecEnv: each copy's episode to replay (agents/sb3_replay.py)
+        replayed, world_arrays = sb3_replay.capture(vec_env)
+        arrays.update(world_arrays)
     python_state = random.getstate()
     state = {
         "buffer_pos": int(buffer.pos),
@@ -193,9 +199,16 @@ def capture(model, vec_env, last_obs, episode_starts) -> tuple[dict[str, Any], b
         "numpy_rng": [int(np_state[2]), int(np_state[3]), float(np_state[4])],
         "python_rng": [python_state[0], list(python_state[1]), python_state[2]],
         "action_rng": checkpoint.generator_state(model.action_space.np_random),
-        "world_rngs": [checkpoint.generator_state(w.np_random) for w in vec_env.worlds],
+        "world_rngs": [checkpoint.generator_state(w.np_random) for w in worlds(vec_env)],
     }
+    if replayed is not None:
+        state["replay"] = replayed
     return state, npz_bytes(arrays)
+
+
+def finite_arrays(vec_env: FiniteVecEnv) -> dict[str, np.ndarray]:
+    return {"env.states": vec_env._states, "env.elapsed": vec_env._elapsed,
+            "env.returns": vec_env._returns, "env.counts": vec_env._counts}  # fmt: skip
 
 
 def logged_values(logger) -> list:
@@ -225,11 +238,19 @@ def restore(model, vec_env, state: Any, raw: bytes, where: Path) -> None:
     live = {f"buffer.{k}": v for k, v in buffer_arrays(buffer, filled).items()}
     live.update({
         "episode_starts": np.zeros(vec_env.num_envs, bool),
-        "env.states": vec_env._states, "env.elapsed": vec_env._elapsed,
-        "env.returns": vec_env._returns, "env.counts": vec_env._counts,
         "torch_rng": torch.get_rng_state().numpy(), "numpy_rng": np.random.get_state()[1],
     })  # fmt: skip
+    finite = isinstance(vec_env, FiniteVecEnv)
+    if finite:
+        live.update(finite_arrays(vec_env))
+    else:
+        live.update(sb3_replay.live_arrays(vec_env, arrays, model.num_timesteps, where))
+        replayed = checkpoint.field(state, "replay", dict, where)
     _check_arrays(arrays, live, vec_env, where)
+    if finite:
+        _check_finite(arrays, vec_env, where)
+    else:
+        sb3_replay.check_arrays(vec_env, arrays, model.num_timesteps, where)
     steps = checkpoint.counter(state, "rollout_steps", where, model.num_timesteps)
     episodes = checkpoint.counter(state, "rollout_episodes", where, model.num_timesteps)
     rollouts = checkpoint.counter(state, "rollouts_done", where, model.num_timesteps)
@@ -239,11 +260,15 @@ def restore(model, vec_env, state: Any, raw: bytes, where: Path) -> None:
     for name, value in arrays.items():
         if name.startswith("buffer."):
             np.copyto(getattr(buffer, name.removeprefix("buffer."))[: len(value)], value)
-        elif name.startswith("env."):
+        elif name.startswith("env.") and finite:
             np.copyto(getattr(vec_env, "_" + name.removeprefix("env.")), value)
     buffer.pos, buffer.full = pos, full
-    for world, cell in zip(vec_env.worlds, vec_env._states.tolist(), strict=True):
-        world.s = cell
+    if finite:
+        for world, cell in zip(vec_env.worlds, vec_env._states.tolist(), strict=True):
+            world.s = cell
+    else:  # replay each copy's episode (after the buffers: a refusal leaves them unread)
+        sb3_replay.restore(vec_env, replayed, arrays, arrays["last_obs"], model.num_timesteps,
+                           where)  # fmt: skip
     model._last_obs = arrays["last_obs"].copy()
     model._last_episode_starts = arrays["episode_starts"].copy()
     model._episode_num = checkpoint.counter(state, "episode_num", where, model.num_timesteps)
@@ -286,7 +311,6 @@ def _check_arrays(arrays: dict, live: dict, vec_env, where: Path) -> None:
                              f"{got.shape}, this run's is {want.dtype} {want.shape}")  # fmt: skip
         if got.dtype.kind == "f" and not np.isfinite(got).all():
             raise InputError(f"{where}: member {RESUME_MEMBER}: {name} holds NaN or infinity")
-    model = vec_env.model
     for name in ("buffer.observations", "buffer.next_observations", "last_obs"):
         if name in arrays and not _in_space(arrays[name], obs_space):
             raise InputError(f"{where}: member {RESUME_MEMBER}: {name} outside the observations")
@@ -294,6 +318,10 @@ def _check_arrays(arrays: dict, live: dict, vec_env, where: Path) -> None:
         actions = arrays["buffer.actions"]
         if not ((actions >= 0) & (actions < vec_env.action_space.n)).all():
             raise InputError(f"{where}: member {RESUME_MEMBER}: buffer.actions outside the actions")
+
+
+def _check_finite(arrays: dict, vec_env: FiniteVecEnv, where: Path) -> None:
+    model = vec_env.model
     states, elapsed = arrays["env.states"], arrays["env.elapsed"]
     if not ((states >= 0) & (states < model.n_states)).all():
         raise InputError(f"{where}: member {RESUME_MEMBER}: env.states outside the world")
@@ -352,8 +380,13 @@ def _restore_generators(model, vec_env, state: dict, arrays: dict, where: Path) 
         raise InputError(f"{where}: checkpoint's generator states are corrupt") from None
     checkpoint.restore_generator(model.action_space.np_random, state.get("action_rng"), where)
     rngs = checkpoint.field(state, "world_rngs", list, where)
-    if len(rngs) != len(vec_env.worlds):
+    copies = worlds(vec_env)
+    if len(rngs) != len(copies):
         raise InputError(f"{where}: checkpoint field world_rngs holds {len(rngs)} generators, "
-                         f"{len(vec_env.worlds)} copies run")  # fmt: skip
-    for world, rng_state in zip(vec_env.worlds, rngs, strict=True):
-        checkpoint.restore_generator(world.np_random, rng_state, where)
+                         f"{len(copies)} copies run")  # fmt: skip
+    for k, (world, rng_state) in enumerate(zip(copies, rngs, strict=True)):
+        if isinstance(vec_env, FiniteVecEnv):
+            checkpoint.restore_generator(world.np_random, rng_state, where)
+        elif checkpoint.generator_state(world.np_random) != rng_state:  # replayed: must agree
+            raise InputError(f"{where}: checkpoint field world_rngs of copy {k} is not where "
+                             "its replayed episode leaves the world's generator")  # fmt: skip
