@@ -155,7 +155,11 @@ def restore(vec_env, state: dict, arrays: dict, last_obs: np.ndarray, steps: int
         seed = fields["reset_seeds"][k]
         if seed is not None and not (isinstance(seed, int) and 0 <= seed < MAX_SEED):
             raise InputError(f"{where}: checkpoint field reset_seeds holds {seed!r}")
-        rng = fields["reset_rngs"][k] if seed is None else None
+        rng = fields["reset_rngs"][k]
+        if (rng is None) == (seed is None):  # a seeded reset, or one from the generator
+            raise InputError(f"{where}: checkpoint field reset_rngs of copy {k} holds "
+                             f"{'no' if rng is None else 'a'} generator state beside "
+                             f"{'no' if seed is None else 'a'} seed")  # fmt: skip
         draws = _draws(env.unwrapped, fields["reset_draws"][k], steps, where)
         rewards, obs = replay(env.unwrapped, seed, rng, draws, actions[k].tolist(), where)
         if "encode" in found:
