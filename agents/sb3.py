@@ -280,6 +280,8 @@ class SB3Learner(Learner):
         self.model.set_logger(monitor.logger)
         total = budget.timesteps if budget.timesteps is not None else 10**12
         done, self.resumed_at = self.resumed_at, 0  # resumed: SB3 continues its counter
+        if total <= done and self.mid_rollout():  # SB3 went on to the rollout's end: so do we
+            total, self.model.iterations_left = done + 1, 1
 
         def budget_left() -> float:
             used = [monitor.episodes / budget.episodes] if budget.episodes else []
@@ -314,8 +316,13 @@ class SB3Learner(Learner):
                 "try a lower learning_rate"
             ) from None
         finally:
-            self.model.between_steps = None
+            self.model.between_steps = self.model.iterations_left = None
             self._pending = None
+
+    def mid_rollout(self) -> bool:
+        """Resumed from a checkpoint written in the middle of a rollout (or before its update)."""
+        return bool(self.exact and self.model.continue_from is not None
+                    and any(self.model.continue_from))  # fmt: skip
 
     def policy(self):
         model, world, kind = self.model, self.world, self.obs_kind

@@ -65,9 +65,19 @@ class ExactResumeMixin:
     rollouts_done = 0  # completed rollouts (PPO's `iteration`)
     iterations_before = 0  # PPO: rollouts of the run before this `learn`
     continue_from: tuple[int, int] | None = None  # (steps, episodes) of a resumed rollout
+    # rollouts `learn` may still collect (None: no limit): 1 when a checkpoint at the budget's
+    # last step resumes, for SB3 ends that rollout and its update past the budget
+    iterations_left: int | None = None
+
+    def last_iteration_done(self) -> bool:
+        """Whether the rollouts allowed are spent (then `collect_rollouts` stops the run)."""
+        if self.iterations_left is None:
+            return False
+        self.iterations_left -= 1
+        return self.iterations_left < 0
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "between_steps"]
+        return [*super()._excluded_save_params(), "between_steps", "iterations_left"]
 
     def flush(self) -> None:
         if self.between_steps is not None:
@@ -76,6 +86,8 @@ class ExactResumeMixin:
 
 class ExactDQNMixin(ExactResumeMixin):
     def collect_rollouts(self, env, callback, train_freq: TrainFreq, replay_buffer, **kwargs):
+        if self.last_iteration_done():
+            return RolloutReturn(0, 0, False)
         steps, episodes = self.continue_from or (0, 0)
         self.continue_from = None
         self.rollout_steps, self.rollout_episodes = steps, episodes
@@ -98,6 +110,8 @@ class ExactDQNMixin(ExactResumeMixin):
 
 class ExactPPOMixin(ExactResumeMixin):
     def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:
+        if self.last_iteration_done():
+            return False
         steps, _ = self.continue_from or (0, 0)
         self.continue_from = None
         if steps == n_rollout_steps:  # resumed with the rollout collected: SB3's end of it

@@ -150,7 +150,11 @@ def _learn(
     started = time.perf_counter()
     interrupted = False
     try:
-        if not (monitor.stop or monitor.budget.exhausted(monitor.episodes, monitor.timesteps)):
+        spent = monitor.budget.exhausted(monitor.episodes, monitor.timesteps)
+        # (a DQN or PPO checkpoint at the budget's last step, mid-rollout: SB3 ends the rollout
+        # and its update past the budget, and so must its resumed run: agents/sb3_resume.py)
+        unfinished = getattr(learner, "mid_rollout", lambda: False)()
+        if not (monitor.stop or (spent and not unfinished)):
             learner.learn(monitor.budget, monitor)
         monitor.close()
     except InputError:  # (a run that diverged: the last checkpoint stays)
