@@ -1,6 +1,6 @@
 """kill -9 and Ctrl-C at random moments of real runs: what is left behind, and `--resume`.
 
-    python -m benchmarks.faults            # 100 SIGKILLs and 40 SIGINTs over four learners
+    python -m benchmarks.faults            # 100 SIGKILLs and 40 SIGINTs over six learners
     python -m benchmarks.faults --quick    # 1 and 1, on q only (a smoke test)
 
 Each trial starts `python train.py ...` exactly as a user would and sends SIGKILL (or SIGINT)
@@ -11,8 +11,10 @@ directory holds:
 
 - nothing (killed before the directory was made, or it held nothing yet), or
 - a run that `evaluate.py RUN --json` scores (exit 0) and `train.py --resume RUN` finishes
-  (exit 0); for tabular and `es` runs the resumed run's model and eval.json (all but
-  wall_seconds) must equal those of the uninterrupted run of the same seed, bit for bit.
+  (exit 0); the resumed run's model (the Q-table, the genome, every weight tensor of DQN and
+  PPO), its progress.csv rows (wall-clock columns aside) and eval.json (all but wall_seconds)
+  must equal those of the uninterrupted run of the same seed, bit for bit. DQN and PPO run on
+  FiniteVecEnv (a maze) and on DummyVecEnv (the swing, `mazes:`).
 
 A SIGINT must also end the interrupted run itself with exit 130 and no traceback. The learners
 and budgets are chosen so a run lasts a few seconds; the kill delays come from a fixed seed.
@@ -21,6 +23,8 @@ and budgets are chosen so a run lasts a few seconds; the kill delays come from a
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
 import random
 import shutil
@@ -28,23 +32,31 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from benchmarks.common import RESULTS, ROOT, Target, machine_lines, write_results
 from benchmarks.engine import add_engine_flag, done, run_all, start_engine
 
 RUNS = RESULTS / "runs" / "faults"
 LEARNERS = {
-    # name: (train.py flags, model file, array compared; None: the run is not bit-identical)
+    # name: (train.py flags, model file, what is compared: an npz array or, for model.zip, the
+    # weights of policy.pth)
     "q (Python loop)": (["--algo", "q", "--episodes", "3000", "--hp", "explore=boltzmann",
                          "temperature=0.5"], "qtable.npz", "q"),
     "bqsa (compiled)": (["--algo", "bqsa", "--env", "maze:perfect-29x29", "--episodes", "2000"],
                         "qtable.npz", "q"),
     "es": (["--algo", "es", "--episodes", "2000", "--hp", "population=16"], "genome.npz",
            "genome"),
-    "dqn": (["--algo", "dqn", "--timesteps", "6000"], "model.zip", None),
+    "dqn": (["--algo", "dqn", "--timesteps", "6000"], "model.zip", "policy.pth"),
+    # DummyVecEnv: each world copy replays its episode on resume (agents/sb3_replay.py)
+    "ppo (swing)": (["--algo", "ppo", "--env", "swing:rotational", "--timesteps", "2000",
+                     "--hp", "n_envs=2", "n_steps=256"], "model.zip", "policy.pth"),
+    "dqn (mazes:)": (["--algo", "dqn", "--env", "mazes:perfect-7x7", "--timesteps", "3000"],
+                     "model.zip", "policy.pth"),
 }  # fmt: skip
 COMMON = ["--seed", "7", "--eval-every", "1000"]
 
@@ -61,6 +73,25 @@ def final_eval(run_dir: Path) -> dict:
     return result
 
 
+def model_of(run_dir: Path, model_file: str, key: str) -> dict[str, bytes]:
+    """The compared model as bytes: an npz array, or every weight tensor of an SB3 model."""
+    if key != "policy.pth":
+        return {key: np.load(run_dir / model_file)[key].tobytes()}
+    with zipfile.ZipFile(run_dir / model_file) as archive:
+        state = torch.load(io.BytesIO(archive.read(key)), weights_only=True)
+    return {name: tensor.numpy().tobytes() for name, tensor in state.items()}
+
+
+def progress_rows(run_dir: Path) -> list[dict]:
+    """progress.csv's rows, column by column, the wall-clock columns aside (SB3 orders its
+    columns by string hashing, different in every process)."""
+    with (run_dir / "progress.csv").open() as f:
+        return [{k: v for k, v in row.items() if k not in WALL} for row in csv.DictReader(f)]
+
+
+WALL = ("time/fps", "time/time_elapsed")
+
+
 def reference(name: str) -> dict:
     """The uninterrupted run: its length in seconds, final model array and eval.json."""
     flags, model_file, key = LEARNERS[name]
@@ -71,8 +102,9 @@ def reference(name: str) -> dict:
     seconds = time.perf_counter() - started
     if proc.returncode != 0:
         raise SystemExit(f"reference run of {name} failed: {proc.stderr}")
-    model = np.load(run_dir / model_file)[key] if key else None
-    return {"seconds": seconds, "model": model, "eval": final_eval(run_dir), "dir": run_dir}
+    model = model_of(run_dir, model_file, key)
+    return {"seconds": seconds, "model": model, "rows": progress_rows(run_dir),
+            "eval": final_eval(run_dir), "dir": run_dir}  # fmt: skip
 
 
 def trial(job: tuple) -> dict:
@@ -117,13 +149,13 @@ def trial(job: tuple) -> dict:
     if resumed.returncode != 0:
         problems.append(f"--resume exit {resumed.returncode}: {resumed.stderr.strip()[-200:]}")
         return record
-    if key is not None:
-        record["identical"] = bool(
-            np.array_equal(np.load(run_dir / model_file)[key], ref["model"])
-            and final_eval(run_dir) == ref["eval"]
-        )
-        if not record["identical"]:
-            problems.append("the resumed run differs from the uninterrupted one")
+    same = {"model": model_of(run_dir, model_file, key) == ref["model"],
+            "rows": progress_rows(run_dir) == ref["rows"],
+            "eval": final_eval(run_dir) == ref["eval"]}  # fmt: skip
+    record["identical"] = all(same.values())
+    if not record["identical"]:
+        differ = ", ".join(k for k, v in same.items() if not v)
+        problems.append(f"the resumed run differs from the uninterrupted one ({differ})")
     shutil.rmtree(run_dir, ignore_errors=True)
     return record
 
@@ -166,7 +198,8 @@ def report(records: list[dict], refs: dict, seconds: float, quick: bool) -> None
         Target("Ctrl-C at random moments: exit 130 (or 0), no traceback, a run or none",
                "0 problems", f"{len(ints)} interrupts, {sum(bool(r['problems']) for r in ints)} "
                "problems", not any(r["problems"] for r in ints)),
-        Target("resumed tabular and es runs equal the uninterrupted ones bit for bit",
+        Target("resumed runs (every learner) equal the uninterrupted ones: model, "
+               "progress rows, eval.json",
                "all", f"{same}/{len(compared)}", same == len(compared)),
     ]  # fmt: skip
     write_results("faults", quick, "\n".join(lines), targets, "python -m benchmarks.faults",
