@@ -36,7 +36,11 @@ RUNS = {  # tiny budgets; several steps a rollout, several copies, a count bonus
             "--eval-every", "200", "--hp", "n_steps=20", "n_envs=3", "batch_size=20",
             "count_bonus=0.1"],
 }  # fmt: skip
-KILLS = {"dqn": (1, 4), "ppo": (2, 5)}  # after which checkpoint each killed run dies
+# after which checkpoint each killed run dies; PPO's 7th is at the budget's last step, where its
+# last rollout ends: the resumed run must still log that rollout's update (model.zip keeps the
+# weights evaluated there, uninterrupted too)
+KILLS = {"dqn": (1, 4), "ppo": (2, 5, 7)}
+AT_BUDGET = {"ppo": 7}
 WALL = ("time/fps", "time/time_elapsed")
 
 
@@ -113,7 +117,8 @@ def test_a_killed_run_resumes_to_the_uninterrupted_runs_end(whole, killed, tmp_p
     with zipfile.ZipFile(run_dir / "model.zip") as archive:  # killed between steps, mid-run
         assert RESUME_MEMBER in archive.namelist()
     assert rows(run_dir) != rows(whole / algo)  # it had not finished
-    assert weights(run_dir) != weights(whole / algo)
+    if AT_BUDGET.get(algo) != k:
+        assert weights(run_dir) != weights(whole / algo)
     assert quietly(["--resume", str(run_dir)]) == 0
     assert weights(run_dir) == weights(whole / algo)
     assert rows(run_dir) == rows(whole / algo)

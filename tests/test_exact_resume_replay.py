@@ -36,7 +36,10 @@ RUNS = {  # tiny budgets; 2 or 3 copies, several steps a rollout
                        "--eval-every", "150", "--hp", "vec_env=dummy", "n_envs=3",
                        "train_freq=4", "count_bonus=0.1", "learning_starts=200"],
 }  # fmt: skip
-KILLS = (1, 3)  # after which checkpoint each killed run dies
+# after which checkpoint each killed run dies; on the swing the 6th is at the budget's last step,
+# mid-rollout: the resumed run must end that rollout and its update, as SB3 does
+KILLS = {"dqn-swing-box": (1, 3, 6), "ppo-swing-phase": (1, 3, 6), "ppo-mazes": (1, 3),
+         "dqn-maze-dummy": (1, 3)}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -52,13 +55,13 @@ def killed(tmp_path_factory):
     root = tmp_path_factory.mktemp("killed")
     made = {}
     for name, argv in RUNS.items():
-        for k in KILLS:
+        for k in KILLS[name]:
             made[name, k] = root / f"{name}-{k}"
             killed_after(k, [*argv, "--run-dir", str(made[name, k])])
     return made
 
 
-@pytest.mark.parametrize(("name", "k"), [(n, k) for n in RUNS for k in KILLS])
+@pytest.mark.parametrize(("name", "k"), [(n, k) for n in RUNS for k in KILLS[n]])
 def test_a_killed_run_replays_to_the_uninterrupted_runs_end(whole, killed, tmp_path, name, k):
     run_dir = Path(shutil.copytree(killed[name, k], tmp_path / "run"))
     with zipfile.ZipFile(run_dir / "model.zip") as archive:
@@ -119,18 +122,22 @@ HOSTILE = {  # id: (run, json change, array change, what the error names)
 @pytest.mark.parametrize("case", list(HOSTILE))
 def test_a_corrupt_replay_state_is_refused(killed, tmp_path, capfd, case):
     name, json_change, array_change, field = HOSTILE[case]
-    run_dir = Path(shutil.copytree(killed[name, KILLS[-1]], tmp_path / "run"))
+    run_dir = Path(shutil.copytree(killed[name, KILLS[name][1]], tmp_path / "run"))
     path = edit(run_dir, json_change, array_change)
     refused(capfd, train.main, "--resume", str(run_dir), names=(str(path), field))
 
 
 def test_the_killed_runs_replay_episodes_in_progress(killed):
-    """At the last kill some copy is mid-episode, and on the swing every copy has reset from
-    its generator since the seeded first reset (else the replay would test less)."""
+    """At the 3rd checkpoint some copy is mid-episode, and on the swing every copy has reset from
+    its generator since the seeded first reset, and the 6th checkpoint is exact at the budget
+    (else the replay would test less)."""
     for name in RUNS:
-        with zipfile.ZipFile(killed[name, KILLS[-1]] / "model.zip") as archive:
+        with zipfile.ZipFile(killed[name, KILLS[name][1]] / "model.zip") as archive:
             with np.load(io.BytesIO(archive.read(RESUME_MEMBER))) as data:
                 assert data["env.action_counts"].max() > 0, name
             state = json.loads(archive.read("swingmaze_checkpoint.json"))
         if name.endswith(("box", "phase")):
             assert state["learner"]["exact"]["replay"]["reset_seeds"] == [None, None], name
+            with zipfile.ZipFile(killed[name, 6] / "model.zip") as archive:
+                last = json.loads(archive.read("swingmaze_checkpoint.json"))
+            assert last["monitor"]["timesteps"] == 300 and "exact" in last["learner"], name
