@@ -2,6 +2,7 @@
 
     python -m benchmarks.faults            # 100 SIGKILLs and 40 SIGINTs over six learners
     python -m benchmarks.faults --quick    # 1 and 1, on q only (a smoke test)
+    python -m benchmarks.faults --deep --kills 30 --interrupts 12   # DQN and PPO only
 
 Each trial starts `python train.py ...` exactly as a user would and sends SIGKILL (or SIGINT)
 after a random delay: in half of each learner's trials drawn uniformly over the run's whole
@@ -95,7 +96,7 @@ WALL = ("time/fps", "time/time_elapsed")
 def reference(name: str) -> dict:
     """The uninterrupted run: its length in seconds, final model array and eval.json."""
     flags, model_file, key = LEARNERS[name]
-    run_dir = RUNS / f"reference-{name.split()[0]}"
+    run_dir = RUNS / f"reference-{''.join(c for c in name if c.isalnum())}"
     shutil.rmtree(run_dir, ignore_errors=True)
     started = time.perf_counter()
     proc = cli("train.py", *flags, *COMMON, "--run-dir", str(run_dir))
@@ -160,14 +161,13 @@ def trial(job: tuple) -> dict:
     return record
 
 
-def report(records: list[dict], refs: dict, seconds: float, quick: bool) -> None:
+def report(records: list[dict], refs: dict, seconds: float, quick: bool, command: str) -> None:
     kills = [r for r in records if r["signal"] == "SIGKILL"]
     ints = [r for r in records if r["signal"] == "SIGINT"]
     bad = [r for r in records if r["problems"]]
     compared = [r for r in records if "identical" in r]
     lines = ["# Faults: kill -9 and Ctrl-C at random moments, then --resume", "",
-             f"Command: `python -m benchmarks.faults{' --quick' if quick else ''}` "
-             f"({seconds:.0f} s).", "", *machine_lines(), "",
+             f"Command: `{command}` ({seconds:.0f} s).", "", *machine_lines(), "",
              "| learner | signal | trials | left nothing | config only | checkpoint | "
              "resumed identical | problems |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for name in LEARNERS:
@@ -202,23 +202,27 @@ def report(records: list[dict], refs: dict, seconds: float, quick: bool) -> None
                "progress rows, eval.json",
                "all", f"{same}/{len(compared)}", same == len(compared)),
     ]  # fmt: skip
-    write_results("faults", quick, "\n".join(lines), targets, "python -m benchmarks.faults",
-                  seconds, trials=records)  # fmt: skip
+    write_results("faults", quick, "\n".join(lines), targets, command, seconds,
+                  trials=records)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1 kill and 1 interrupt")
     parser.add_argument("--workers", type=int, default=2, help="trials run at once")
+    parser.add_argument("--deep", action="store_true", help="only the DQN and PPO learners")
+    parser.add_argument("--kills", type=int, default=100, help="SIGKILL trials")
+    parser.add_argument("--interrupts", type=int, default=40, help="SIGINT trials")
     add_engine_flag(parser)
     args = parser.parse_args(argv)
     start_engine(args, "benchmarks.faults")
     started = time.perf_counter()
     RUNS.mkdir(parents=True, exist_ok=True)
-    names = ["q (Python loop)"] if args.quick else list(LEARNERS)
+    names = [n for n in LEARNERS if not args.deep or LEARNERS[n][1] == "model.zip"]
+    names = ["q (Python loop)"] if args.quick else names
     refs = {name: reference(name) for name in names}
     rng = random.Random(20261215)
-    n_kill, n_int = (1, 1) if args.quick else (100, 40)
+    n_kill, n_int = (1, 1) if args.quick else (args.kills, args.interrupts)
     jobs = []
     for i in range(n_kill + n_int):
         name = names[i % len(names)]
@@ -228,7 +232,10 @@ def main(argv: list[str] | None = None) -> int:
         ref = {k: v for k, v in refs[name].items() if k != "dir"}
         jobs.append((i, name, sig, delay, after_checkpoint, ref))
     records = done(run_all(trial, jobs, args.workers, "kills"))
-    report(records, refs, time.perf_counter() - started, args.quick)
+    command = " ".join(
+        ["python -m benchmarks.faults", *(argv if argv is not None else sys.argv[1:])]
+    )
+    report(records, refs, time.perf_counter() - started, args.quick, command)
     for ref in refs.values():
         shutil.rmtree(ref["dir"], ignore_errors=True)
     bad = sum(bool(r["problems"]) for r in records)
