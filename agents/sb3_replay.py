@@ -116,7 +116,15 @@ def live_arrays(vec_env, arrays: dict, steps: int, where: Path) -> dict[str, np.
     if ((counts < 0) | (counts > high)).any():
         raise InputError(f"{where}: member {MEMBER}: env.action_counts out of range (0 to "
                          f"{high}: the run's steps a copy)")  # fmt: skip
-    live = {"env.action_counts": counts, "env.actions": np.zeros(int(counts.sum()), np.int64)}
+    actions, total = arrays.get("env.actions"), int(counts.sum())
+    if (
+        not isinstance(actions, np.ndarray)
+        or actions.dtype != np.int64
+        or actions.shape != (total,)
+    ):  # (compared with the array read, not one allocated: the counts are data)
+        raise InputError(f"{where}: member {MEMBER}: env.actions is not the {total} int64 "
+                         "actions env.action_counts count")  # fmt: skip
+    live = {"env.action_counts": counts, "env.actions": actions}
     first = stack(vec_env.envs[0])
     if "bonus" in first:
         live["env.counts"] = np.zeros((n, *first["bonus"].counts.shape), np.int64)
