@@ -18,12 +18,11 @@ What it keeps beside SB3's weights and optimizer state (the zip's own members):
   `random`, of the action space and of each world copy.
 - arrays (RESUME_MEMBER, a compressed npz inside model.zip: one atomic write for all): the
   replay or rollout buffer, the last observation and episode starts, the state of each world
-  copy in FiniteVecEnv (cell, steps, return, visit counts), torch's and numpy's global
-  generators.
+  copy (FiniteVecEnv: cell, steps, return, visit counts; DummyVecEnv: the episode each copy
+  replays, agents/sb3_replay.py), torch's and numpy's global generators.
 
-Only runs on FiniteVecEnv (every maze and the compound maze) are exact: DummyVecEnv's wrapper
-stacks (the swing, `mazes:`) hold state this does not reach, and resume there continues as
-before (the replay buffer refilled). Every value read back is checked against the live model's
+Every world is exact, on either vec env (the swing, `mazes:` and `vec_env=dummy` through the
+replay). Every value read back is checked against the live model's
 own arrays (names, dtypes, shapes), observation and action ranges, finite numbers and counters
 within what the run could have counted; a mismatch is an `InputError` naming the file and field.
 """
