@@ -172,10 +172,10 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
 
 def in_flight_description(world, flight) -> dict:
     """How the swingmaze_controller keeps the commands in flight (its memory.py)."""
-    delay = world.robot.action_delay_s if world.robot is not None else 0.0
-    hold = {"hold": True, "landing": flight.landing} if world.hold_until_change else {}
+    delay = flight.delay_s  # a drawn delay's middle: the deployment may tell the robot's own
+    hold = {"hold": True, "landing": flight.nominal_landing} if world.hold_until_change else {}
     if flight.kind == "predicted":
-        return {"kind": "predicted", "delay_s": delay, "shift": flight.shift, **hold}
+        return {"kind": "predicted", "delay_s": delay, "shift": flight.nominal_shift, **hold}
     return {"kind": "history", "commands": flight.k, "delay_s": delay, **hold}
 
 

@@ -95,8 +95,16 @@ MAX_ONNX_STATES = 2**24
 MAX_IMAGE_VALUES = 2**20
 
 
-def load(path: str | Path) -> Policy:
-    """The policy in `path`: an export directory, its `policy.json`, or a `policy.onnx`."""
+def load(path: str | Path, delay_s: float | None = None) -> Policy:
+    """The policy in `path`: an export directory, its `policy.json`, or a `policy.onnx`.
+    `delay_s`: the robot's command delay, for a policy that keeps its commands (memory.py)."""
+    policy = _load(Path(path))
+    if delay_s is not None:
+        policy.tell_delay(delay_s)
+    return policy
+
+
+def _load(path: Path) -> Policy:
     path = Path(path)
     if path.is_dir():
         path = path / POLICY_FILE
@@ -297,6 +305,12 @@ class Policy:
         self.memory = None if flight is None else CommandMemory(
             flight, len(self.actions), where, ControllerError
         )
+
+    def tell_delay(self, delay_s: float) -> None:
+        """The robot's command delay, in place of the trained one (memory.py)."""
+        if self.memory is None:
+            raise ControllerError(f"{self.where}: delay_s: this policy keeps no commands in flight")
+        self.memory.tell(delay_s, self.meta, self.where)
 
     def reset(self) -> None:
         """A new episode (the robot seated and lowered): forget the commands sent."""

@@ -15,6 +15,10 @@ itself. `policy.json`'s ``observation.in_flight`` says what it keeps:
 command is held until it lands (L decisions), then until the state differs from the one at its
 landing, as the training world held it; the greedy action is asked only where it was asked.
 
+A robot whose delay differs from the one the policy was trained for (a measured, known
+quantity, as a Smith predictor assumes) tells it at load: ``load(DIR, delay_s=0.3)``
+(`CommandMemory.tell`); by default the controller keeps the trained one (``delay_s``).
+
 The robot calls ``reset()`` at the start of an episode (the robot seated and lowered, action 0)
 and ``act(observation)`` once per decision, with the observation as the world gives it
 (a raw ``[angle, angular_velocity, *posture]`` vector); such a policy acts on one observation at
@@ -34,6 +38,8 @@ from swingmaze_controller.swing import discretize, harmonics
 
 KINDS = ("predicted", "history")
 MAX_COMMANDS = 20  # 1 s of 0.05 s decisions: the robot model's longest delay
+MAX_DELAY_S = 1.0  # the robot model's longest delay (envs/swing/robot.py)
+DECISION_DT = 0.05  # Swing-v0's decision step, s, where the export does not name another
 
 
 class CommandMemory:
@@ -65,7 +71,42 @@ class CommandMemory:
         if isinstance(landing, bool) or not isinstance(landing, int) or not 1 <= landing <= 20:
             raise error(f"{where}: observation.in_flight.landing must be 1..20 decisions")
         self.landing = landing
+        self.delay_s = spec.get("delay_s")
         self.error = error
+        self.reset()
+
+    def tell(self, delay_s: Any, meta: dict, where) -> None:
+        """The robot's own delay, measured and told at deployment (``load(..., delay_s=d)``),
+        in place of the one the policy was trained for: a predicted state shifts the phase by
+        omega * d and a held command waits ceil(d / decision_dt) decisions to land; a history
+        of commands must keep its length (the policy's input or table is sized by it)."""
+        if isinstance(delay_s, bool) or not isinstance(delay_s, int | float):
+            raise self.error(f"{where}: delay_s={delay_s!r}: must be a number (s)")
+        if not 0.0 <= delay_s <= MAX_DELAY_S:
+            raise self.error(f"{where}: delay_s={delay_s!r}: must be in [0, {MAX_DELAY_S:g}] s")
+        world = meta.get("world")
+        options = world.get("env_kwargs") if isinstance(world, dict) else None
+        decision_dt = (options or {}).get("decision_dt", DECISION_DT)
+        if isinstance(decision_dt, bool) or not isinstance(decision_dt, int | float):
+            raise self.error(f"{where}: world.env_kwargs.decision_dt must be a number")
+        if not decision_dt > 0:
+            raise self.error(f"{where}: world.env_kwargs.decision_dt must be positive")
+        omega = (meta["observation"].get("discretization") or {}).get("omega")
+        number = isinstance(omega, int | float) and not isinstance(omega, bool)
+        if self.kind == "predicted" and not (number and math.isfinite(omega)):
+            raise self.error(f"{where}: observation.discretization.omega must be a number")
+        landing = max(1, math.ceil(delay_s / decision_dt - 1e-9))
+        if self.kind == "history":
+            if math.ceil(delay_s / decision_dt - 1e-9) != self.k:
+                raise self.error(
+                    f"{where}: delay_s={delay_s!r}: this policy keeps {self.k} commands, sized "
+                    f"for delays up to {self.k * decision_dt:g} s; it cannot be told another"
+                )
+        else:
+            self.shift = float(omega) * float(delay_s)
+        if self.hold:
+            self.landing = landing
+        self.delay_s = float(delay_s)
         self.reset()
 
     def reset(self) -> None:

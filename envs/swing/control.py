@@ -168,7 +168,7 @@ def world_delay_s(env_kwargs: dict[str, Any]) -> float:
     """The command delay (s) of the world built from ``env_kwargs``: its ``action_delay_s``,
     or its robot profile's (0 for the ideal robot)."""
     robot = {k: env_kwargs[k] for k in ROBOT_OPTIONS if k in env_kwargs}
-    return robot_settings(robot).action_delay_s if robot else 0.0
+    return robot_settings(robot).nominal_delay_s if robot else 0.0
 
 
 _DEFAULT = {mode: ReferenceController(mode) for mode in MODES}
@@ -253,6 +253,8 @@ def judged_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
             value = getattr(settings, name)
             if isinstance(value, tuple):
                 judged[name] = (value[0] + value[1]) / 2
+        if isinstance(settings.action_delay_s, tuple):  # a drawn delay: judged on the middle
+            judged["action_delay_s"] = settings.nominal_delay_s
     return judged
 
 

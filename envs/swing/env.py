@@ -36,8 +36,8 @@ from envs.swing.render import render_rgb
 from envs.swing.robot import (
     IN_FLIGHT,
     ROBOT_OPTIONS,
-    DelayedCommands,
     InFlight,
+    episode_commands,
     robot_settings,
     widen_space,
     with_history,
@@ -302,7 +302,7 @@ class SwingEnv(gym.Env):
         robot_options = {k: options[k] for k in ROBOT_OPTIONS}
         settings = robot_settings(robot_options)
         self.robot = None if settings.ideal else settings
-        self._commands: DelayedCommands | None = None
+        self._commands = None  # robot.py's DelayedCommands when commands land late
         if in_flight not in IN_FLIGHT or in_flight == "predicted" and observation != "phase":
             raise InputError(f"in_flight must be one of {IN_FLIGHT} ('predicted': phase only)")
         self.mode = mode
@@ -356,8 +356,8 @@ class SwingEnv(gym.Env):
         self._omega0 = small_oscillation_omega()
         self._in_flight = None  # what the state knows of the commands in flight (robot.py)
         if in_flight != "none":
-            delay = settings.action_delay_s
-            flight = InFlight(in_flight, delay, decision_dt, self._n_actions, self._omega0)
+            delay, longest = settings.nominal_delay_s, settings.max_delay_s
+            flight = InFlight(in_flight, delay, decision_dt, self._n_actions, self._omega0, longest)
             self._in_flight = flight
             self.observation_space = widen_space(self.observation_space, flight)
             if flight.kind == "history":  # the plain one stays as fast as it was
@@ -440,7 +440,7 @@ class SwingEnv(gym.Env):
             **body,
         )
         if robot is not None and robot.delayed:
-            self._commands = DelayedCommands(self.world, robot, self.np_random, self.physics_dt)
+            self._commands = episode_commands(self, robot)
         self._steps = 0
         if self._in_flight is not None:
             self._in_flight.reset()

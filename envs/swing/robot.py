@@ -9,7 +9,11 @@ rotational", NAME=value)`` or ``gym.make("Swing-v0", NAME=value)``:
   explicitly override the profile's.
 * ``action_delay_s`` (0 to 1 s): a command takes effect that long after it was decided, at the
   nearest physics step (1/200 s): with 0.05 s decisions, a delay of k * 0.05 s applies a command
-  exactly k decisions late, at the start of that decision. ``delay_jitter_s`` (>= 0) spreads
+  exactly k decisions late, at the start of that decision. A ``[low, high]`` range draws each
+  episode's delay uniformly from the env's RNG at reset (after the body's scales): domain
+  randomization of a delay the robot measures and is told at deployment; the state that knows
+  what is in flight (``in_flight``) is told the episode's delay, and the evaluator judges on the
+  range's middle. ``delay_jitter_s`` (>= 0) spreads
   each command's delay, ``delay_jitter="uniform"`` (within +-jitter) or ``"normal"`` (standard
   deviation jitter), clipped to 0..1 s. Commands take effect in the order they were sent (a
   robot's motion API queues them), so a command never overtakes an earlier one.
@@ -101,7 +105,7 @@ class RobotSettings:
     """The robot model's settings (the module docstring); the defaults are the ideal robot.
     A scale is a number or a ``(low, high)`` pair."""
 
-    action_delay_s: float = 0.0
+    action_delay_s: float | tuple[float, float] = 0.0
     delay_jitter_s: float = 0.0
     delay_jitter: str = "uniform"
     angle_noise_deg: float = 0.0
@@ -118,7 +122,26 @@ class RobotSettings:
 
     @property
     def delayed(self) -> bool:
-        return self.action_delay_s > 0.0 or self.delay_jitter_s > 0.0
+        return self.max_delay_s > 0.0 or self.delay_jitter_s > 0.0
+
+    @property
+    def nominal_delay_s(self) -> float:
+        """The delay, or a range's middle (what the evaluator judges on and exports keep)."""
+        d = self.action_delay_s
+        return (d[0] + d[1]) / 2 if isinstance(d, tuple) else d
+
+    @property
+    def max_delay_s(self) -> float:
+        d = self.action_delay_s
+        return d[1] if isinstance(d, tuple) else d
+
+    def draw_delay(self, rng) -> float | None:
+        """The episode's delay drawn uniformly from a range (one draw from ``rng``), or None
+        for a fixed delay (no draw)."""
+        d = self.action_delay_s
+        if not isinstance(d, tuple):
+            return None
+        return d[0] + (d[1] - d[0]) * float(rng.random())
 
     @property
     def noisy(self) -> bool:
@@ -143,7 +166,7 @@ class RobotSettings:
 
 
 def _suggest(name: str, known) -> str:
-    """"; did you mean 'x'?" for the nearest of ``known`` (difflib, ignoring case), or ""."""
+    """ "; did you mean 'x'?" for the nearest of ``known`` (difflib, ignoring case), or ""."""
     lowered = {k.lower(): k for k in known}
     close = difflib.get_close_matches(name.lower(), list(lowered), n=1, cutoff=0.4)
     return f"; did you mean {lowered[close[0]]!r}?" if close else ""
@@ -155,6 +178,20 @@ def _number(where: str, value: Any, low: float, high: float) -> float:
     if not low <= value <= high:
         raise InputError(f"{where}={value!r}: must be in [{low:g}, {high:g}]")
     return float(value)
+
+
+def _delay(where: str, value: Any) -> float | tuple[float, float]:
+    """A delay in [0, MAX_DELAY_S] s, or a [low, high] range of them (low <= high)."""
+    if isinstance(value, list | tuple):
+        if len(value) != 2:
+            raise InputError(f"{where}={list(value)!r}: a range must be [low, high]")
+        low, high = (_delay(f"{where}[{i}]", v) for i, v in enumerate(value))
+        if low > high:
+            raise InputError(f"{where}=[{low:g}, {high:g}]: the range is reversed (low > high)")
+        return low if low == high else (low, high)
+    if isinstance(value, int | float) and not isinstance(value, bool) and value < 0:
+        raise InputError(f"{where}={value!r}: a delay cannot be negative")
+    return _number(where, value, 0.0, MAX_DELAY_S)
 
 
 def _scale(where: str, value: Any) -> float | tuple[float, float]:
@@ -196,9 +233,7 @@ def robot_settings(options: Mapping[str, Any], prefix: str = "") -> RobotSetting
         if key not in known:
             raise InputError(f"{where}: not a robot option{_suggest(key, known)}")
         if key == "action_delay_s":
-            if isinstance(value, int | float) and not isinstance(value, bool) and value < 0:
-                raise InputError(f"{where}={value!r}: a delay cannot be negative")
-            values[key] = _number(where, value, 0.0, MAX_DELAY_S)
+            values[key] = _delay(where, value)
         elif key == "delay_jitter":
             if value not in JITTERS:
                 raise InputError(
@@ -221,9 +256,10 @@ class DelayedCommands:
     runs ``n`` physics steps, applying each command at its step, and reads the state as
     ``SwingWorld.advance_read`` does. ``pending()`` is what is in flight."""
 
-    def __init__(self, world, settings: RobotSettings, rng, physics_dt: float):
+    def __init__(self, world, settings: RobotSettings, rng, physics_dt: float, delay_s=None):
         self.world = world
         self.settings = settings
+        self.delay_s = settings.action_delay_s if delay_s is None else delay_s  # the episode's
         self.rng = rng
         self.dt = physics_dt
         self._queue: deque[tuple[int, tuple[float, float, float]]] = deque()
@@ -232,7 +268,7 @@ class DelayedCommands:
     def delay_steps(self) -> int:
         """The physics steps the next command waits (a jitter draw from the RNG if jittered)."""
         s = self.settings
-        delay = s.action_delay_s
+        delay = self.delay_s
         if s.delay_jitter_s > 0.0:
             if s.delay_jitter == "normal":
                 delay += s.delay_jitter_s * float(self.rng.standard_normal())
@@ -264,6 +300,15 @@ class DelayedCommands:
         return world.advance_read(end - world.steps)
 
 
+def episode_commands(env, settings: RobotSettings) -> DelayedCommands:
+    """The command queue of ``env``'s new episode: a delay range draws the episode's delay
+    (from the env's RNG), and the state that knows what is in flight is told it."""
+    delay = settings.draw_delay(env.np_random)
+    if delay is not None and env._in_flight is not None:
+        env._in_flight.tell(delay)
+    return DelayedCommands(env.world, settings, env.np_random, env.physics_dt, delay)
+
+
 # --- a state that knows what is in flight ------------------------------------------------------
 # ``SwingEnv(in_flight=...)`` (envs/ROBOT.md says which works how well):
 # * "none": the observation as it always was;
@@ -290,14 +335,30 @@ class InFlight:
     """The commands the policy has sent, as far back as its state needs them (the module's
     ``in_flight`` notes): ``push(action)`` once per decision, ``reset()`` per episode."""
 
-    def __init__(self, kind: str, delay_s: float, decision_dt: float, n_actions: int, omega):
+    def __init__(
+        self,
+        kind: str,
+        delay_s: float,
+        decision_dt: float,
+        n_actions: int,
+        omega,
+        max_delay_s: float | None = None,
+    ):
         self.kind = kind
         self.n = n_actions
-        self.landing = max(1, in_flight_commands(delay_s, decision_dt))  # decisions to land
-        self.k = in_flight_commands(delay_s, decision_dt) if kind == "history" else 1
-        self.shift = omega * delay_s if kind == "predicted" else 0.0
+        self.decision_dt, self.omega = decision_dt, omega
+        longest = delay_s if max_delay_s is None else max_delay_s  # a drawn delay's range top
+        self.k = in_flight_commands(longest, decision_dt) if kind == "history" else 1
         self.n_codes = n_actions**self.k if kind == "history" else 1
+        self.tell(delay_s)
+        self.delay_s, self.nominal_landing, self.nominal_shift = delay_s, self.landing, self.shift
         self.reset()
+
+    def tell(self, delay_s: float) -> None:
+        """The delay of this episode's commands: the decisions a command takes to land and
+        the predicted state's phase shift (omega * delay)."""
+        self.landing = max(1, in_flight_commands(delay_s, self.decision_dt))  # decisions to land
+        self.shift = self.omega * delay_s if self.kind == "predicted" else 0.0
 
     def reset(self) -> None:
         self.sent: deque[int] = deque([0] * self.k, maxlen=self.k)  # the start: action 0

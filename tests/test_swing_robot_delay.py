@@ -1,0 +1,102 @@
+"""A delay drawn per episode (domain randomization of ``action_delay_s``) and a delay told to
+the exported controller at deployment (issue 35): checked against the fixed-delay world, the
+hand computation omega * delay and ceil(delay / 0.05)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import envs
+import swingmaze_controller as controller
+from envs.swing import SwingEnv, judged_kwargs, small_oscillation_omega
+from safeio.errors import InputError
+
+EXPORTS = Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "robot_policies"
+
+
+def _states(env, actions, seed):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, *_ = env.step(a)
+        out.append(obs)
+    return out
+
+
+def test_a_delay_range_draws_each_episodes_delay_and_tells_the_predicted_state():
+    """Each episode's delay lies in the range, differs between seeds, and the episode is the
+    fixed-delay world at that delay bit for bit (no noise: the draw comes after the start's);
+    the predicted state is shifted by omega * d and a held command lands ceil(d / 0.05) late."""
+    options = {"observation": "phase", "in_flight": "predicted", "episode_seconds": 5}
+    env = SwingEnv(action_delay_s=[0.1, 0.3], **options)
+    actions = [int(a) for a in np.random.default_rng(1).integers(0, 2, 60)]
+    omega = small_oscillation_omega()
+    drawn = []
+    for seed in range(4):
+        got = _states(env, actions, seed)
+        d = env._commands.delay_s
+        assert 0.1 <= d <= 0.3
+        assert env._in_flight.shift == omega * d
+        assert env._in_flight.landing == max(1, math.ceil(d / 0.05 - 1e-9))
+        fixed = SwingEnv(action_delay_s=d, **options)
+        assert got == _states(fixed, actions, seed)
+        drawn.append(d)
+    assert len(set(drawn)) == 4
+    # the export and the judge take the range's middle; a fixed delay draws nothing
+    assert env._in_flight.delay_s == pytest.approx(0.2)
+    assert env._in_flight.nominal_shift == pytest.approx(omega * 0.2)
+    assert judged_kwargs({"action_delay_s": [0.1, 0.3]})["action_delay_s"] == pytest.approx(0.2)
+    assert SwingEnv(action_delay_s=0.2).robot.draw_delay(np.random.default_rng(0)) is None
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [([0.3, 0.1], "reversed"), ([0.1, 1.5], "must be in [0, 1]"), ([-0.1, 0.2], "negative"),
+     ([0.1, 0.2, 0.3], "[low, high]")],
+)  # fmt: skip
+def test_a_bad_delay_range_is_refused_by_name(value, message):
+    with pytest.raises(InputError) as info:
+        envs.make("swing:rotational", action_delay_s=value)
+    assert message in str(info.value) and "action_delay_s" in str(info.value)
+
+
+def test_the_controller_told_the_robots_delay_computes_that_delays_state():
+    """The nao-trained table (trained for 0.2 s), told 0.3 s at load: shift omega * 0.3 and a
+    landing of 6 decisions, and from raw observations the state of the world trained at 0.3 s."""
+    path = EXPORTS / "bqsa-rotational-nao-s0"
+    trained = controller.load(path)
+    assert trained.memory.shift == pytest.approx(small_oscillation_omega() * 0.2)
+    policy = controller.load(path, delay_s=0.3)
+    omega = json.loads((path / "policy.json").read_text())["observation"]["discretization"]
+    assert policy.memory.shift == omega["omega"] * 0.3 and policy.memory.landing == 6
+    world = {"mode": "rotational", "action_delay_s": 0.3, "episode_seconds": 20}
+    raw_env = SwingEnv(observation="box", initial_push_deg=8.0, **world)
+    own_env = SwingEnv(observation="phase", in_flight="predicted", initial_push_deg=8.0, **world)
+    raw, _ = raw_env.reset(seed=2)
+    own, _ = own_env.reset(seed=2)
+    policy.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(120):
+        assert policy.memory.table_state(policy, np.asarray(raw)) == own
+        action = int(rng.integers(2))
+        policy.memory.remember(action)
+        raw, *_ = raw_env.step(action)
+        own, *_ = own_env.step(action)
+    assert controller.load(path, delay_s=0.0).memory.landing == 1
+
+
+@pytest.mark.parametrize(
+    "name, delay, message",
+    [("bqsa-rotational-ideal-s0", 0.2, "keeps no commands in flight"),
+     ("bqsa-rotational-nao-s0", -0.1, "must be in [0, 1]"),
+     ("bqsa-rotational-nao-s0", True, "must be a number"),
+     ("es-parametric-nao-history-s0", 0.3, "keeps 4 commands")],
+)  # fmt: skip
+def test_a_delay_the_policy_cannot_be_told_is_refused(name, delay, message):
+    with pytest.raises(controller.ControllerError, match=message.replace("[", r"\[")):
+        controller.load(EXPORTS / name, delay_s=delay)
