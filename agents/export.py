@@ -167,7 +167,19 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
                 f"command[t-{flight.k - i}]" for i in range(flight.k)
             ]
             obs["units"] = obs["units"] + ["action / (n_actions - 1)"] * flight.k
+    robot = getattr(env.unwrapped, "robot", None)
+    if getattr(robot, "self_start_s", 0.0):  # the swing's self-start, replayed by the controller
+        obs["start"] = self_start_description(env.unwrapped, robot.self_start_s)
     return obs
+
+
+def self_start_description(world, seconds: float) -> dict:
+    """The self-start's commands as swingmaze_controller's memory.SelfStart replays them."""
+    from envs.swing.robot import self_start_actions
+
+    actions = self_start_actions(seconds, world.decision_dt, world._omega0)
+    half = actions.index(0) if 0 in actions else len(actions)
+    return {"kind": "resonant", "seconds": seconds, "decisions": len(actions), "half_period": half}
 
 
 def in_flight_description(world, flight) -> dict:

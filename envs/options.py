@@ -33,6 +33,7 @@ SWING_ROBOT_OPTIONS = (
     "angle_noise_deg",
     "rate_noise_deg_s",
     *SWING_SCALE_OPTIONS,
+    "self_start_s",
 )
 FLAG = Rule("bool")
 NUMBER = Rule("number")

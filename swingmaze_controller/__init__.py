@@ -62,7 +62,7 @@ import numpy as np
 
 from swingmaze_controller.errors import ControllerError, _is_int
 from swingmaze_controller.format import FORMAT, VERSION
-from swingmaze_controller.memory import CommandMemory
+from swingmaze_controller.memory import CommandMemory, SelfStart
 from swingmaze_controller.swing import (
     _check_discretization,
     _check_phase_rule,
@@ -305,6 +305,8 @@ class Policy:
         self.memory = None if flight is None else CommandMemory(
             flight, len(self.actions), where, ControllerError
         )
+        start = self.observation.get("start")  # seed 002's self-start script (memory.py)
+        self.start = None if start is None else SelfStart(start, where, ControllerError)
 
     def tell_delay(self, delay_s: float) -> None:
         """The robot's command delay, in place of the trained one (memory.py)."""
@@ -316,10 +318,15 @@ class Policy:
         """A new episode (the robot seated and lowered): forget the commands sent."""
         if self.memory is not None:
             self.memory.reset()
+        if self.start is not None:
+            self.start.reset()
 
     def act(self, observation):
         """The action for an observation (memory.py: once per decision if it keeps commands)."""
         memory = self.memory
+        if self.start is not None and self.start.running:  # the self-start, open loop
+            action = self.start.next()
+            return action if memory is None else memory.remember(action)
         if memory is None:
             return self._act(observation)
         obs = _numbers(observation)

@@ -202,3 +202,32 @@ class CommandMemory:
                 f"without the {self.k} commands this controller appends) or {size}"
             )
         return np.array(row + self.values(), dtype=np.float64)
+
+
+class SelfStart:
+    """Seed 002's self-start script, replayed by the controller (``observation.start``, from a
+    policy trained with the world's ``self_start_s``, envs/swing/robot.py): for the first
+    ``decisions`` decisions after ``reset()``, extended (1) for ``half_period`` decisions, then
+    seated (0) for as many, and so on, whatever the observation; then the policy decides."""
+
+    def __init__(self, spec: Any, where, error: type[Exception]):
+        values = []
+        for key, top in (("decisions", 1200), ("half_period", 1200)):
+            value = spec.get(key) if isinstance(spec, dict) else None
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= top:
+                raise error(f"{where}: observation.start.{key} must be a whole number 1..{top}")
+            values.append(value)
+        self.decisions, self.half_period = values
+        self.reset()
+
+    def reset(self) -> None:
+        self.done = 0
+
+    @property
+    def running(self) -> bool:
+        return self.done < self.decisions
+
+    def next(self) -> int:
+        action = 1 - (self.done // self.half_period) % 2
+        self.done += 1
+        return action

@@ -100,3 +100,78 @@ def test_the_controller_told_the_robots_delay_computes_that_delays_state():
 def test_a_delay_the_policy_cannot_be_told_is_refused(name, delay, message):
     with pytest.raises(controller.ControllerError, match=message.replace("[", r"\[")):
         controller.load(EXPORTS / name, delay_s=delay)
+
+
+def test_the_self_start_pumps_at_the_fundamental_frequency_then_hands_over():
+    """Seed 002's self-start: half a period of the model's small oscillation is
+    pi / omega0 / 0.05 s = 24.97 -> 25 decisions extended, 25 seated, ...; the world's reset runs
+    them through the delayed commands exactly as a robot sending them would."""
+    from envs.swing.robot import self_start_actions
+
+    omega = small_oscillation_omega()
+    assert round(math.pi / omega / 0.05) == 25
+    assert self_start_actions(2.5, 0.05, omega) == [1] * 25 + [0] * 25
+    assert self_start_actions(3.0, 0.05, omega) == [1] * 25 + [0] * 25 + [1] * 10
+    world = {"action_delay_s": 0.2, "observation": "phase", "in_flight": "predicted"}
+    started = SwingEnv(self_start_s=2.5, **world)
+    obs, _ = started.reset(seed=1)
+    plain = SwingEnv(**world)
+    want = _states(plain, [1] * 25 + [0] * 25, 1)[-1]
+    assert obs == want and started._steps == 50 and started.world.time == plain.world.time
+    assert started.world.read_state() == plain.world.read_state()
+    later = [int(a) for a in np.random.default_rng(0).integers(0, 2, 30)]
+    assert _states(started, later, 1)[1:] == _states(plain, [1] * 25 + [0] * 25 + later, 1)[51:]
+    # exploring starts are already swinging: no self-start
+    explore = SwingEnv(self_start_s=2.5, random_start=True)
+    explore.reset(seed=0)
+    assert explore._steps == 0
+    with pytest.raises(InputError, match="self_start_s: standing pumping"):
+        SwingEnv(mode="parametric", self_start_s=2.5)
+
+
+def test_from_rest_the_self_start_builds_a_swing_above_the_sensor_noise():
+    """Open loop at the fundamental frequency, every period adds to the swing (a resonant
+    drive from rest: the peak-to-peak angles grow period by period), where a still robot keeps
+    the 0.05 deg start; 10 s take it past the nao profile's 0.5 deg of angle noise."""
+    nominal = {"robot": "nao", "mass_scale": 1.0, "rod_length_scale": 1.0,
+               "geometry_scale": 1.0, "damping_scale": 1.0}  # fmt: skip
+    env = SwingEnv(self_start_s=10.0, **nominal)
+    env.reset(seed=0)
+    angles = [a for _, a in env.world.extremes]
+    swings = [abs(b - a) for a, b in zip(angles, angles[1:], strict=False)]
+    every_other = zip(swings[::2], swings[2::2], strict=False)
+    assert len(swings) >= 6 and all(b > a for a, b in every_other)
+    assert env.amplitude_deg() > 0.5
+    still = SwingEnv(**nominal)
+    still.reset(seed=0)
+    for _ in range(200):
+        still.step(0)
+    assert still.amplitude_deg() < 0.1
+
+
+def test_the_controller_replays_the_self_start_before_the_policy_decides(tmp_path):
+    from agents.export import self_start_description
+
+    env = SwingEnv(self_start_s=5.0)
+    start = self_start_description(env, 5.0)
+    assert start == {"kind": "resonant", "seconds": 5.0, "decisions": 100, "half_period": 25}
+    meta = json.loads((EXPORTS / "bqsa-rotational-nao-s0" / "policy.json").read_text())
+    meta["observation"]["start"] = start
+    (tmp_path / "policy.json").write_text(json.dumps(meta))
+    import jsonschema
+
+    jsonschema.validate(meta, json.loads(controller.SCHEMA_FILE.read_text()))
+    policy, plain = controller.load(tmp_path), controller.load(EXPORTS / "bqsa-rotational-nao-s0")
+    obs = np.array([0.01, 0.0, 0.0, 0.0])
+    for _ in range(2):  # and again after reset()
+        policy.reset()
+        assert [policy.act(obs) for _ in range(100)] == [1] * 25 + [0] * 25 + [1] * 25 + [0] * 25
+        assert policy.memory.last == 0
+        plain.reset()
+        plain.memory.remember(0)
+        assert [policy.act(o) for o in (obs, -obs, 2 * obs)] == [plain.act(o) for o in
+                                                                  (obs, -obs, 2 * obs)]
+    meta["observation"]["start"]["half_period"] = 0
+    (tmp_path / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(controller.ControllerError, match="start.half_period"):
+        controller.load(tmp_path)

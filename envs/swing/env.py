@@ -39,6 +39,8 @@ from envs.swing.robot import (
     InFlight,
     episode_commands,
     robot_settings,
+    self_start,
+    sensed,
     widen_space,
     with_history,
 )
@@ -218,8 +220,8 @@ class SwingEnv(gym.Env):
       Starting State).
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
     * ``robot`` (``"ideal"``, ``"nao"``), ``action_delay_s``, ``delay_jitter_s``, ``delay_jitter``,
-      ``angle_noise_deg``, ``rate_noise_deg_s``, ``*_scale``, ``in_flight``: the robot model and
-      a state knowing what is in flight, all off by default (``envs/swing/robot.py``).
+      ``angle_noise_deg``, ``rate_noise_deg_s``, ``*_scale``, ``self_start_s``, ``in_flight``: the
+      robot model and a state knowing what is in flight, all off by default (``robot.py``).
 
     ## Info
 
@@ -265,6 +267,7 @@ class SwingEnv(gym.Env):
         rod_length_scale: float | list[float] | None = None,
         geometry_scale: float | list[float] | None = None,
         damping_scale: float | list[float] | None = None,
+        self_start_s: float | None = None,
         in_flight: str = "none",
     ):
         # Types and ranges of every option first (envs/options.py): InputError, never a
@@ -300,7 +303,7 @@ class SwingEnv(gym.Env):
         damping_coefficients(damping)  # checks it now, not at the first reset
         # The robot model (envs/swing/robot.py): None when every option is off (today's world).
         robot_options = {k: options[k] for k in ROBOT_OPTIONS}
-        settings = robot_settings(robot_options)
+        settings = robot_settings(robot_options, mode=mode)
         self.robot = None if settings.ideal else settings
         self._commands = None  # robot.py's DelayedCommands when commands land late
         if in_flight not in IN_FLIGHT or in_flight == "predicted" and observation != "phase":
@@ -444,6 +447,8 @@ class SwingEnv(gym.Env):
         self._steps = 0
         if self._in_flight is not None:
             self._in_flight.reset()
+        if robot is not None and robot.self_start_s and not self.random_start:
+            self._steps = self_start(self, robot)  # seed 002's self-start script (robot.py)
         state = self.world.read_state()
         self._energy = self.world.energy(state)
         self._rewarded = self._rewarded_energy(state)
@@ -519,7 +524,7 @@ class SwingEnv(gym.Env):
         angle = (state[rod] + math.pi) % (2 * math.pi) - math.pi
         w = state[rod + _W]
         if self.robot is not None and self.robot.noisy:  # what the robot's sensors read
-            angle, w = self._sensed(angle, w)
+            angle, w = sensed(self.robot, self.np_random, angle, w)
         seat = self._seat_angle
         if self.observation == "phase":
             posture = self._posture_index(state[seat] - state[rod], world.lift)
@@ -545,12 +550,6 @@ class SwingEnv(gym.Env):
         top = MAX_ANGULAR_VELOCITY
         values = [angle, top if w > top else (-top if w < -top else w)]
         return np.array(values + self._posture_values(state), dtype=np.float32)
-
-    def _sensed(self, angle: float, w: float) -> tuple[float, float]:
-        """The angle and rate with the robot's sensor noise (Gaussian, from the env's RNG)."""
-        noise = self.np_random.standard_normal(2)
-        angle += math.radians(self.robot.angle_noise_deg) * float(noise[0])
-        return angle, w + math.radians(self.robot.rate_noise_deg_s) * float(noise[1])
 
     def _posture_values(self, state: list[float]) -> list[float]:
         """The actuator positions, each from 0 (seated, lowered) to 1 (extended, raised)."""

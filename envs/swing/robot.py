@@ -29,6 +29,13 @@ rotational", NAME=value)`` or ``gym.make("Swing-v0", NAME=value)``:
   ``damping_scale`` (every bearing friction and drag coefficient). The policy's phase estimate
   (the phase observation's centres and frequency) stays the model's: the robot believes the
   model, the swing is the body.
+* ``self_start_s`` (seconds, 0: none): seed 002's self-start script, the study's "most
+  promising" start: from the default start (not exploring starts), the robot pumps open loop at
+  the swing's fundamental frequency, extended then seated for half a period each
+  (`self_start_actions`), for that long, before the policy's first decision; the exported
+  controller replays the same commands (`swingmaze_controller.memory.SelfStart`). From rest,
+  0.5 deg of sensor noise is ten times the 0.05 deg start and a phase state is noise until the
+  swing is bigger (envs/ROBOT.md). Seated and combined only: standing pumping does not start.
 
 The delay-aware reference controllers (item 2's strong baseline) are
 ``envs.swing.control.ReferenceController(mode, delay_s=...)``, which act early by the known
@@ -63,7 +70,9 @@ ROBOT_OPTIONS = (
     "angle_noise_deg",
     "rate_noise_deg_s",
     *SCALE_OPTIONS,
+    "self_start_s",
 )
+MAX_SELF_START_S = 60.0  # a start longer than a minute is a policy of its own
 MAX_SCALE = 10.0  # a body ten times the model's is no longer the model's robot
 
 # The NAO-like profile (``robot="nao"``). Sources:
@@ -114,6 +123,7 @@ class RobotSettings:
     rod_length_scale: float | tuple[float, float] = 1.0
     geometry_scale: float | tuple[float, float] = 1.0
     damping_scale: float | tuple[float, float] = 1.0
+    self_start_s: float = 0.0
 
     @property
     def ideal(self) -> bool:
@@ -214,10 +224,13 @@ def _scale_number(where: str, value: Any) -> float:
     return value
 
 
-def robot_settings(options: Mapping[str, Any], prefix: str = "") -> RobotSettings:
+def robot_settings(
+    options: Mapping[str, Any], prefix: str = "", mode: str | None = None
+) -> RobotSettings:
     """The settings for ``options`` (``robot`` and the options the module docstring lists;
     ``None`` values are left out): the profile's values, then the explicit ones. Bad values
-    raise `InputError` with one line naming the option (``prefix`` goes before its name)."""
+    raise `InputError` with one line naming the option (``prefix`` goes before its name);
+    ``mode`` (the swing's) refuses a self-start where it cannot start the swing."""
     options = {k: v for k, v in options.items() if v is not None}
     profile = options.pop("robot", "ideal")
     if not isinstance(profile, str) or profile not in ROBOT_PROFILES:
@@ -243,9 +256,17 @@ def robot_settings(options: Mapping[str, Any], prefix: str = "") -> RobotSetting
             values[key] = value
         elif key in SCALE_OPTIONS:
             values[key] = _scale(where, value)
+        elif key == "self_start_s":
+            values[key] = _number(where, value, 0.0, MAX_SELF_START_S)
         else:  # the jitter and the noises: >= 0
             values[key] = _number(where, value, 0.0, MAX_DELAY_S if "jitter" in key else 1e4)
-    return RobotSettings(**values)
+    settings = RobotSettings(**values)
+    if settings.self_start_s and mode == "parametric":
+        raise InputError(
+            f"{prefix}self_start_s: standing pumping does not start the swing from rest (seed "
+            "002 pushes it): rotational or combined only"
+        )
+    return settings
 
 
 class DelayedCommands:
@@ -307,6 +328,40 @@ def episode_commands(env, settings: RobotSettings) -> DelayedCommands:
     if delay is not None and env._in_flight is not None:
         env._in_flight.tell(delay)
     return DelayedCommands(env.world, settings, env.np_random, env.physics_dt, delay)
+
+
+def sensed(settings: RobotSettings, rng, angle: float, w: float) -> tuple[float, float]:
+    """The angle and rate with the robot's sensor noise (Gaussian, from the env's RNG)."""
+    noise = rng.standard_normal(2)
+    angle += math.radians(settings.angle_noise_deg) * float(noise[0])
+    return angle, w + math.radians(settings.rate_noise_deg_s) * float(noise[1])
+
+
+def self_start_actions(seconds: float, decision_dt: float, omega: float) -> list[int]:
+    """The self-start's commands, one a decision: extended (1) for half a period of the
+    model's small oscillation (pi / omega, in whole decisions), seated (0) for the next half,
+    and so on for ``seconds``. Open loop: a lean moves the swing's centre by 1.2 deg, and
+    each switch at a turning point adds about that to the amplitude, whatever the noise."""
+    half = max(1, round(math.pi / omega / decision_dt))
+    return [1 - (i // half) % 2 for i in range(round(seconds / decision_dt))]
+
+
+def self_start(env, settings: RobotSettings) -> int:
+    """Run ``env``'s self-start (`self_start_actions`) through its command queue, one command
+    a decision, as the robot sends them; returns the decisions it took."""
+    actions = self_start_actions(settings.self_start_s, env.decision_dt, env._omega0)
+    world, commands, flight = env.world, env._commands, env._in_flight
+    for action in actions:
+        targets = env._action_targets[action]
+        if commands is None:
+            world.set_targets(*targets)
+            world.advance_read(env.substeps)
+        else:
+            commands.send(targets, world.steps)
+            commands.advance_read(env.substeps)
+        if flight is not None:
+            flight.push(action)
+    return len(actions)
 
 
 # --- a state that knows what is in flight ------------------------------------------------------
