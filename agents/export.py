@@ -169,7 +169,10 @@ def observation_description(env: gym.Env, encoding: str | None) -> dict:
             obs["units"] = obs["units"] + ["action / (n_actions - 1)"] * flight.k
     robot = getattr(env.unwrapped, "robot", None)
     if getattr(robot, "self_start_s", 0.0):  # the swing's self-start, replayed by the controller
-        obs["start"] = self_start_description(env.unwrapped, robot.self_start_s)
+        from envs.swing.robot import starts_at_rest  # as the judged world, exploring starts off
+
+        if starts_at_rest(env.unwrapped):
+            obs["start"] = self_start_description(env.unwrapped, robot.self_start_s)
     return obs
 
 

@@ -125,8 +125,11 @@ def test_the_self_start_pumps_at_the_fundamental_frequency_then_hands_over():
     explore = SwingEnv(self_start_s=2.5, random_start=True)
     explore.reset(seed=0)
     assert explore._steps == 0
-    with pytest.raises(InputError, match="self_start_s: standing pumping"):
-        SwingEnv(mode="parametric", self_start_s=2.5)
+    # nor does a pushed start (standing: 30 deg), nor one that is not at rest
+    for pushed in (SwingEnv(mode="parametric", self_start_s=2.5),
+                   SwingEnv(self_start_s=2.5, initial_push_deg=0.9, initial_noise_deg=0.2)):
+        pushed.reset(seed=0)
+        assert pushed._steps == 0  # fmt: skip
 
 
 def test_from_rest_the_self_start_builds_a_swing_above_the_sensor_noise():

@@ -303,7 +303,7 @@ class SwingEnv(gym.Env):
         damping_coefficients(damping)  # checks it now, not at the first reset
         # The robot model (envs/swing/robot.py): None when every option is off (today's world).
         robot_options = {k: options[k] for k in ROBOT_OPTIONS}
-        settings = robot_settings(robot_options, mode=mode)
+        settings = robot_settings(robot_options)
         self.robot = None if settings.ideal else settings
         self._commands = None  # robot.py's DelayedCommands when commands land late
         if in_flight not in IN_FLIGHT or in_flight == "predicted" and observation != "phase":
@@ -447,8 +447,8 @@ class SwingEnv(gym.Env):
         self._steps = 0
         if self._in_flight is not None:
             self._in_flight.reset()
-        if robot is not None and robot.self_start_s and not self.random_start:
-            self._steps = self_start(self, robot)  # seed 002's self-start script (robot.py)
+        if robot is not None and robot.self_start_s:  # seed 002's self-start script (robot.py)
+            self._steps = self_start(self, robot)
         state = self.world.read_state()
         self._energy = self.world.energy(state)
         self._rewarded = self._rewarded_energy(state)

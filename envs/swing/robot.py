@@ -30,12 +30,13 @@ rotational", NAME=value)`` or ``gym.make("Swing-v0", NAME=value)``:
   (the phase observation's centres and frequency) stays the model's: the robot believes the
   model, the swing is the body.
 * ``self_start_s`` (seconds, 0: none): seed 002's self-start script, the study's "most
-  promising" start: from the default start (not exploring starts), the robot pumps open loop at
+  promising" start: from a default start at rest (`self_starts`: the seated one; not exploring
+  starts, nor a standing swing's 30 deg push), the robot pumps open loop at
   the swing's fundamental frequency, extended then seated for half a period each
   (`self_start_actions`), for that long, before the policy's first decision; the exported
   controller replays the same commands (`swingmaze_controller.memory.SelfStart`). From rest,
   0.5 deg of sensor noise is ten times the 0.05 deg start and a phase state is noise until the
-  swing is bigger (envs/ROBOT.md). Seated and combined only: standing pumping does not start.
+  swing is bigger (envs/ROBOT.md).
 
 The delay-aware reference controllers (item 2's strong baseline) are
 ``envs.swing.control.ReferenceController(mode, delay_s=...)``, which act early by the known
@@ -73,6 +74,7 @@ ROBOT_OPTIONS = (
     "self_start_s",
 )
 MAX_SELF_START_S = 60.0  # a start longer than a minute is a policy of its own
+SELF_START_BELOW_DEG = 1.0  # a start this close to hanging still is "at rest"
 MAX_SCALE = 10.0  # a body ten times the model's is no longer the model's robot
 
 # The NAO-like profile (``robot="nao"``). Sources:
@@ -224,13 +226,10 @@ def _scale_number(where: str, value: Any) -> float:
     return value
 
 
-def robot_settings(
-    options: Mapping[str, Any], prefix: str = "", mode: str | None = None
-) -> RobotSettings:
+def robot_settings(options: Mapping[str, Any], prefix: str = "") -> RobotSettings:
     """The settings for ``options`` (``robot`` and the options the module docstring lists;
     ``None`` values are left out): the profile's values, then the explicit ones. Bad values
-    raise `InputError` with one line naming the option (``prefix`` goes before its name);
-    ``mode`` (the swing's) refuses a self-start where it cannot start the swing."""
+    raise `InputError` with one line naming the option (``prefix`` goes before its name)."""
     options = {k: v for k, v in options.items() if v is not None}
     profile = options.pop("robot", "ideal")
     if not isinstance(profile, str) or profile not in ROBOT_PROFILES:
@@ -260,13 +259,7 @@ def robot_settings(
             values[key] = _number(where, value, 0.0, MAX_SELF_START_S)
         else:  # the jitter and the noises: >= 0
             values[key] = _number(where, value, 0.0, MAX_DELAY_S if "jitter" in key else 1e4)
-    settings = RobotSettings(**values)
-    if settings.self_start_s and mode == "parametric":
-        raise InputError(
-            f"{prefix}self_start_s: standing pumping does not start the swing from rest (seed "
-            "002 pushes it): rotational or combined only"
-        )
-    return settings
+    return RobotSettings(**values)
 
 
 class DelayedCommands:
@@ -346,9 +339,23 @@ def self_start_actions(seconds: float, decision_dt: float, omega: float) -> list
     return [1 - (i // half) % 2 for i in range(round(seconds / decision_dt))]
 
 
+def starts_at_rest(env) -> bool:
+    """Whether ``env``'s default start is at rest, within `SELF_START_BELOW_DEG` (the seated
+    default; a standing swing's 30 deg push needs no self-start)."""
+    return abs(env.initial_push_deg) + env.initial_noise_deg < SELF_START_BELOW_DEG
+
+
+def self_starts(env) -> bool:
+    """Whether ``env``'s episodes run the self-start: from a default start at rest, not from
+    exploring starts (already swinging)."""
+    return starts_at_rest(env) and not env.random_start
+
+
 def self_start(env, settings: RobotSettings) -> int:
     """Run ``env``'s self-start (`self_start_actions`) through its command queue, one command
-    a decision, as the robot sends them; returns the decisions it took."""
+    a decision, as the robot sends them, where `self_starts`; returns the decisions it took."""
+    if not self_starts(env):
+        return 0
     actions = self_start_actions(settings.self_start_s, env.decision_dt, env._omega0)
     world, commands, flight = env.world, env._commands, env._in_flight
     for action in actions:
