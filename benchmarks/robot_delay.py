@@ -7,6 +7,13 @@ ideal swing with every command applied ``action_delay_s`` late, and on bodies un
     python -m benchmarks.robot_delay --policy rotational:EXPORT_DIR [--policy ...]
     python -m benchmarks.robot_delay --fidelity EXPORT_DIR   # + seed 002's "10 vs 13 deg"
     python -m benchmarks.robot_delay --quick               # 60 s episodes
+    python -m benchmarks.robot_delay --tell-delay --bodies 12 --policy ...
+
+``--tell-delay``: a policy with a predicted state is told each column's delay at load
+(``swingmaze_controller.load(DIR, delay_s=d)``, the robot's measured delay), beside the row of
+the delay it was trained for. ``--bodies N``: N bodies drawn at once (mass x U[0.9, 1.1], rod,
+geometry and damping x U[0.8, 1.2]; numpy seed 0), commands 200 and 300 ms late, each policy
+beside the delay-aware reference in the same body, and beside its own ideal-body amplitude.
 
 Every episode is the evaluator's: 600 s from the env's default start, seed 0, amplitude as
 `envs.swing.control` measures it. Model error: each scale alone at 0.8 and 1.2 (+-20 %), with
@@ -78,7 +85,19 @@ def energy_rows() -> list[str]:
     return rows
 
 
-def policy_rows(policies: list[tuple[str, Path]], seconds: float, found: dict) -> list[str]:
+def told(path: Path, delay_s: float | None):
+    """The exported controller, told the robot's delay where it can be (a predicted state)."""
+    import swingmaze_controller
+
+    policy = swingmaze_controller.load(path)
+    if delay_s is None or getattr(policy.memory, "kind", None) != "predicted":
+        return policy
+    return swingmaze_controller.load(path, delay_s=delay_s)
+
+
+def policy_rows(
+    policies: list[tuple[str, Path]], seconds: float, found: dict, tell: bool = False
+) -> list[str]:
     import swingmaze_controller
 
     rows = ["| policy | mode | " + " | ".join(f"{d * 1000:.0f} ms" for d in DELAYS) + " |"]
@@ -90,6 +109,12 @@ def policy_rows(policies: list[tuple[str, Path]], seconds: float, found: dict) -
         values = [amplitude(robot, mode, seconds, action_delay_s=d) for d in DELAYS]
         found[str(path)] = {"mode": mode, "delays": values, "model_error": {}}
         rows.append(f"| {path} | {mode} | " + " | ".join(f"{a:.2f}" for a in values) + " |")
+        if tell and getattr(robot.policy.memory, "kind", None) == "predicted":
+            values = [amplitude(RobotSide(told(path, d)), mode, seconds, action_delay_s=d)
+                      for d in DELAYS]  # fmt: skip
+            found[f"{path} (told)"] = {"mode": mode, "delays": values}
+            rows.append(f"| {path}, told the delay | {mode} | "
+                        + " | ".join(f"{a:.2f}" for a in values) + " |")  # fmt: skip
         for name in SCALES:
             for scale in (0.8, 1.2):
                 world = {"action_delay_s": ERROR_DELAY, name: scale}
@@ -98,6 +123,51 @@ def policy_rows(policies: list[tuple[str, Path]], seconds: float, found: dict) -
                 found[str(path)]["model_error"][f"{name}={scale}"] = [mine, ref]
                 errors.append(f"| {path} | {mode} | {name}={scale} | {mine:.2f} | {ref:.2f} |")
     return rows + [""] + errors
+
+
+BODY_RANGES = {"mass_scale": (0.9, 1.1), "rod_length_scale": (0.8, 1.2),
+               "geometry_scale": (0.8, 1.2), "damping_scale": (0.8, 1.2)}  # fmt: skip
+BODY_DELAYS = (0.2, 0.3)
+
+
+def drawn_bodies(n: int) -> list[dict[str, float]]:
+    """n bodies, every scale drawn at once (mass within +-10 %: the solver gains energy beyond,
+    envs/ROBOT.md), numpy seed 0, rounded to 0.01."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    return [{k: round(float(rng.uniform(*r)), 2) for k, r in BODY_RANGES.items()}
+            for _ in range(n)]  # fmt: skip
+
+
+def body_rows(policies, n: int, seconds: float, found: dict, tell: bool) -> list[str]:
+    """Each policy in n drawn bodies, commands 200 and 300 ms late (told the delay with
+    --tell-delay), beside the delay-aware reference in the same body and its own amplitude
+    in the nominal body: issue 35's "loses at most 10 %", read both ways."""
+    rows = ["| policy | delay | nominal body, deg | bodies within 10 % of the reference in the "
+            "same body | worst policy / reference | bodies within 10 % of its nominal body | "
+            "range, deg |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    bodies = drawn_bodies(n)
+    found["bodies"] = {"bodies": bodies, "policies": {}}
+    for mode, path in policies:
+        for delay in BODY_DELAYS:
+            robot = RobotSide(told(path, delay if tell else None))
+            nominal = amplitude(robot, mode, seconds, action_delay_s=delay)
+            pairs = []
+            for body in bodies:
+                ref = delay_aware_policy(mode, delay)
+                pairs.append((amplitude(robot, mode, seconds, action_delay_s=delay, **body),
+                              amplitude(ref, mode, seconds, action_delay_s=delay, **body)))
+            found["bodies"]["policies"][f"{path}@{delay}"] = {"nominal": nominal, "pairs": pairs}
+            vs_ref = sum(mine >= 0.9 * ref for mine, ref in pairs)
+            worst = min(mine / ref for mine, ref in pairs if ref > 0.5) if pairs else 0.0
+            vs_own = sum(mine >= 0.9 * nominal for mine, _ in pairs)
+            low, high = min(m for m, _ in pairs), max(m for m, _ in pairs)
+            rows.append(f"| {path} | {delay * 1000:.0f} ms | {nominal:.2f} | {vs_ref} of {n} | "
+                        f"{worst:.2f} | {vs_own} of {n} | {low:.2f}-{high:.2f} |")  # fmt: skip
+    rows += ["", "Bodies: " + "; ".join(
+        ", ".join(f"{k.split('_')[0]} {v}" for k, v in b.items()) for b in bodies)]
+    return rows
 
 
 def fidelity_rows(path: Path, seconds: float, found: dict) -> list[str]:
@@ -127,7 +197,7 @@ def targets(found: dict) -> list[Target]:
     with no delay: 13.25 deg rotational, 56.0 parametric)."""
     out = []
     for key, row in found.items():
-        if key == "fidelity":
+        if key in ("fidelity", "bodies"):
             continue
         mode = key if key in MODES else row["mode"]
         ideal = found.get(mode, {}).get("reference", [None])[0]
@@ -148,6 +218,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fidelity", metavar="EXPORT_DIR", type=Path,
                         help="a rotational table trained on the ideal model: seed 002's 10 vs 13")
     parser.add_argument("--quick", action="store_true", help="60 s episodes")
+    parser.add_argument("--tell-delay", action="store_true",
+                        help="tell predicted-state policies each delay at load (delay_s)")
+    parser.add_argument("--bodies", type=int, default=0, metavar="N",
+                        help="N drawn bodies (model error) at 200 and 300 ms")
     args = parser.parse_args(argv)
     policies = []
     for spec in args.policy:
@@ -157,10 +231,15 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)  # fmt: skip
             return 2
         policies.append((mode, Path(path)))
+    if not 0 <= args.bodies <= 1000:
+        print(f"error: --bodies {args.bodies}: must be 0..1000", file=sys.stderr)
+        return 2
     seconds = 60.0 if args.quick else 600.0
     started = time.time()
     command = "python -m benchmarks.robot_delay" + "".join(f" --policy {p}" for p in args.policy)
     command += f" --fidelity {args.fidelity}" if args.fidelity else ""
+    command += " --tell-delay" if args.tell_delay else ""
+    command += f" --bodies {args.bodies}" if args.bodies else ""
     found: dict = {}
     lines = ["# Swing policies with commands applied late (issue 35)", "", f"`{command}`", "",
              f"Amplitude, deg, of one {seconds:.0f} s episode (seed 0) on the ideal swing with "
@@ -169,7 +248,10 @@ def main(argv: list[str] | None = None) -> int:
              *energy_rows()]  # fmt: skip
     if policies:
         lines += ["", "Exported policies through swingmaze_controller:", ""]
-        lines += policy_rows(policies, seconds, found)
+        lines += policy_rows(policies, seconds, found, args.tell_delay)
+    if policies and args.bodies:
+        lines += ["", f"Model error: {args.bodies} drawn bodies (`--bodies`):", ""]
+        lines += body_rows(policies, args.bodies, seconds, found, args.tell_delay)
     if args.fidelity:
         lines += ["", f"Seed 002's 10 vs 13 deg: {args.fidelity} beside the reference:", ""]
         lines += fidelity_rows(args.fidelity, seconds, found)

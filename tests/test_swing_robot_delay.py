@@ -178,3 +178,15 @@ def test_the_controller_replays_the_self_start_before_the_policy_decides(tmp_pat
     (tmp_path / "policy.json").write_text(json.dumps(meta))
     with pytest.raises(controller.ControllerError, match="start.half_period"):
         controller.load(tmp_path)
+
+
+def test_the_benchmarks_drawn_bodies_are_seeded_and_within_their_ranges(capsys):
+    from benchmarks import robot_delay
+
+    bodies = robot_delay.drawn_bodies(12)
+    assert bodies == robot_delay.drawn_bodies(12) and len({tuple(b.values()) for b in bodies}) == 12
+    for body in bodies:
+        for name, (low, high) in robot_delay.BODY_RANGES.items():
+            assert low <= body[name] <= high
+    assert robot_delay.main(["--bodies", "-1"]) == 2
+    assert capsys.readouterr().err.startswith("error: --bodies -1")
