@@ -112,7 +112,15 @@ first-wave:
 # The NAO-like robot (issue 35): commands 0.2 s late with jitter, sensor noise and +-5-20 %
 # model error (`robot: nao`, envs/swing/robot.py), and a state that knows what is in flight
 # (`in_flight: predicted`: the phase 0.2 s on, the posture last asked for; envs/ROBOT.md):
-# `train.py --preset nao`.
+# `train.py --preset nao`. Seated, measured on seeds 0-3 (envs/ROBOT.md, "Part C"):
+# * alpha 0.2: the nao world's rewards are noisy (sensor noise, jitter, a body drawn per
+#   episode) and at alpha 0.5 a state's last few visits decide its action: seed 2 learned a
+#   table that keeps 7.08 deg at 200 ms; at 0.2 (and 0.1) all four learn the one that keeps
+#   12.59 deg (95 % of the ideal reference) at 200 ms and 12.58 at 300 ms told the delay.
+# * self_start_s 5: seed 002's self-start script from rest; the own evaluation (from a 0.05 deg
+#   start under 0.5 deg of angle noise) goes from 0.04 (seeds 0, 1) to 0.94-0.95 (seeds 0-3).
 nao:
   swing:
-    env_kwargs: {robot: nao, in_flight: predicted}
+    alpha: 0.2
+    alpha_b: 0.2
+    env_kwargs: {robot: nao, in_flight: predicted, self_start_s: 5}

@@ -159,12 +159,15 @@ def test_the_controller_replays_the_self_start_before_the_policy_decides(tmp_pat
     start = self_start_description(env, 5.0)
     assert start == {"kind": "resonant", "seconds": 5.0, "decisions": 100, "half_period": 25}
     meta = json.loads((EXPORTS / "bqsa-rotational-nao-s0" / "policy.json").read_text())
-    meta["observation"]["start"] = start
-    (tmp_path / "policy.json").write_text(json.dumps(meta))
+    assert meta["observation"]["start"] == start  # the shipped export: --preset nao's 5 s
     import jsonschema
 
     jsonschema.validate(meta, json.loads(controller.SCHEMA_FILE.read_text()))
-    policy, plain = controller.load(tmp_path), controller.load(EXPORTS / "bqsa-rotational-nao-s0")
+    (tmp_path / "policy.json").write_text(json.dumps(meta))
+    del meta["observation"]["start"]
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "plain" / "policy.json").write_text(json.dumps(meta))
+    policy, plain = controller.load(tmp_path), controller.load(tmp_path / "plain")
     obs = np.array([0.01, 0.0, 0.0, 0.0])
     for _ in range(2):  # and again after reset()
         policy.reset()
@@ -174,7 +177,7 @@ def test_the_controller_replays_the_self_start_before_the_policy_decides(tmp_pat
         plain.memory.remember(0)
         assert [policy.act(o) for o in (obs, -obs, 2 * obs)] == [plain.act(o) for o in
                                                                   (obs, -obs, 2 * obs)]
-    meta["observation"]["start"]["half_period"] = 0
+    meta["observation"]["start"] = {**start, "half_period": 0}
     (tmp_path / "policy.json").write_text(json.dumps(meta))
     with pytest.raises(controller.ControllerError, match="start.half_period"):
         controller.load(tmp_path)
