@@ -13,7 +13,8 @@ ideal swing with every command applied ``action_delay_s`` late, and on bodies un
 (``swingmaze_controller.load(DIR, delay_s=d)``, the robot's measured delay), beside the row of
 the delay it was trained for. ``--bodies N``: N bodies drawn at once (mass x U[0.9, 1.1], rod,
 geometry and damping x U[0.8, 1.2]; numpy seed 0), commands 200 and 300 ms late, each policy
-beside the delay-aware reference in the same body, and beside its own ideal-body amplitude.
+beside the delay-aware reference in the same body, and beside its own ideal-body amplitude
+(``--body-policy MODE:EXPORT_DIR``, repeatable: the policies it runs; default every --policy).
 
 Every episode is the evaluator's: 600 s from the env's default start, seed 0, amplitude as
 `envs.swing.control` measures it. Model error: each scale alone at 0.8 and 1.2 (+-20 %), with
@@ -144,9 +145,10 @@ def body_rows(policies, n: int, seconds: float, found: dict, tell: bool) -> list
     """Each policy in n drawn bodies, commands 200 and 300 ms late (told the delay with
     --tell-delay), beside the delay-aware reference in the same body and its own amplitude
     in the nominal body: issue 35's "loses at most 10 %", read both ways."""
-    rows = ["| policy | delay | nominal body, deg | bodies within 10 % of the reference in the "
-            "same body | worst policy / reference | bodies within 10 % of its nominal body | "
-            "range, deg |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    rows = ["| policy | delay | nominal body, deg | bodies where the reference pumps (> 1 deg) | "
+            "bodies within 10 % of the reference in the same body | worst policy / reference "
+            "(where it pumps) | bodies within 10 % of its nominal body | range, deg |",
+            "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     bodies = drawn_bodies(n)
     found["bodies"] = {"bodies": bodies, "policies": {}}
     for mode, path in policies:
@@ -160,11 +162,13 @@ def body_rows(policies, n: int, seconds: float, found: dict, tell: bool) -> list
                               amplitude(ref, mode, seconds, action_delay_s=delay, **body)))
             found["bodies"]["policies"][f"{path}@{delay}"] = {"nominal": nominal, "pairs": pairs}
             vs_ref = sum(mine >= 0.9 * ref for mine, ref in pairs)
-            worst = min(mine / ref for mine, ref in pairs if ref > 0.5) if pairs else 0.0
+            pumps = [mine / ref for mine, ref in pairs if ref > 1.0]
+            worst = f"{min(pumps):.2f}" if pumps else "-"
             vs_own = sum(mine >= 0.9 * nominal for mine, _ in pairs)
             low, high = min(m for m, _ in pairs), max(m for m, _ in pairs)
-            rows.append(f"| {path} | {delay * 1000:.0f} ms | {nominal:.2f} | {vs_ref} of {n} | "
-                        f"{worst:.2f} | {vs_own} of {n} | {low:.2f}-{high:.2f} |")  # fmt: skip
+            rows.append(f"| {path} | {delay * 1000:.0f} ms | {nominal:.2f} | {len(pumps)} of "
+                        f"{n} | {vs_ref} of {n} | {worst} | {vs_own} of {n} | "
+                        f"{low:.2f}-{high:.2f} |")  # fmt: skip
     rows += ["", "Bodies: " + "; ".join(
         ", ".join(f"{k.split('_')[0]} {v}" for k, v in b.items()) for b in bodies)]
     return rows
@@ -222,15 +226,19 @@ def main(argv: list[str] | None = None) -> int:
                         help="tell predicted-state policies each delay at load (delay_s)")
     parser.add_argument("--bodies", type=int, default=0, metavar="N",
                         help="N drawn bodies (model error) at 200 and 300 ms")
+    parser.add_argument("--body-policy", action="append", default=[], metavar="MODE:EXPORT_DIR",
+                        help="the policies --bodies runs (default: every --policy)")
     args = parser.parse_args(argv)
-    policies = []
-    for spec in args.policy:
-        mode, _, path = spec.partition(":")
-        if mode not in MODES or not Path(path).exists():
-            print(f"error: --policy {spec}: expected MODE:EXPORT_DIR, MODE in {MODES}",
-                  file=sys.stderr)  # fmt: skip
-            return 2
-        policies.append((mode, Path(path)))
+    policies, in_bodies = [], []
+    for flag, specs, out in (("--policy", args.policy, policies),
+                             ("--body-policy", args.body_policy, in_bodies)):  # fmt: skip
+        for spec in specs:
+            mode, _, path = spec.partition(":")
+            if mode not in MODES or not Path(path).exists():
+                print(f"error: {flag} {spec}: expected MODE:EXPORT_DIR, MODE in {MODES}",
+                      file=sys.stderr)  # fmt: skip
+                return 2
+            out.append((mode, Path(path)))
     if not 0 <= args.bodies <= 1000:
         print(f"error: --bodies {args.bodies}: must be 0..1000", file=sys.stderr)
         return 2
@@ -240,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     command += f" --fidelity {args.fidelity}" if args.fidelity else ""
     command += " --tell-delay" if args.tell_delay else ""
     command += f" --bodies {args.bodies}" if args.bodies else ""
+    command += "".join(f" --body-policy {p}" for p in args.body_policy)
     found: dict = {}
     lines = ["# Swing policies with commands applied late (issue 35)", "", f"`{command}`", "",
              f"Amplitude, deg, of one {seconds:.0f} s episode (seed 0) on the ideal swing with "
@@ -249,9 +258,9 @@ def main(argv: list[str] | None = None) -> int:
     if policies:
         lines += ["", "Exported policies through swingmaze_controller:", ""]
         lines += policy_rows(policies, seconds, found, args.tell_delay)
-    if policies and args.bodies:
+    if (in_bodies or policies) and args.bodies:
         lines += ["", f"Model error: {args.bodies} drawn bodies (`--bodies`):", ""]
-        lines += body_rows(policies, args.bodies, seconds, found, args.tell_delay)
+        lines += body_rows(in_bodies or policies, args.bodies, seconds, found, args.tell_delay)
     if args.fidelity:
         lines += ["", f"Seed 002's 10 vs 13 deg: {args.fidelity} beside the reference:", ""]
         lines += fidelity_rows(args.fidelity, seconds, found)
