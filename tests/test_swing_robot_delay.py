@@ -193,3 +193,12 @@ def test_the_benchmarks_drawn_bodies_are_seeded_and_within_their_ranges(capsys):
             assert low <= body[name] <= high
     assert robot_delay.main(["--bodies", "-1"]) == 2
     assert capsys.readouterr().err.startswith("error: --bodies -1")
+
+
+def test_robot_told_refuses_a_bad_spec_with_one_line_and_exit_2(capsys):
+    from benchmarks import robot_told
+
+    assert robot_told.main(["sideways:" + str(EXPORTS / "bqsa-rotational-nao-s0")]) == 2
+    assert robot_told.main([]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and all(line.startswith("error: ") for line in err)
