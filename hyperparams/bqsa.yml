@@ -124,3 +124,14 @@ nao:
     alpha: 0.2
     alpha_b: 0.2
     env_kwargs: {robot: nao, in_flight: predicted, self_start_s: 5}
+# Standing on the NAO-like robot (issue 35): `train.py --preset nao-standing --env
+# swing:parametric`, exported with `evaluate.py RUN --best --export DIR`. Measured on seeds 0-3
+# (envs/ROBOT.md, "Part C"): with the nao preset's gamma 0.3 (or 0.6, 0.9; alpha 0.1, 0.2, 0.5;
+# 300 episodes; a nominal body) at most 1 or 2 seeds of 4 keep 85 % of the ideal 56.04 deg at
+# 200 and 300 ms. The delay drawn per episode from [0, 0.3] s (the state told each episode's)
+# and the run's best evaluated table: all four keep >= 92 % at both, told the delay.
+nao-standing:
+  swing:
+    alpha: 0.2
+    alpha_b: 0.2
+    env_kwargs: {robot: nao, in_flight: predicted, action_delay_s: [0.0, 0.3]}

@@ -78,8 +78,10 @@ class CommandMemory:
     def tell(self, delay_s: Any, meta: dict, where) -> None:
         """The robot's own delay, measured and told at deployment (``load(..., delay_s=d)``),
         in place of the one the policy was trained for: a predicted state shifts the phase by
-        omega * d and a held command waits ceil(d / decision_dt) decisions to land; a history
-        of commands must keep its length (the policy's input or table is sized by it)."""
+        omega * d; a held command keeps the hold it was trained with (``landing``: holding
+        ceil(d / decision_dt) instead cost standing tables up to half their swing at 300 ms,
+        envs/ROBOT.md); a history of commands must keep its length (the policy's input or
+        table is sized by it)."""
         if isinstance(delay_s, bool) or not isinstance(delay_s, int | float):
             raise self.error(f"{where}: delay_s={delay_s!r}: must be a number (s)")
         if not 0.0 <= delay_s <= MAX_DELAY_S:
@@ -95,7 +97,6 @@ class CommandMemory:
         number = isinstance(omega, int | float) and not isinstance(omega, bool)
         if self.kind == "predicted" and not (number and math.isfinite(omega)):
             raise self.error(f"{where}: observation.discretization.omega must be a number")
-        landing = max(1, math.ceil(delay_s / decision_dt - 1e-9))
         if self.kind == "history":
             if math.ceil(delay_s / decision_dt - 1e-9) != self.k:
                 raise self.error(
@@ -104,8 +105,6 @@ class CommandMemory:
                 )
         else:
             self.shift = float(omega) * float(delay_s)
-        if self.hold:
-            self.landing = landing
         self.delay_s = float(delay_s)
         self.reset()
 

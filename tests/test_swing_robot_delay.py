@@ -66,14 +66,14 @@ def test_a_bad_delay_range_is_refused_by_name(value, message):
 
 
 def test_the_controller_told_the_robots_delay_computes_that_delays_state():
-    """The nao-trained table (trained for 0.2 s), told 0.3 s at load: shift omega * 0.3 and a
-    landing of 6 decisions, and from raw observations the state of the world trained at 0.3 s."""
+    """The nao-trained table (trained for 0.2 s), told 0.3 s at load: shift omega * 0.3, the
+    trained hold (4 decisions), and from raw observations the state of the world at 0.3 s."""
     path = EXPORTS / "bqsa-rotational-nao-s0"
     trained = controller.load(path)
     assert trained.memory.shift == pytest.approx(small_oscillation_omega() * 0.2)
     policy = controller.load(path, delay_s=0.3)
     omega = json.loads((path / "policy.json").read_text())["observation"]["discretization"]
-    assert policy.memory.shift == omega["omega"] * 0.3 and policy.memory.landing == 6
+    assert policy.memory.shift == omega["omega"] * 0.3 and policy.memory.landing == 4
     world = {"mode": "rotational", "action_delay_s": 0.3, "episode_seconds": 20}
     raw_env = SwingEnv(observation="box", initial_push_deg=8.0, **world)
     own_env = SwingEnv(observation="phase", in_flight="predicted", initial_push_deg=8.0, **world)
@@ -87,7 +87,7 @@ def test_the_controller_told_the_robots_delay_computes_that_delays_state():
         policy.memory.remember(action)
         raw, *_ = raw_env.step(action)
         own, *_ = own_env.step(action)
-    assert controller.load(path, delay_s=0.0).memory.landing == 1
+    assert controller.load(path, delay_s=0.0).memory.shift == 0.0
 
 
 @pytest.mark.parametrize(
