@@ -202,3 +202,10 @@ def test_robot_told_refuses_a_bad_spec_with_one_line_and_exit_2(capsys):
     assert robot_told.main([]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 2 and all(line.startswith("error: ") for line in err)
+
+
+def test_robot_told_refuses_a_bad_body_count(capsys):
+    from benchmarks import robot_told
+
+    assert robot_told.main(["--bodies", "0", "rotational:" + str(EXPORTS)]) == 2
+    assert capsys.readouterr().err.startswith("error: --bodies N")
