@@ -38,6 +38,7 @@ ROBOT_OPTIONS = (
     "angle_noise_deg",
     "rate_noise_deg_s",
     *SCALE_OPTIONS,
+    "self_start_s",
 )
 
 

@@ -109,9 +109,16 @@ __all__ = [
 ]
 
 
-def load(path: str | Path) -> Policy:
-    """The policy in `path`: an export directory, its `policy.json`, or a `policy.onnx`."""
-    path = Path(path)
+def load(path: str | Path, delay_s: float | None = None) -> Policy:
+    """The policy in `path`: an export directory, its `policy.json`, or a `policy.onnx`.
+    `delay_s`: the robot's command delay, for a policy that keeps its commands (memory.py)."""
+    policy = _load(Path(path))
+    if delay_s is not None:
+        policy.tell_delay(delay_s)
+    return policy
+
+
+def _load(path: Path) -> Policy:
     if path.is_dir():
         path = path / POLICY_FILE
     if not path.is_file():

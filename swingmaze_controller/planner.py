@@ -167,6 +167,10 @@ class PlannerPolicy:
         self.log_p = check_log_p(planner.get("log_p"), where)
         self._last: tuple[bytes, tuple, np.ndarray, np.ndarray] | None = None
 
+    def tell_delay(self, delay_s: float) -> None:
+        """A planner keeps no commands in flight: a delay is refused, as for any such policy."""
+        raise ControllerError(f"{self.where}: delay_s: this policy keeps no commands in flight")
+
     def reset(self) -> None:
         """A new episode (the controller contract's other call): a planner keeps no history;
         its cached plan is of a maze, not of an episode, and stays."""

@@ -37,9 +37,10 @@ from envs.swing.params import (
 from envs.swing.render import render_rgb
 from envs.swing.robot import (
     IN_FLIGHT,
-    DelayedCommands,
     InFlight,
+    episode_commands,
     robot_settings,
+    self_start,
     widen_space,
 )
 from envs.swing.world import STATE_OFFSETS, SwingWorld
@@ -202,8 +203,8 @@ class SwingEnv(SwingObservations, gym.Env):
       Starting State).
     * ``render_mode``: ``None`` or ``"rgb_array"`` (a drawing of swing and robot, numpy only).
     * ``robot`` (``"ideal"``, ``"nao"``), ``action_delay_s``, ``delay_jitter_s``, ``delay_jitter``,
-      ``angle_noise_deg``, ``rate_noise_deg_s``, ``*_scale``, ``in_flight``: the robot model and
-      a state knowing what is in flight, all off by default (``envs/swing/robot.py``).
+      ``angle_noise_deg``, ``rate_noise_deg_s``, ``*_scale``, ``self_start_s``, ``in_flight``: the
+      robot model and a state knowing what is in flight, all off by default (``robot.py``).
 
     ## Info
 
@@ -246,6 +247,7 @@ class SwingEnv(SwingObservations, gym.Env):
         rod_length_scale: float | list[float] | None = None,
         geometry_scale: float | list[float] | None = None,
         damping_scale: float | list[float] | None = None,
+        self_start_s: float | None = None,
         in_flight: str = "none",
     ):
         # Types and ranges of every option first (envs/options.py): InputError, never a
@@ -283,7 +285,7 @@ class SwingEnv(SwingObservations, gym.Env):
         robot_options = {k: options[k] for k in ROBOT_OPTIONS}
         settings = robot_settings(robot_options)
         self.robot = None if settings.ideal else settings
-        self._commands: DelayedCommands | None = None
+        self._commands = None  # robot.py's DelayedCommands when commands land late
         if in_flight not in IN_FLIGHT or in_flight == "predicted" and observation != "phase":
             raise InputError(f"in_flight must be one of {IN_FLIGHT} ('predicted': phase only)")
         self.mode = mode
@@ -324,8 +326,8 @@ class SwingEnv(SwingObservations, gym.Env):
         self._omega0 = small_oscillation_omega()
         self._in_flight = None  # what the state knows of the commands in flight (robot.py)
         if in_flight != "none":
-            delay = settings.action_delay_s
-            flight = InFlight(in_flight, delay, decision_dt, self._n_actions, self._omega0)
+            delay, longest = settings.nominal_delay_s, settings.max_delay_s
+            flight = InFlight(in_flight, delay, decision_dt, self._n_actions, self._omega0, longest)
             self._in_flight = flight
             self.observation_space = widen_space(self.observation_space, flight)
             if flight.kind == "history":  # the plain one stays as fast as it was
@@ -377,10 +379,12 @@ class SwingEnv(SwingObservations, gym.Env):
             **body,
         )
         if robot is not None and robot.delayed:
-            self._commands = DelayedCommands(self.world, robot, self.np_random, self.physics_dt)
+            self._commands = episode_commands(self, robot)
         self._steps = 0
         if self._in_flight is not None:
             self._in_flight.reset()
+        if robot is not None and robot.self_start_s:  # seed 002's self-start script (robot.py)
+            self._steps = self_start(self, robot)
         state = self.world.read_state()
         self._energy = self.world.energy(state)
         self._rewarded = self._rewarded_energy(state)

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from envs.kinds import KINDS
 from envs.swing.chipmunk import _W
 from envs.swing.params import LEAN_RANGE, LIFT_STROKE
-from envs.swing.robot import with_history
+from envs.swing.robot import sensed, with_history
 from envs.swing.world import SwingWorld
 from swingmaze_controller.swing import discrete_state, grid_bin, phase_harmonics, phase_state
 
@@ -102,7 +102,7 @@ class SwingObservations:
         angle = (state[rod] + math.pi) % (2 * math.pi) - math.pi
         w = state[rod + _W]
         if self.robot is not None and self.robot.noisy:  # what the robot's sensors read
-            angle, w = self._sensed(angle, w)
+            angle, w = sensed(self.robot, self.np_random, angle, w)
         seat = self._seat_angle
         if self.observation == "phase":
             posture = self._posture_index(state[seat] - state[rod], world.lift)
@@ -128,12 +128,6 @@ class SwingObservations:
         top = MAX_ANGULAR_VELOCITY
         values = [angle, top if w > top else (-top if w < -top else w)]
         return np.array(values + self._posture_values(state), dtype=np.float32)
-
-    def _sensed(self, angle: float, w: float) -> tuple[float, float]:
-        """The angle and rate with the robot's sensor noise (Gaussian, from the env's RNG)."""
-        noise = self.np_random.standard_normal(2)
-        angle += math.radians(self.robot.angle_noise_deg) * float(noise[0])
-        return angle, w + math.radians(self.robot.rate_noise_deg_s) * float(noise[1])
 
     def _posture_values(self, state: list[float]) -> list[float]:
         """The actuator positions, each from 0 (seated, lowered) to 1 (extended, raised)."""
