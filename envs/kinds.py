@@ -63,6 +63,20 @@ class WorldKind:
     evaluator_entry_point: str = "envs.evaluation:FiniteEvaluator"
     optimum_entry_point: str = "envs.evaluation:optimum"
     reports_cost: bool = False  # the optimum and the metrics include action costs
+    # What the tools do with a world of this kind, read here instead of testing its name:
+    # `evaluate.py --render/--gif` draw it as "arrows" (one grid, the policy's arrows, a PNG),
+    # "test_mosaic" (the first test mazes, a PNG; the GIF walks the first test maze) or
+    # "animation" (a GIF of a swing episode, the reference controller as its optimum).
+    drawn_as: str = "arrows"
+    # `evaluate.py RUN_DIR --env SPEC` plays a run on a world of this kind: "file" (a maze file
+    # or name, its starts checked by BFS), "test_set" (the kind's test mazes), "" (it does not).
+    played_elsewhere: str = ""
+    # A run trained on this kind without `view` sees block-maze images in a fixed frame, so it
+    # can play (`--env maze:FILE`) any block maze that fits that frame.
+    framed_images: bool = False
+    plannable: bool = False  # `--algo planner` plans its worlds (agents/tabular/maze_planner.py)
+    argument_is_file: bool = False  # `sweep.py` makes a relative `:FILE` absolute for Ray
+    reaches_optimum: bool = True  # runs can reach its optimum (`--objective steps_to_optimal`)
 
     @property
     def choices(self) -> tuple[str, ...] | None:
@@ -79,6 +93,9 @@ KINDS: dict[str, WorldKind] = {
         default_argument=None,
         missing="name a maze, e.g. maze:random-10x10",
         properties=True,
+        played_elsewhere="file",
+        plannable=True,
+        argument_is_file=True,
         options={
             "maze": Rule("str"),
             "step_reward": Rule("number", optional=True),  # null: -0.1 / cells (gym-maze's)
@@ -95,6 +112,10 @@ KINDS: dict[str, WorldKind] = {
         properties=True,
         evaluator_entry_point="envs.family_evaluation:TestSetEvaluator",
         optimum_entry_point="envs.family_evaluation:test_set_optimum",
+        drawn_as="test_mosaic",
+        played_elsewhere="test_set",
+        framed_images=True,
+        plannable=True,
         options={
             "mazes": Rule("str"),
             "train_seeds": Rule("any", optional=True),  # N or [lo, hi]: envs/maze_family.py
@@ -133,6 +154,8 @@ KINDS: dict[str, WorldKind] = {
         default_argument="rotational",
         evaluator_entry_point="envs.swing.control:evaluator",
         optimum_entry_point="envs.swing.control:optimum",
+        drawn_as="animation",
+        reaches_optimum=False,
         options={
             "mode": Rule("str", choices=("rotational", "parametric", "combined")),
             "observation": Rule("str", choices=("box", "discrete", "phase", "harmonics")),

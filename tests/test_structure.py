@@ -279,3 +279,70 @@ def test_the_reader_scan_sees_a_second_reader(tmp_path):
         "import yaml\ndef hp(run):\n    return yaml.safe_load((run / 'config.yml').read_text())\n"
     )
     assert config_readers(probe) == ["hp"]
+
+
+# --- issue 39: a world kind is declared once ----------------------------------------------------
+
+# The kind's own code may name it: its record and the worlds themselves.
+KIND_OWNERS = ("envs/kinds.py", "envs/maze.py", "envs/maze_family.py", "envs/compound.py",
+               "envs/swing/")  # fmt: skip
+# What is left, by file and count, and why: a benchmark's plan about one world (its budget),
+# and the robot's benchmarks, which judge swing exports only.
+KNOWN_KIND_TESTS = {
+    "benchmarks/tabular.py": 3,  # the compound maze's own budget in the tabular plan
+    "benchmarks/sweeps.py": 1,  # the same budget in the sweep benchmark's plan
+    "benchmarks/robot_common.py": 1,  # the robot judges only the swing's exports
+}
+
+
+def kind_tests(path: Path, kinds) -> list[str]:
+    """Where `path` decides by a world kind's name: an `==`, `!=`, `in` or `not in` with a kind
+    name (`"maze"`, `("maze", "mazes")`...) on either side, or `.startswith("<kind>")`."""
+
+    def names_a_kind(node) -> bool:
+        if isinstance(node, ast.Constant):
+            return isinstance(node.value, str) and node.value in kinds
+        if isinstance(node, ast.Tuple | ast.List | ast.Set):
+            return any(names_a_kind(e) for e in node.elts)
+        return False
+
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Compare):
+            ops = (ast.Eq, ast.NotEq, ast.In, ast.NotIn)
+            if any(isinstance(op, ops) for op in node.ops) and any(
+                names_a_kind(side) for side in (node.left, *node.comparators)
+            ):
+                found.append(ast.unparse(node))
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+            if node.func.attr == "startswith" and any(names_a_kind(a) for a in node.args):
+                found.append(ast.unparse(node))
+    return found
+
+
+def test_no_decision_by_a_kind_name_outside_its_record_and_its_world():
+    """What a kind can render, play, plan, export is read from its record in envs/kinds.py
+    (`declared(env, ...)`, `KINDS[...]`), not by comparing its name."""
+    from envs.kinds import KINDS
+
+    found = {}
+    for path in sources().values():
+        rel = str(path.relative_to(ROOT))
+        if not rel.startswith(KIND_OWNERS) and (hits := kind_tests(path, set(KINDS))):
+            found[rel] = len(hits)
+    assert found == KNOWN_KIND_TESTS
+
+
+def test_the_kind_scan_sees_a_decision_by_name(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text(
+        "def f(world, spec, kind):\n"
+        "    a = world.family == 'mazes'\n"
+        "    b = kind not in ('maze', 'mazes')\n"
+        "    c = spec.startswith('swing')\n"
+        "    d = kind == 'table' or 'maze' in spec.split()\n"
+        "    return a, b, c, d\n"
+    )
+    found = kind_tests(probe, {"maze", "mazes", "swing", "compound"})
+    assert sorted(found) == ["'maze' in spec.split()", "kind not in ('maze', 'mazes')",
+                             "spec.startswith('swing')", "world.family == 'mazes'"]  # fmt: skip

@@ -116,11 +116,12 @@ def render_gif(path: Path, config: dict, env, policy) -> None:
     test maze), or the swing's `--render` GIF."""
     if path.suffix.lower() != ".gif":
         raise InputError(f"--gif {path}: name a .gif file")
-    if declared(env, "family") == "mazes":
+    drawn = declared(env, "drawn_as")  # envs/kinds.py: "arrows", "test_mosaic" or "animation"
+    if drawn == "test_mosaic":
         from envs.family_evaluation import first_test_episode
 
         grid, cells = first_test_episode(env, policy)
-    elif finite_world(env) is None:
+    elif drawn == "animation":
         return render_swing(path, config["env"], config.get("env_kwargs") or {}, policy)
     else:
         model, world = env.unwrapped.model, finite_world(env)
@@ -150,9 +151,10 @@ def render_mazes(path: Path, env, policy) -> None:
 
 
 def render(path: Path, config: dict, env, policy) -> None:
-    if declared(env, "family") == "mazes":
+    drawn = declared(env, "drawn_as")
+    if drawn == "test_mosaic":
         render_mazes(path, env, policy)
-    elif finite_world(env) is None:
+    elif drawn == "animation":
         render_swing(path, config["env"], config.get("env_kwargs") or {}, policy)
     else:
         n = env.observation_space.n
@@ -199,9 +201,10 @@ def cmd_score(args) -> int:
 def optimal_policy(env):
     """An optimal policy of `env` for `render_gif`: None for a `mazes:` world (each test maze's
     BFS), the reference controller for the swing, else a table toward the goal."""
-    if declared(env, "family") == "mazes":
+    drawn = declared(env, "drawn_as")
+    if drawn == "test_mosaic":
         return None
-    if finite_world(env) is None:
+    if drawn == "animation":
         from envs.swing import ReferenceController
 
         return ReferenceController(env.unwrapped.mode)
@@ -215,9 +218,10 @@ def cmd_optimum(args) -> int:
         raise InputError("--optimum needs --env ENV")
     env = envs.make(args.env)
     result = world_optimum(env)
-    if args.render and declared(env, "family") == "mazes":
+    drawn = declared(env, "drawn_as")
+    if args.render and drawn == "test_mosaic":
         render_mazes(args.render, env, None)
-    elif args.render and finite_world(env) is None:
+    elif args.render and drawn == "animation":
         from envs.swing import ReferenceController
 
         render_swing(args.render, args.env, {}, ReferenceController(env.unwrapped.mode))

@@ -23,6 +23,7 @@ from agents.runs.run_config import check_positive, new_run_dir
 from agents.sweeps.search_space import parse_dimension, read_space
 from agents.sweeps.sweep import OBJECTIVES, PRUNERS, SWEEP_FILE, SweepConfig, check_sweep, run_sweep
 from agents.sweeps.sweep_report import write_report
+from envs.kinds import KINDS
 from safeio.atomic import write_yaml
 from safeio.errors import InputError
 from safeio.reading import read_yaml
@@ -92,7 +93,7 @@ def new_sweep(args) -> SweepConfig:
 def absolute_spec(spec: str) -> str:
     """`maze:FILE` with FILE relative to here made absolute: Ray's workers start elsewhere."""
     kind, sep, rest = spec.partition(":")
-    if sep and kind == "maze" and Path(rest).exists():
+    if sep and kind in KINDS and KINDS[kind].argument_is_file and Path(rest).exists():
         return f"{kind}:{Path(rest).resolve()}"
     return spec
 

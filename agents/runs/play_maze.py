@@ -23,6 +23,7 @@ import envs
 from envs.evaluation import world_evaluator
 from envs.grid import Grid, load_grid
 from envs.grid_world import grid_model
+from envs.kinds import KINDS, WorldKind
 from envs.maze import GOAL_REWARD, STEP_PENALTY, MazeEnv, resolve_maze
 from envs.planning import shortest_steps
 from safeio.errors import InputError
@@ -60,8 +61,8 @@ def _player(config: dict, learner, spec: str):
     if getattr(learner, "plays_any_maze", False):
         return learner.policy_on
     space = getattr(learner.env, "observation_space", None)
-    trained = str(config["env"]).partition(":")[0]
-    if trained == "mazes" and getattr(learner.env.unwrapped, "view", 1) is None:
+    trained = _kind(str(config["env"]))
+    if trained.framed_images and getattr(learner.env.unwrapped, "view", 1) is None:
         frame = tuple(space.shape)
 
         def framed(env):
@@ -83,16 +84,24 @@ def _player(config: dict, learner, spec: str):
     )
 
 
+NO_KIND = WorldKind("", "", "", "", {})  # an unknown spec kind: plays nothing, is not framed
+
+
+def _kind(spec: str) -> WorldKind:
+    return KINDS.get(spec.partition(":")[0], NO_KIND)
+
+
 def play_elsewhere(config: dict, learner, spec: str) -> tuple[dict, object, object]:
     """(metrics, world, policy) of the run's policy on the world `spec`."""
-    kind, _, name = spec.partition(":")
+    name = spec.partition(":")[2]
     player = _player(config, learner, spec)
-    if kind == "mazes":
+    played = _kind(spec).played_elsewhere  # envs/kinds.py: "file", "test_set" or ""
+    if played == "test_set":
         env = envs.make_for_evaluation(spec)
         if not getattr(learner, "plays_any_maze", False):
             raise InputError(f"--env {spec}: give a maze file or name (maze:FILE) to this run")
         return world_evaluator(env)(player(env)), env, None
-    if kind != "maze" or not name:
+    if played != "file" or not name:
         raise InputError(f"--env {spec}: expected maze:FILE, maze:NAME or mazes:FAMILY-RxC")
     grid = load_grid(resolve_maze(name))
     # Which starts reach a goal: BFS on the world's own model (not the planner's values).

@@ -33,6 +33,7 @@ from agents.monitor import TrainingMonitor, is_optimal
 from agents.runs.run_config import resolve_config
 from agents.runs.training import RunResult, TrainingHooks, run_training
 from agents.sweeps.search_space import Dimension
+from envs.kinds import KINDS
 from safeio.errors import InputError
 from safeio.reading import check_regular, file_kind
 
@@ -189,7 +190,8 @@ def check_sweep(sweep: SweepConfig) -> None:
     config = resolve_config(sweep.algo, sweep.env, seed=sweep.seeds[0], hp={**sweep.hp, **sample},
                             env_kwargs=sweep.env_kwargs, episodes=sweep.episodes,
                             timesteps=sweep.timesteps)  # fmt: skip
-    if sweep.objective == "steps_to_optimal" and config.env.startswith("swing"):
+    kind = KINDS.get(config.env.partition(":")[0])
+    if sweep.objective == "steps_to_optimal" and kind is not None and not kind.reaches_optimum:
         raise InputError("--objective steps_to_optimal: the swing has no optimum to reach; "
                          "use final or best")  # fmt: skip
 

@@ -38,6 +38,7 @@ from agents.args import Args, setting
 from agents.base import Budget, Learner, Monitor
 from agents.safe_load import read_capped
 from envs.grid import Grid
+from envs.kinds import KINDS
 from safeio import atomic
 from safeio.errors import InputError
 from safeio.validate import Rule
@@ -117,8 +118,9 @@ class MazePlanner(Learner):
     def __init__(self, env: gym.Env, hyperparams: Mapping[str, Any], seed: int):
         super().__init__(env, hyperparams, seed)
         world = env.unwrapped
-        if world.family not in ("maze", "mazes"):
-            raise InputError(f"--algo planner: plans mazes (maze: or mazes:), not {world.family}")
+        if not KINDS[world.family].plannable:
+            planned = " or ".join(f"{k.family}:" for k in KINDS.values() if k.plannable)
+            raise InputError(f"--algo planner: plans mazes ({planned}), not {world.family}")
         if getattr(world, "view", None):
             raise InputError("--algo planner: plans the whole maze; --hp env.view shows a window")
         self.log_p = float(self.args.init_log_p)
