@@ -63,6 +63,9 @@ class WorldKind:
     evaluator_entry_point: str = "envs.evaluation:FiniteEvaluator"
     optimum_entry_point: str = "envs.evaluation:optimum"
     reports_cost: bool = False  # the optimum and the metrics include action costs
+    # "module:name" of `check(options, prefix)`, the kind's checks beyond its options' rules
+    # (the swing's damping, grid and robot model), run by `envs.options.check_world_options`.
+    options_check_entry_point: str = ""
     # What the tools do with a world of this kind, read here instead of testing its name:
     # `evaluate.py --render/--gif` draw it as "arrows" (one grid, the policy's arrows, a PNG),
     # "test_mosaic" (the first test mazes, a PNG; the GIF walks the first test maze) or
@@ -154,6 +157,7 @@ KINDS: dict[str, WorldKind] = {
         default_argument="rotational",
         evaluator_entry_point="envs.swing.control:evaluator",
         optimum_entry_point="envs.swing.control:optimum",
+        options_check_entry_point="envs.options:check_swing_options",
         drawn_as="animation",
         reaches_optimum=False,
         options={
@@ -185,3 +189,4 @@ KINDS: dict[str, WorldKind] = {
 }
 # The options of each registered id, as envs/options.py checks them.
 WORLD_OPTIONS: dict[str, dict[str, Rule]] = {k.env_id: k.options for k in KINDS.values()}
+KIND_OF_ID: dict[str, WorldKind] = {k.env_id: k for k in KINDS.values()}

@@ -10,11 +10,12 @@ is refused rather than read as "the default" (that is null, or leaving it out).
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Mapping
 from typing import Any
 
-from envs.kinds import KINDS, ROBOT_OPTIONS, WORLD_OPTIONS
+from envs.kinds import KIND_OF_ID, ROBOT_OPTIONS, WORLD_OPTIONS
 from safeio.errors import InputError, did_you_mean
 from safeio.validate import Rule, check, is_int, is_number, shown
 
@@ -36,16 +37,23 @@ def check_world_options(env_id: str, options: Mapping[str, Any], prefix: str = "
                 f"{did_you_mean(key, rules)} (known: {', '.join(rules)})"
             )
         check(f"{prefix}{key}", value, rules[key])
-    if env_id == KINDS["swing"].env_id:
-        if "damping" in options:
-            check_damping(options["damping"], prefix)
-        if "grid" in options:
-            check_grid(options["grid"], prefix)
-        robot = {k: options[k] for k in ROBOT_OPTIONS if k in options}
-        if robot:  # imported only then: envs.swing brings pymunk
-            from envs.swing.robot import robot_settings
+    extra = KIND_OF_ID[env_id].options_check_entry_point
+    if extra:  # the kind's own checks, named by its record (envs/kinds.py)
+        module, _, name = extra.partition(":")
+        getattr(importlib.import_module(module), name)(options, prefix)
 
-            robot_settings(robot, prefix)
+
+def check_swing_options(options: Mapping[str, Any], prefix: str = "") -> None:
+    """The swing's checks beyond its options' rules: damping, grid and the robot model."""
+    if "damping" in options:
+        check_damping(options["damping"], prefix)
+    if "grid" in options:
+        check_grid(options["grid"], prefix)
+    robot = {k: options[k] for k in ROBOT_OPTIONS if k in options}
+    if robot:  # imported only then: envs.swing brings pymunk
+        from envs.swing.robot import robot_settings
+
+        robot_settings(robot, prefix)
 
 
 # The swing's damping coefficients and presets: a twin of the keys of envs/swing/params.py's
