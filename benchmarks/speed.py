@@ -182,7 +182,7 @@ def compile_times(cold: bool) -> list[str]:
         kinds = ["cold: JIT compile into an empty cache", "warm: load from the cache"]
         for kind in kinds if cold else kinds[1:]:
             if not cold:
-                env = dict(os.environ)  # the project's own cache (agents/__pycache__)
+                env = dict(os.environ)  # the project's own cache (agents/tabular/__pycache__)
             out = subprocess.run(
                 [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
             ).stdout.split()
@@ -190,8 +190,9 @@ def compile_times(cold: bool) -> list[str]:
     return [
         "### JIT compile time",
         "The kernels are compiled with `cache=True`: the first run on a machine compiles them "
-        "into `agents/__pycache__` (or `NUMBA_CACHE_DIR`), later runs load them. Seconds, each "
-        "in a fresh interpreter: importing numba, and the first `learn()` less a second one.",
+        "into `agents/tabular/__pycache__` (or `NUMBA_CACHE_DIR`), later runs load them. "
+        "Seconds, each in a fresh interpreter: importing numba, and the first `learn()` less a "
+        "second one.",
         "\n".join(
             ["| first learn() | import numba (s) | compile or load (s) |", "|---|---|---|"] + rows
         ),

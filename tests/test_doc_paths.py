@@ -73,7 +73,7 @@ def missing(where: Path, names: set[str]) -> list[str]:
     bases = (ROOT, where.parent, ROOT / "benchmarks")
     out = []
     for token in path_tokens(text):
-        if token.startswith(NOT_IN_REPO):
+        if token.startswith(NOT_IN_REPO) or "__pycache__" in token:  # generated, not tracked
             continue
         if "/" in token:
             if not any((base / token).exists() for base in bases):
