@@ -48,6 +48,16 @@ ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OS
               RuntimeError, NotImplementedError, ValueError)  # fmt: skip
 
 
+def key_difference(expected, found) -> str | None:
+    """How the keys of `found` differ from `expected`'s: `lacks K` (the first missing key, in
+    order) or `has unexpected K`; None when they are the same."""
+    missing = sorted(set(expected) - set(found))
+    extra = sorted(set(found) - set(expected))
+    if missing:
+        return f"lacks {missing[0]}"
+    return f"has unexpected {extra[0]}" if extra else None
+
+
 def read_capped(path: Path, limit: int | None = None) -> bytes:
     """The bytes of a regular file of at most `limit` (MAX_ZIP_BYTES) bytes; never blocks on a
     FIFO or reads a device."""
@@ -180,10 +190,8 @@ def read_state_dict(path: Path, raw: bytes, expected: dict[str, torch.Tensor]) -
         raise InputError(f"{where} is not a weights file ({exc.__class__.__name__})") from None
     if not isinstance(state, dict) or not all(isinstance(k, str) for k in state):
         raise InputError(f"{where} is not a dictionary of tensors")
-    missing = sorted(set(expected) - set(state))
-    extra = sorted(set(state) - set(expected))
-    if missing or extra:
-        problem = f"lacks {missing[0]}" if missing else f"has unexpected {extra[0]}"
+    problem = key_difference(expected, state)
+    if problem:
         raise InputError(f"{where} {problem} (another algorithm or network?)")
     for key, want in expected.items():
         got = state[key]

@@ -47,7 +47,7 @@ from agents import checkpoint
 from agents.deep import sb3_replay
 from agents.deep.finite_vec_env import FiniteVecEnv
 from agents.deep.sb3_replay import worlds
-from agents.safe_load import load_npz_bytes
+from agents.safe_load import key_difference, load_npz_bytes
 from safeio.errors import InputError
 
 RESUME_MEMBER = "swingmaze_resume.npz"
@@ -313,10 +313,8 @@ def _check_arrays(arrays: dict, live: dict, vec_env, where: Path) -> None:
     obs_space = vec_env.observation_space
     obs_shape = getattr(obs_space, "shape", ()) or ()
     live["last_obs"] = np.zeros((vec_env.num_envs, *obs_shape), dtype=obs_space.dtype)
-    missing = sorted(set(live) - set(arrays))
-    extra = sorted(set(arrays) - set(live))
-    if missing or extra:
-        problem = f"lacks {missing[0]}" if missing else f"has unexpected {extra[0]}"
+    problem = key_difference(live, arrays)
+    if problem:
         raise InputError(f"{where}: member {RESUME_MEMBER} {problem}")
     for name, want in live.items():
         got = arrays[name]
