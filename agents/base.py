@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Protocol
@@ -129,6 +130,13 @@ class Learner(ABC):
     @abstractmethod
     def load(self, run_dir: Path) -> None:
         """Restore the model written by `save`; raise InputError if it is missing or corrupt."""
+
+    def keep_signals_held(self, hold: ExitStack) -> None:
+        """Hook: `hold` holds Ctrl-C and SIGTERM while a checkpoint is written (the monitor's
+        evaluation). A learner whose checkpoint `save` only asked for, to write it later,
+        takes the hold over (`hold.pop_all()`) and closes it once that file is on disk.
+        The base leaves it to the monitor, which closes it when the checkpoint is written."""
+        return None
 
     # -- resuming (train.py --resume) -------------------------------------------------------
     def checkpoint_state(self, monitor_state: dict) -> dict:

@@ -16,7 +16,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from contextlib import nullcontext
+from contextlib import ExitStack
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -181,10 +181,16 @@ class TrainingMonitor:
     def evaluate(self) -> dict:
         """Score the greedy policy now, log it and checkpoint the learner. Ctrl-C and SIGTERM
         are held until the logs and checkpoints are written (a KeyboardInterrupt inside the
-        TensorBoard writer's queue could leave its lock taken, and `close` then hangs)."""
+        TensorBoard writer's queue could leave its lock taken, and `close` then hangs). A
+        learner that writes its checkpoint later (DQN and PPO: at the next point between
+        steps) keeps them held until then (`keep_signals_held`): a Ctrl-C delivered between
+        would leave a checkpoint without the state that resumes it bit for bit."""
         metrics = self.evaluate_fn(self.learner.policy())
-        with signals_held() if self.run_dir is not None else nullcontext():
+        with ExitStack() as hold:
+            if self.run_dir is not None:
+                hold.enter_context(signals_held())
             self._log_and_save(metrics)
+            self.learner.keep_signals_held(hold)
         for callback in self.after_eval:
             callback(self, metrics)
         return metrics

@@ -25,6 +25,7 @@ import torch
 import agents.deep.sb3 as sb3
 from agents.cli import train
 from agents.deep.sb3_resume import RESUME_MEMBER
+from agents.monitor import TrainingMonitor
 from tests.fuzzing import limits
 from tests.test_hostile_kinds import refused
 
@@ -173,3 +174,43 @@ def test_a_corrupt_resume_state_is_refused(killed, tmp_path, capfd, case):
     run_dir = Path(shutil.copytree(killed["dqn", KILLS["dqn"][0]], tmp_path / "run"))
     path = edit(run_dir, json_change, array_change)
     refused(capfd, train.main, "--resume", str(run_dir), names=(str(path), field))
+
+
+# --- Ctrl-C at the worst moment: right after an evaluation, before its checkpoint is written ---
+def interrupted_at(monkeypatch, k: int, where: str, argv: list[str]) -> int:
+    """train.py ARGV in this process, with SIGINT raised at its k-th evaluation: while its logs
+    and checkpoint are written ("logs", inside the monitor's hold) or in an after-eval hook
+    ("hook", after it). DQN and PPO write that checkpoint only at the next point between steps:
+    the signal must wait for it, or the checkpoint lacks the state that resumes bit for bit."""
+    count = [0]
+    log_and_save = TrainingMonitor._log_and_save
+
+    def then_interrupt(self, metrics):
+        log_and_save(self, metrics)
+        count[0] += 1
+        if count[0] == k and where == "logs":
+            signal.raise_signal(signal.SIGINT)
+        elif count[0] == k:
+            self.after_eval.append(lambda monitor, m: signal.raise_signal(signal.SIGINT))
+
+    monkeypatch.setattr(TrainingMonitor, "_log_and_save", then_interrupt)
+    status = quietly(argv)
+    monkeypatch.undo()
+    assert count[0] == k  # interrupted there, no later evaluation
+    return status
+
+
+@pytest.mark.parametrize(("algo", "k", "where"), [("dqn", 2, "logs"), ("dqn", 3, "hook"),
+                                                  ("ppo", 3, "hook")])  # fmt: skip
+def test_ctrl_c_right_after_an_evaluation_resumes_bit_for_bit(
+    whole, tmp_path, monkeypatch, algo, k, where
+):
+    run_dir = tmp_path / "run"
+    assert interrupted_at(monkeypatch, k, where, [*RUNS[algo], "--run-dir", str(run_dir)]) == 130
+    with zipfile.ZipFile(run_dir / "model.zip") as archive:  # the exact checkpoint, not the
+        assert RESUME_MEMBER in archive.namelist()  # one written at once without its state
+    assert rows(run_dir) != rows(whole / algo)
+    assert quietly(["--resume", str(run_dir)]) == 0
+    assert weights(run_dir) == weights(whole / algo)
+    assert rows(run_dir) == rows(whole / algo)
+    assert evaluation(run_dir) == evaluation(whole / algo)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import io
 import zipfile
 from collections.abc import Callable, Mapping
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -43,6 +44,7 @@ from agents.deep.sb3_resume import (
     ExactPPOMixin,
     SteppedRolloutBuffer,
     capture,
+    count_rows,
     restore,
     restore_logged,
 )
@@ -191,6 +193,7 @@ class SB3Learner(Learner):
         # DummyVecEnv's copies replay their episodes (agents/deep/sb3_replay.py)
         self.exact = isinstance(self.vec_env, FiniteVecEnv) or replayable(self.vec_env)
         self._pending: tuple[Path, dict] | None = None  # a checkpoint asked for mid-step
+        self._hold: ExitStack | None = None  # Ctrl-C/SIGTERM held until it is written
         self.progress_rows: int | None = None  # the rows progress.csv holds (exact runs)
         sb3_kwargs = dict(args.sb3_kwargs)
         if self.exact and self.sb3_class is BudgetPPO:
@@ -292,7 +295,7 @@ class SB3Learner(Learner):
         self.model.budget_left = budget_left
         callback = MonitorCallback(monitor)
         if self.exact:
-            self._count_rows(monitor.logger)
+            count_rows(self, monitor.logger)
             self.model.between_steps = lambda: self._between_steps(callback)
         pending_logged = getattr(self.model, "pending_logged", None)
         if pending_logged:  # what the checkpoint had recorded for its next row
@@ -319,6 +322,7 @@ class SB3Learner(Learner):
         finally:
             self.model.between_steps = self.model.iterations_left = None
             self._pending = None
+            self._release()
 
     def mid_rollout(self) -> bool:
         """Resumed from a checkpoint written in the middle of a rollout (or before its update)."""
@@ -354,6 +358,18 @@ class SB3Learner(Learner):
             return
         self._write(Path(run_dir) / MODEL_FILE, monitor_state)
 
+    def keep_signals_held(self, hold: ExitStack) -> None:
+        """A checkpoint waiting for the point between steps keeps Ctrl-C and SIGTERM held until
+        it is written with its exact state (`_between_steps`, at most a step later); then
+        `_release` hands them to their handlers (Ctrl-C raises there)."""
+        if self._pending is not None:
+            self._hold = hold.pop_all()
+
+    def _release(self) -> None:
+        hold, self._hold = self._hold, None
+        if hold is not None:
+            hold.close()
+
     def _between_steps(self, callback: MonitorCallback) -> None:
         """Write the checkpoint the monitor asked for, now that no step is half done."""
         if self._pending is None:
@@ -366,26 +382,13 @@ class SB3Learner(Learner):
         state, arrays = capture(model, self.vec_env, last_obs, starts)
         state["progress_rows"] = self.progress_rows
         self._write(path, monitor_state, (state, arrays))
+        self._release()
 
     def _write_pending(self) -> None:
         if self._pending is not None:
             (path, monitor_state), self._pending = self._pending, None
             self._write(path, monitor_state)
-
-    def _count_rows(self, logger) -> None:
-        """Count the rows the logger writes (SB3's CSV writer: one a dump), so a resumed run
-        keeps exactly those its checkpoint had seen (agents/runs/resume.py)."""
-        if self.progress_rows is None:  # a new run, or one resumed from an older checkpoint
-            self.progress_rows = getattr(logger, "rows_kept", 0)
-        if getattr(logger, "counted_by", None) is self:
-            return
-        dump = logger.dump
-
-        def counted(step: int = 0) -> None:
-            dump(step)
-            self.progress_rows += 1
-
-        logger.dump, logger.counted_by = counted, self
+        self._release()
 
     def training_state(self) -> dict:
         """SB3's counters; the step counter drives its schedules. A checkpoint written between

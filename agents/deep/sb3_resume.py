@@ -7,8 +7,10 @@ transition not yet stored). The checkpoint that evaluation asks for is written a
 where the whole state is in attributes and the weights are still those evaluated: DQN at the
 start of its next step (`_sample_action`) or at the end of the rollout (before the update),
 PPO once the step's transition is in the rollout buffer. A run stopped by its callback (a budget
-of episodes, stop_at_optimal, max_seconds) or by Ctrl-C in between writes it at once instead,
-as before (not exact: such a run is resumed to go on, not to replay).
+of episodes, stop_at_optimal, max_seconds) writes it at once instead, as before (not exact:
+such a run is resumed to go on, not to replay). Ctrl-C and SIGTERM stay held from the
+evaluation until the checkpoint is written (`SB3Learner.keep_signals_held`), so an interrupt
+at any moment leaves the exact checkpoint (or the previous one).
 
 What it keeps beside SB3's weights and optimizer state (the zip's own members):
 - JSON (`exact` in the checkpoint's learner section): SB3's counters (episodes, the DQN target
@@ -52,6 +54,23 @@ from safeio.errors import InputError
 
 RESUME_MEMBER = "swingmaze_resume.npz"
 MAX_RESUME_BYTES = 1 << 30  # unpacked: the replay buffer's cap (agents/memory.py) and a margin
+
+
+def count_rows(learner, logger) -> None:
+    """Count the rows the logger writes (SB3's CSV writer: one a dump) in the learner's
+    `progress_rows`, so a resumed run keeps exactly those its checkpoint had seen
+    (agents/runs/resume.py)."""
+    if learner.progress_rows is None:  # a new run, or one resumed from an older checkpoint
+        learner.progress_rows = getattr(logger, "rows_kept", 0)
+    if getattr(logger, "counted_by", None) is learner:
+        return
+    dump = logger.dump
+
+    def counted(step: int = 0) -> None:
+        dump(step)
+        learner.progress_rows += 1
+
+    logger.dump, logger.counted_by = counted, learner
 
 
 class ExactResumeMixin:
