@@ -50,15 +50,26 @@ from safeio import atomic
 
 # Trained on the NAO-like profile with a state that knows the commands in flight
 # (envs/swing/robot.py, `in_flight`): the phase advanced by the delay ("predicted", phase states)
-# or the last commands ("history", es's standing harmonics: a Box).
+# or the last commands ("history", es's standing harmonics: a Box). bqsa as a user trains it
+# now (envs/ROBOT.md, "Part C"): `--preset nao` seated, `--preset nao-standing` standing,
+# exported with `evaluate.py RUN --best --export DIR` (EXPORT_FLAGS); ppo and es have no nao
+# preset: the profile by --hp.
 NAO = ["--hp", "env.robot=nao", "env.in_flight=predicted"]
 NAO_BOX = ["--hp", "env.robot=nao", "env.in_flight=history"]
+NAO_BQSA = "bqsa, preset nao (table)"
 POLICIES = {
     **POLICY_KINDS,
-    "bqsa, trained robot=nao (table)": ("bqsa", NAO),
+    NAO_BQSA: (
+        "bqsa",
+        {"rotational": ["--preset", "nao"], "parametric": ["--preset", "nao-standing"]},
+    ),  # fmt: skip
     "ppo, trained robot=nao (onnx)": ("ppo", NAO),
     "es, trained robot=nao (onnx)": ("es", {"rotational": NAO, "parametric": NAO_BOX}),
 }
+EXPORT_FLAGS = {(NAO_BQSA, "parametric"): ["--best"]}  # (label, mode) -> evaluate.py's flags
+# A predicted-state export runs twice: as loaded (the trained delay) and told each cell's delay
+# (`swingmaze_controller.load(DIR, delay_s=d)`, the robot's measured delay): this row's label.
+TOLD = ", told the delay"
 REFERENCE = "reference"
 DELAY_AWARE = "reference, delay-aware"
 DELAYS_MS = (0, 50, 100, 200, 300)
@@ -107,9 +118,16 @@ def delay_aware(mode: str, delay_s: float):
     return None if make is None else make(mode, delay_s)
 
 
+def predicted(export: str) -> bool:
+    """Whether the export keeps a predicted state (one that can be told the robot's delay)."""
+    import swingmaze_controller as controller
+
+    return getattr(controller.load(export).memory, "kind", None) == "predicted"
+
+
 def evaluate_cell(job: tuple) -> float:
     """One episode's settled amplitude (deg). `job`: (label, mode, export dir or None, delay
-    ms, error, noise, seed, episode s)."""
+    ms, error, noise, seed, episode s); a label ending in TOLD loads the export told the delay."""
     import swingmaze_controller as controller
     from envs.swing import REFERENCE_POLICIES
 
@@ -123,13 +141,58 @@ def evaluate_cell(job: tuple) -> float:
     else:
         exported_mode, world = exported_world(export)
         assert exported_mode == mode
-        policy = controller.load(export)
+        told = delay_ms / 1000 if label.endswith(TOLD) else None
+        policy = controller.load(export, delay_s=told)
     world = {**world, **options, "episode_seconds": episode}
     return controller_rollout(policy, mode, seed=seed, **world)["amplitude_deg"]
 
 
 def median(values: list[float]) -> float | None:
     return statistics.median(values) if values else None
+
+
+def robot_targets(cells: dict, mode: str, errors) -> list[Target]:
+    """Issue 35's targets for nao bqsa in `mode` (as loaded and told the delay): >= 85 % of the
+    ideal reference at 200 and 300 ms; ppo and es at least as good; under the worst model error
+    (noise off) read both ways: loses <= 10 % of its ideal-body amplitude, and within 10 % of
+    the delay-aware reference in the same body (per seed: the seed draws the body)."""
+    out = []
+    base = median(cells.get((REFERENCE, mode, 0, 0.0, False), []))
+    worst = max(errors)
+    for nao in (NAO_BQSA, NAO_BQSA + TOLD):
+        for d in (200, 300):
+            got = median(cells.get((nao, mode, d, 0.0, False), []))
+            if got is None or base is None:
+                continue
+            out.append(Target(
+                f"swing:{mode}: {nao} at {d} ms (ideal body, no noise), over the ideal "
+                f"reference at 0 ms ({base:.2f} deg)", ">= 0.85 (aim 0.95)",
+                f"{got / base:.3f} ({got:.2f} deg)", got >= 0.85 * base))  # fmt: skip
+            for net in ("ppo, trained robot=nao (onnx)", "es, trained robot=nao (onnx)"):
+                net = net + TOLD if nao.endswith(TOLD) and (net + TOLD, mode, d, 0.0, False) \
+                    in cells else net  # fmt: skip
+                other = median(cells.get((net, mode, d, 0.0, False), []))
+                if other is not None:
+                    out.append(Target(
+                        f"swing:{mode}: {net} at {d} ms against {nao}", ">= bqsa's",
+                        f"{other:.2f} vs {got:.2f} deg", other >= got))  # fmt: skip
+            ideal_body = median(cells.get((nao, mode, d, 0.0, False), []))
+            off = cells.get((nao, mode, d, worst, False), [])
+            if ideal_body and off:
+                out.append(Target(
+                    f"swing:{mode}: {nao} at {d} ms, body +-{worst:.0%} (median over seeds) "
+                    "against its ideal body", "loses <= 10 %",
+                    f"{1 - median(off) / ideal_body:+.1%} lost ({median(off):.2f} vs "
+                    f"{ideal_body:.2f} deg)", median(off) >= 0.9 * ideal_body))  # fmt: skip
+            ref = cells.get((DELAY_AWARE, mode, d, worst, False), [])
+            if off and len(ref) == len(off) and all(ref):
+                ratios = [a / r for a, r in zip(off, ref, strict=True)]
+                out.append(Target(
+                    f"swing:{mode}: {nao} at {d} ms, body +-{worst:.0%}, against the "
+                    "delay-aware reference in the same body (each seed)", ">= 0.90 each",
+                    f"worst {min(ratios):.3f}, {sum(r >= 0.9 for r in ratios)} of {len(ratios)}",
+                    min(ratios) >= 0.9))  # fmt: skip
+    return out
 
 
 def plot(cells: dict, labels: list[str], modes, delays, errors, path: Path) -> None:
@@ -241,7 +304,8 @@ def main(argv: list[str] | None = None) -> int:
     train_jobs = [(label, mode, (policy_argv(label, mode, quick, kinds=POLICIES),
                                  str(root / mode / label.split()[0].strip(",") / str(i))))
                   for mode in modes for i, label in enumerate(POLICIES)]  # fmt: skip
-    trained = run_all(train_and_export, [(*j[2], args.reuse_policies) for j in train_jobs],
+    trained = run_all(train_and_export, [(*j[2], args.reuse_policies,
+                                          EXPORT_FLAGS.get((j[0], j[1]), [])) for j in train_jobs],
                       args.workers, "policies")  # fmt: skip
     exports = {(label, mode): export for (label, mode, _), export
                in zip(train_jobs, trained, strict=True) if export is not None}  # fmt: skip
@@ -251,12 +315,17 @@ def main(argv: list[str] | None = None) -> int:
             FAILED.append(f"{key[1]} {key[0]}: the exported controller refuses it: {why}"[:300])
             del exports[key]
 
-    labels = [REFERENCE, *([DELAY_AWARE] if delay_aware(modes[0], 0.0) is not None else []),
-              *POLICIES]  # fmt: skip
+    for (label, mode), export in list(exports.items()):
+        if predicted(export):
+            exports[label + TOLD, mode] = export
+    told = {label for label, _ in exports}
+    labels = [REFERENCE, *([DELAY_AWARE] if delay_aware(modes[0], 0.0) is not None else [])]
+    for label in POLICIES:
+        labels += [label, *([label + TOLD] if label + TOLD in told else [])]
     jobs = []
     for mode in modes:
         for label in labels:
-            if label in POLICIES and (label, mode) not in exports:
+            if label not in (REFERENCE, DELAY_AWARE) and (label, mode) not in exports:
                 continue
             export = exports.get((label, mode))
             for d in delays:
@@ -269,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     for job, amplitude in zip(jobs, amplitudes, strict=True):
         if amplitude is not None:
             cells.setdefault((job[0], job[1], job[3], job[4], job[5]), []).append(amplitude)
-    looped = ("bqsa (table)", "ppo (onnx)", "bqsa, trained robot=nao (table)")
+    looped = ("bqsa (table)", "ppo (onnx)", NAO_BQSA)
     loops = loop_runs(exports, looped, modes, loop_seconds) \
         if loop_seconds > 0 else []  # fmt: skip
 
@@ -285,30 +354,7 @@ def main(argv: list[str] | None = None) -> int:
             f"swing:{mode}: reference, delay 0, robot options off, seed 0, through this benchmark",
             f"= reference_amplitude() {ideal:.4f} deg (bit for bit)",
             "-" if seed0 is None else f"{seed0:.4f} deg", seed0 == ideal))  # fmt: skip
-        base = median(cells.get((REFERENCE, mode, 0, 0.0, False), []))
-        nao = "bqsa, trained robot=nao (table)"
-        for d in (200, 300):
-            got = median(cells.get((nao, mode, d, 0.0, False), []))
-            if got is None or base is None:
-                continue
-            targets.append(Target(
-                f"swing:{mode}: {nao} at {d} ms (ideal body, no noise), over the ideal "
-                f"reference at 0 ms ({base:.2f} deg)", ">= 0.85 (aim 0.95)",
-                f"{got / base:.3f} ({got:.2f} deg)", got >= 0.85 * base))  # fmt: skip
-            for net in ("ppo, trained robot=nao (onnx)", "es, trained robot=nao (onnx)"):
-                other = median(cells.get((net, mode, d, 0.0, False), []))
-                if other is not None:
-                    targets.append(Target(
-                        f"swing:{mode}: {net} at {d} ms against {nao}", ">= bqsa's",
-                        f"{other:.2f} vs {got:.2f} deg", other >= got))  # fmt: skip
-        worst = max(errors)
-        ideal_body = median(cells.get((nao, mode, 200, 0.0, False), []))
-        off_body = median(cells.get((nao, mode, 200, worst, False), []))
-        if ideal_body and off_body is not None:
-            targets.append(Target(
-                f"swing:{mode}: {nao} at 200 ms, body +-{worst:.0%} against the ideal body",
-                "loses <= 10 %", f"{1 - off_body / ideal_body:+.1%} lost ({off_body:.2f} vs "
-                f"{ideal_body:.2f} deg)", off_body >= 0.9 * ideal_body))  # fmt: skip
+        targets += robot_targets(cells, mode, errors)
     for run in loops:
         ratio = run["amplitude_ratio"]
         targets.append(Target(
@@ -348,7 +394,12 @@ def main(argv: list[str] | None = None) -> int:
             else "Policies trained with their presets' budgets (training seed 0). "
         )
         + "`trained robot=nao`: with `--hp env.robot=nao` (`envs/swing/robot.py`'s NAO-like "
-        "profile); the commands are in `robot.json` (`train_commands`).",
+        "profile); `preset nao`: bqsa with `--preset nao` seated, `--preset nao-standing` "
+        "standing (exported with `--best`, its best evaluated table); the commands are in "
+        f"`robot.json` (`train_commands`). `{TOLD.strip(', ')}`: a predicted-state export "
+        "loaded with each cell's delay (`swingmaze_controller.load(DIR, delay_s=d)`, the "
+        "robot's measured delay told); the row above it is the same export as loaded (its "
+        "trained delay).",
         "",
         "![amplitude against delay](robot" + ("-quick" if quick else "") + ".png)",
     ]
@@ -395,7 +446,9 @@ def main(argv: list[str] | None = None) -> int:
              "noise": k[4], "amplitudes_deg": v} for k, v in cells.items()]  # fmt: skip
     path = write_results("robot", quick, "\n".join(lines), targets, command, seconds,
                          cells=data, loops=loops,
-                         train_commands={f"{m} {label}": "python train.py " + " ".join(a)
+                         train_commands={f"{m} {label}": " ".join(
+                                             ["python train.py", *a, "; python evaluate.py RUN",
+                                              *EXPORT_FLAGS.get((label, m), []), "--export DIR"])
                                          for label, m, (a, _) in train_jobs})  # fmt: skip
     print(f"wrote {path}")
     return 0

@@ -61,25 +61,28 @@ def policy_argv(label: str, mode: str, quick: bool, seed: int = 0, kinds=POLICY_
 
 def train_and_export(job: tuple) -> str:
     """Train `train.py ARGV` into `DIR/run` and export its policy (the learner's default format)
-    into `DIR/export`; returns the export directory. `job`: (argv, DIR) or (argv, DIR, reuse):
-    with reuse, an export that DIR holds already from the same ARGV (`DIR/argv.json`) is kept.
+    into `DIR/export`; returns the export directory. `job`: (argv, DIR), (argv, DIR, reuse) or
+    (argv, DIR, reuse, export flags: evaluate.py's, e.g. ["--best"]): with reuse, an export that
+    DIR holds already from the same ARGV and flags (`DIR/argv.json`) is kept.
     Quiet: their output goes nowhere (a module-level function, for `benchmarks.engine.run_all`)."""
     from agents.cli import evaluate, train
 
     argv, where, *rest = job
+    export_flags = list(rest[1]) if len(rest) > 1 else []  # e.g. ["--best"]
+    record = argv if not export_flags else {"argv": argv, "export": export_flags}
     root = Path(where)
     run_dir, export_dir, recorded = root / "run", root / "export", root / "argv.json"
     if rest and rest[0] and recorded.is_file() and (export_dir / "policy.json").is_file():
-        if json.loads(recorded.read_text()) == argv:
+        if json.loads(recorded.read_text()) == record:
             return str(export_dir)
     shutil.rmtree(root, ignore_errors=True)
     root.mkdir(parents=True)
     with contextlib.redirect_stdout(io.StringIO()):
         if train.main([*argv, "--run-dir", str(run_dir)]) != 0:
             raise RuntimeError(f"python train.py {' '.join(argv)} failed")
-        if evaluate.main([str(run_dir), "--export", str(export_dir)]) != 0:
+        if evaluate.main([str(run_dir), *export_flags, "--export", str(export_dir)]) != 0:
             raise RuntimeError(f"python evaluate.py {run_dir} --export failed")
-    recorded.write_text(json.dumps(argv))
+    recorded.write_text(json.dumps(record))
     return str(export_dir)
 
 
