@@ -286,8 +286,23 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="keep the exports of an earlier run of the same commands",
     )
+    parser.add_argument(
+        "--policies",
+        nargs="+",
+        metavar="TEXT",
+        help="only the policies whose label contains one of TEXT (the references always); "
+        "the report is then robot-part.{md,json,png}, robot.* untouched",
+    )
     add_engine_flag(parser)
     args = parser.parse_args(argv)
+    policies = POLICIES
+    if args.policies:
+        policies = {k: v for k, v in POLICIES.items() if any(t in k for t in args.policies)}
+        if not policies:
+            print(f"error: --policies {' '.join(args.policies)}: no policy label contains "
+                  f"any of them (labels: {', '.join(POLICIES)})", file=sys.stderr)  # fmt: skip
+            return 2
+    name = "robot-part" if args.policies else "robot"
     if args.plot_only:
         return replot(args.quick)
     start_engine(args, "benchmarks.robot")
@@ -303,7 +318,8 @@ def main(argv: list[str] | None = None) -> int:
     root = RUNS / ("benchmark-quick" if quick else "benchmark")
     train_jobs = [(label, mode, (policy_argv(label, mode, quick, kinds=POLICIES),
                                  str(root / mode / label.split()[0].strip(",") / str(i))))
-                  for mode in modes for i, label in enumerate(POLICIES)]  # fmt: skip
+                  for mode in modes for i, label in enumerate(POLICIES)
+                  if label in policies]  # fmt: skip
     trained = run_all(train_and_export, [(*j[2], args.reuse_policies,
                                           EXPORT_FLAGS.get((j[0], j[1]), [])) for j in train_jobs],
                       args.workers, "policies")  # fmt: skip
@@ -320,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
             exports[label + TOLD, mode] = export
     told = {label for label, _ in exports}
     labels = [REFERENCE, *([DELAY_AWARE] if delay_aware(modes[0], 0.0) is not None else [])]
-    for label in POLICIES:
+    for label in policies:
         labels += [label, *([label + TOLD] if label + TOLD in told else [])]
     jobs = []
     for mode in modes:
@@ -369,7 +385,7 @@ def main(argv: list[str] | None = None) -> int:
     seconds = time.perf_counter() - started
     given = sys.argv[1:] if argv is None else argv
     command = " ".join(["python -m benchmarks.robot", *given])
-    png = RESULTS / f"robot{'-quick' if quick else ''}.png"
+    png = RESULTS / f"{name}{'-quick' if quick else ''}.png"
     plot(cells, labels, modes, delays, errors, png)
     lines = [
         "# The swing on a robot: delay, model error, noise",
@@ -401,7 +417,7 @@ def main(argv: list[str] | None = None) -> int:
         "robot's measured delay told); the row above it is the same export as loaded (its "
         "trained delay).",
         "",
-        "![amplitude against delay](robot" + ("-quick" if quick else "") + ".png)",
+        f"![amplitude against delay]({name}" + ("-quick" if quick else "") + ".png)",
     ]
     for mode in modes:
         lines += ["", f"## swing:{mode}: ideal body, no noise", "",
@@ -444,7 +460,7 @@ def main(argv: list[str] | None = None) -> int:
               for t in targets]  # fmt: skip
     data = [{"policy": k[0], "mode": k[1], "delay_ms": k[2], "model_error": k[3],
              "noise": k[4], "amplitudes_deg": v} for k, v in cells.items()]  # fmt: skip
-    path = write_results("robot", quick, "\n".join(lines), targets, command, seconds,
+    path = write_results(name, quick, "\n".join(lines), targets, command, seconds,
                          cells=data, loops=loops,
                          train_commands={f"{m} {label}": " ".join(
                                              ["python train.py", *a, "; python evaluate.py RUN",
