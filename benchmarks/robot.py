@@ -185,11 +185,17 @@ def robot_targets(cells: dict, mode: str, errors) -> list[Target]:
                     f"{1 - median(off) / ideal_body:+.1%} lost ({median(off):.2f} vs "
                     f"{ideal_body:.2f} deg)", median(off) >= 0.9 * ideal_body))  # fmt: skip
             ref = cells.get((DELAY_AWARE, mode, d, worst, False), [])
-            if off and len(ref) == len(off) and all(ref):
-                ratios = [a / r for a, r in zip(off, ref, strict=True)]
+            # bodies where the reference does not swing at all (0 deg) say nothing of the policy
+            pairs = [(a, r) for a, r in zip(off, ref, strict=True) if r > 0] \
+                if off and len(ref) == len(off) else []  # fmt: skip
+            if pairs:
+                ratios = [a / r for a, r in pairs]
+                still = len(off) - len(pairs)
                 out.append(Target(
                     f"swing:{mode}: {nao} at {d} ms, body +-{worst:.0%}, against the "
-                    "delay-aware reference in the same body (each seed)", ">= 0.90 each",
+                    "delay-aware reference in the same body (each seed"
+                    + (f"; {still} where it stays at 0 deg left out" if still else "") + ")",
+                    ">= 0.90 each",
                     f"worst {min(ratios):.3f}, {sum(r >= 0.9 for r in ratios)} of {len(ratios)}",
                     min(ratios) >= 0.9))  # fmt: skip
     return out
@@ -291,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         metavar="TEXT",
         help="only the policies whose label contains one of TEXT (the references always); "
-        "the report is then robot-part.{md,json,png}, robot.* untouched",
+        "the report is then robot-part-TEXT.{md,json,png}, robot.* untouched",
     )
     add_engine_flag(parser)
     args = parser.parse_args(argv)
@@ -302,7 +308,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: --policies {' '.join(args.policies)}: no policy label contains "
                   f"any of them (labels: {', '.join(POLICIES)})", file=sys.stderr)  # fmt: skip
             return 2
-    name = "robot-part" if args.policies else "robot"
+    name = "-".join(["robot-part", *args.policies]) if args.policies else "robot"
+    if not name.replace("-", "").isalnum():
+        print(f"error: --policies {' '.join(args.policies)}: letters and digits only (they "
+              "name the report)", file=sys.stderr)  # fmt: skip
+        return 2
     if args.plot_only:
         return replot(args.quick)
     start_engine(args, "benchmarks.robot")

@@ -39,3 +39,16 @@ def test_targets_from_hand_made_cells():
     assert by[True, ">= 0.85 (aim 0.95)"] == ("0.950 (9.50 deg)", True)
     assert by[True, "loses <= 10 %"] == ("+0.0% lost (9.50 vs 9.50 deg)", True)
     assert by[True, ">= 0.90 each"] == ("worst 0.950, 3 of 3", True)
+
+
+def test_bodies_where_the_reference_stays_still_are_left_out():
+    # Seed 2's body: the delay-aware reference 0 deg (no ratio); seeds 0, 1: 9 / 10, 9.5 / 10.
+    cells = {
+        (REFERENCE, "rotational", 0, 0.0, False): [10.0, 10.0, 10.0],
+        (NAO_BQSA, "rotational", 200, 0.0, False): [9.0, 9.0, 9.0],
+        (NAO_BQSA, "rotational", 200, 0.2, False): [9.0, 9.5, 0.0],
+        (DELAY_AWARE, "rotational", 200, 0.2, False): [10.0, 10.0, 0.0],
+    }
+    same = [t for t in robot_targets(cells, "rotational", (0.0, 0.2)) if "same body" in t.what]
+    assert len(same) == 1 and "1 where it stays at 0 deg left out" in same[0].what
+    assert (same[0].measured, same[0].met) == ("worst 0.900, 2 of 2", True)
