@@ -248,6 +248,21 @@ def replot(quick: bool) -> int:
     return 0
 
 
+def print_targets(path: str) -> None:
+    """Print `robot_targets` recomputed from a robot*.json's cells (the rules of this code, on
+    the numbers of an earlier run): `python -c "from benchmarks.robot import print_targets;
+    print_targets('benchmarks/results/robot-part-preset.json')"`."""
+    import json
+
+    record = json.loads(Path(path).read_text())
+    cells = {(c["policy"], c["mode"], c["delay_ms"], c["model_error"], c["noise"]):
+             c["amplitudes_deg"] for c in record["cells"]}  # fmt: skip
+    errors = sorted({key[3] for key in cells})
+    for mode in dict.fromkeys(key[1] for key in cells):
+        for t in robot_targets(cells, mode, errors):
+            print(f"| {t.what} | {t.target} | {t.measured} | {'yes' if t.met else '**no**'} |")
+
+
 def cell_text(values: list[float]) -> str:
     if not values:
         return "-"
