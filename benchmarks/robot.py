@@ -9,12 +9,13 @@ Writes benchmarks/results/robot.md, robot.json and robot.png (amplitude against 
 per policy). Three stages:
 
 1. Policies: for each mode, one run per exported policy kind (`POLICIES`: bqsa's Q-table, the
-   ONNX networks of ppo, dqn and es, and bqsa trained on the NAO-like profile,
-   `--hp env.robot=nao`), with its preset's budget (`--quick`: tiny runs), trained and exported
-   by `evaluate.py RUN --export DIR` (`benchmarks.robot_common.train_and_export`), as Ray
-   tasks (`benchmarks/engine.py`).
+   ONNX networks of ppo, dqn and es; bqsa `--preset nao` seated and `--preset nao-standing`
+   standing (exported `--best`); ppo and es with `--hp env.robot=nao`), with its preset's
+   budget (`--quick`: tiny runs), trained and exported by `evaluate.py RUN --export DIR`
+   (`benchmarks.robot_common.train_and_export`), as Ray tasks (`benchmarks/engine.py`).
 2. The grid, as Ray tasks: each policy, loaded by `swingmaze_controller.load` and fed the raw Box
-   observation (`benchmarks.robot_common.controller_rollout`), and the reference controllers
+   observation (`benchmarks.robot_common.controller_rollout`; a predicted-state export also
+   told each cell's delay, a second row, `TOLD`), and the reference controllers
    (`envs.swing.REFERENCE_POLICIES`; the delay-aware ones too where envs.swing.control has
    them), over delays `DELAYS_MS` (Swing-v0's `action_delay_s`) x model error `ERRORS` (every
    scale, `mass_scale`, `rod_length_scale`, `geometry_scale`, `damping_scale`, drawn per
