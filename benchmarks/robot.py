@@ -9,12 +9,13 @@ Writes benchmarks/results/robot.md, robot.json and robot.png (amplitude against 
 per policy). Three stages:
 
 1. Policies: for each mode, one run per exported policy kind (`POLICIES`: bqsa's Q-table, the
-   ONNX networks of ppo, dqn and es, and bqsa trained on the NAO-like profile,
-   `--hp env.robot=nao`), with its preset's budget (`--quick`: tiny runs), trained and exported
-   by `evaluate.py RUN --export DIR` (`benchmarks.robot_common.train_and_export`), as Ray
-   tasks (`benchmarks/engine.py`).
+   ONNX networks of ppo, dqn and es; bqsa `--preset nao` seated and `--preset nao-standing`
+   standing (exported `--best`); ppo and es with `--hp env.robot=nao`), with its preset's
+   budget (`--quick`: tiny runs), trained and exported by `evaluate.py RUN --export DIR`
+   (`benchmarks.robot_common.train_and_export`), as Ray tasks (`benchmarks/engine.py`).
 2. The grid, as Ray tasks: each policy, loaded by `swingmaze_controller.load` and fed the raw Box
-   observation (`benchmarks.robot_common.controller_rollout`), and the reference controllers
+   observation (`benchmarks.robot_common.controller_rollout`; a predicted-state export also
+   told each cell's delay, a second row, `TOLD`), and the reference controllers
    (`envs.swing.REFERENCE_POLICIES`; the delay-aware ones too where envs.swing.control has
    them), over delays `DELAYS_MS` (Swing-v0's `action_delay_s`) x model error `ERRORS` (every
    scale, `mass_scale`, `rod_length_scale`, `geometry_scale`, `damping_scale`, drawn per
@@ -50,15 +51,26 @@ from safeio import atomic
 
 # Trained on the NAO-like profile with a state that knows the commands in flight
 # (envs/swing/robot.py, `in_flight`): the phase advanced by the delay ("predicted", phase states)
-# or the last commands ("history", es's standing harmonics: a Box).
+# or the last commands ("history", es's standing harmonics: a Box). bqsa as a user trains it
+# now (envs/ROBOT.md, "Part C"): `--preset nao` seated, `--preset nao-standing` standing,
+# exported with `evaluate.py RUN --best --export DIR` (EXPORT_FLAGS); ppo and es have no nao
+# preset: the profile by --hp.
 NAO = ["--hp", "env.robot=nao", "env.in_flight=predicted"]
 NAO_BOX = ["--hp", "env.robot=nao", "env.in_flight=history"]
+NAO_BQSA = "bqsa, preset nao (table)"
 POLICIES = {
     **POLICY_KINDS,
-    "bqsa, trained robot=nao (table)": ("bqsa", NAO),
+    NAO_BQSA: (
+        "bqsa",
+        {"rotational": ["--preset", "nao"], "parametric": ["--preset", "nao-standing"]},
+    ),  # fmt: skip
     "ppo, trained robot=nao (onnx)": ("ppo", NAO),
     "es, trained robot=nao (onnx)": ("es", {"rotational": NAO, "parametric": NAO_BOX}),
 }
+EXPORT_FLAGS = {(NAO_BQSA, "parametric"): ["--best"]}  # (label, mode) -> evaluate.py's flags
+# A predicted-state export runs twice: as loaded (the trained delay) and told each cell's delay
+# (`swingmaze_controller.load(DIR, delay_s=d)`, the robot's measured delay): this row's label.
+TOLD = ", told the delay"
 REFERENCE = "reference"
 DELAY_AWARE = "reference, delay-aware"
 DELAYS_MS = (0, 50, 100, 200, 300)
@@ -107,9 +119,16 @@ def delay_aware(mode: str, delay_s: float):
     return None if make is None else make(mode, delay_s)
 
 
+def predicted(export: str) -> bool:
+    """Whether the export keeps a predicted state (one that can be told the robot's delay)."""
+    import swingmaze_controller as controller
+
+    return getattr(controller.load(export).memory, "kind", None) == "predicted"
+
+
 def evaluate_cell(job: tuple) -> float:
     """One episode's settled amplitude (deg). `job`: (label, mode, export dir or None, delay
-    ms, error, noise, seed, episode s)."""
+    ms, error, noise, seed, episode s); a label ending in TOLD loads the export told the delay."""
     import swingmaze_controller as controller
     from envs.swing import REFERENCE_POLICIES
 
@@ -123,13 +142,64 @@ def evaluate_cell(job: tuple) -> float:
     else:
         exported_mode, world = exported_world(export)
         assert exported_mode == mode
-        policy = controller.load(export)
+        told = delay_ms / 1000 if label.endswith(TOLD) else None
+        policy = controller.load(export, delay_s=told)
     world = {**world, **options, "episode_seconds": episode}
     return controller_rollout(policy, mode, seed=seed, **world)["amplitude_deg"]
 
 
 def median(values: list[float]) -> float | None:
     return statistics.median(values) if values else None
+
+
+def robot_targets(cells: dict, mode: str, errors) -> list[Target]:
+    """Issue 35's targets for nao bqsa in `mode` (as loaded and told the delay): >= 85 % of the
+    ideal reference at 200 and 300 ms; ppo and es at least as good; under the worst model error
+    (noise off) read both ways: loses <= 10 % of its ideal-body amplitude, and within 10 % of
+    the delay-aware reference in the same body (per seed: the seed draws the body)."""
+    out = []
+    base = median(cells.get((REFERENCE, mode, 0, 0.0, False), []))
+    worst = max(errors)
+    for nao in (NAO_BQSA, NAO_BQSA + TOLD):
+        for d in (200, 300):
+            got = median(cells.get((nao, mode, d, 0.0, False), []))
+            if got is None or base is None:
+                continue
+            out.append(Target(
+                f"swing:{mode}: {nao} at {d} ms (ideal body, no noise), over the ideal "
+                f"reference at 0 ms ({base:.2f} deg)", ">= 0.85 (aim 0.95)",
+                f"{got / base:.3f} ({got:.2f} deg)", got >= 0.85 * base))  # fmt: skip
+            for net in ("ppo, trained robot=nao (onnx)", "es, trained robot=nao (onnx)"):
+                net = net + TOLD if nao.endswith(TOLD) and (net + TOLD, mode, d, 0.0, False) \
+                    in cells else net  # fmt: skip
+                other = median(cells.get((net, mode, d, 0.0, False), []))
+                if other is not None:
+                    out.append(Target(
+                        f"swing:{mode}: {net} at {d} ms against {nao}", ">= bqsa's",
+                        f"{other:.2f} vs {got:.2f} deg", other >= got))  # fmt: skip
+            ideal_body = median(cells.get((nao, mode, d, 0.0, False), []))
+            off = cells.get((nao, mode, d, worst, False), [])
+            if ideal_body and off:
+                out.append(Target(
+                    f"swing:{mode}: {nao} at {d} ms, body +-{worst:.0%} (median over seeds) "
+                    "against its ideal body", "loses <= 10 %",
+                    f"{1 - median(off) / ideal_body:+.1%} lost ({median(off):.2f} vs "
+                    f"{ideal_body:.2f} deg)", median(off) >= 0.9 * ideal_body))  # fmt: skip
+            ref = cells.get((DELAY_AWARE, mode, d, worst, False), [])
+            # bodies where the reference does not swing at all (0 deg) say nothing of the policy
+            pairs = [(a, r) for a, r in zip(off, ref, strict=True) if r > 0] \
+                if off and len(ref) == len(off) else []  # fmt: skip
+            if pairs:
+                ratios = [a / r for a, r in pairs]
+                still = len(off) - len(pairs)
+                out.append(Target(
+                    f"swing:{mode}: {nao} at {d} ms, body +-{worst:.0%}, against the "
+                    "delay-aware reference in the same body (each seed"
+                    + (f"; {still} where it stays at 0 deg left out" if still else "") + ")",
+                    ">= 0.90 each",
+                    f"worst {min(ratios):.3f}, {sum(r >= 0.9 for r in ratios)} of {len(ratios)}",
+                    min(ratios) >= 0.9))  # fmt: skip
+    return out
 
 
 def plot(cells: dict, labels: list[str], modes, delays, errors, path: Path) -> None:
@@ -179,6 +249,21 @@ def replot(quick: bool) -> int:
     return 0
 
 
+def print_targets(path: str) -> None:
+    """Print `robot_targets` recomputed from a robot*.json's cells (the rules of this code, on
+    the numbers of an earlier run): `python -c "from benchmarks.robot import print_targets;
+    print_targets('benchmarks/results/robot-part-preset.json')"`."""
+    import json
+
+    record = json.loads(Path(path).read_text())
+    cells = {(c["policy"], c["mode"], c["delay_ms"], c["model_error"], c["noise"]):
+             c["amplitudes_deg"] for c in record["cells"]}  # fmt: skip
+    errors = sorted({key[3] for key in cells})
+    for mode in dict.fromkeys(key[1] for key in cells):
+        for t in robot_targets(cells, mode, errors):
+            print(f"| {t.what} | {t.target} | {t.measured} | {'yes' if t.met else '**no**'} |")
+
+
 def cell_text(values: list[float]) -> str:
     if not values:
         return "-"
@@ -223,8 +308,27 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="keep the exports of an earlier run of the same commands",
     )
+    parser.add_argument(
+        "--policies",
+        nargs="+",
+        metavar="TEXT",
+        help="only the policies whose label contains one of TEXT (the references always); "
+        "the report is then robot-part-TEXT.{md,json,png}, robot.* untouched",
+    )
     add_engine_flag(parser)
     args = parser.parse_args(argv)
+    policies = POLICIES
+    if args.policies:
+        policies = {k: v for k, v in POLICIES.items() if any(t in k for t in args.policies)}
+        if not policies:
+            print(f"error: --policies {' '.join(args.policies)}: no policy label contains "
+                  f"any of them (labels: {', '.join(POLICIES)})", file=sys.stderr)  # fmt: skip
+            return 2
+    name = "-".join(["robot-part", *args.policies]) if args.policies else "robot"
+    if not name.replace("-", "").isalnum():
+        print(f"error: --policies {' '.join(args.policies)}: letters and digits only (they "
+              "name the report)", file=sys.stderr)  # fmt: skip
+        return 2
     if args.plot_only:
         return replot(args.quick)
     start_engine(args, "benchmarks.robot")
@@ -240,8 +344,10 @@ def main(argv: list[str] | None = None) -> int:
     root = RUNS / ("benchmark-quick" if quick else "benchmark")
     train_jobs = [(label, mode, (policy_argv(label, mode, quick, kinds=POLICIES),
                                  str(root / mode / label.split()[0].strip(",") / str(i))))
-                  for mode in modes for i, label in enumerate(POLICIES)]  # fmt: skip
-    trained = run_all(train_and_export, [(*j[2], args.reuse_policies) for j in train_jobs],
+                  for mode in modes for i, label in enumerate(POLICIES)
+                  if label in policies]  # fmt: skip
+    trained = run_all(train_and_export, [(*j[2], args.reuse_policies,
+                                          EXPORT_FLAGS.get((j[0], j[1]), [])) for j in train_jobs],
                       args.workers, "policies")  # fmt: skip
     exports = {(label, mode): export for (label, mode, _), export
                in zip(train_jobs, trained, strict=True) if export is not None}  # fmt: skip
@@ -251,12 +357,17 @@ def main(argv: list[str] | None = None) -> int:
             FAILED.append(f"{key[1]} {key[0]}: the exported controller refuses it: {why}"[:300])
             del exports[key]
 
-    labels = [REFERENCE, *([DELAY_AWARE] if delay_aware(modes[0], 0.0) is not None else []),
-              *POLICIES]  # fmt: skip
+    for (label, mode), export in list(exports.items()):
+        if predicted(export):
+            exports[label + TOLD, mode] = export
+    told = {label for label, _ in exports}
+    labels = [REFERENCE, *([DELAY_AWARE] if delay_aware(modes[0], 0.0) is not None else [])]
+    for label in policies:
+        labels += [label, *([label + TOLD] if label + TOLD in told else [])]
     jobs = []
     for mode in modes:
         for label in labels:
-            if label in POLICIES and (label, mode) not in exports:
+            if label not in (REFERENCE, DELAY_AWARE) and (label, mode) not in exports:
                 continue
             export = exports.get((label, mode))
             for d in delays:
@@ -269,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
     for job, amplitude in zip(jobs, amplitudes, strict=True):
         if amplitude is not None:
             cells.setdefault((job[0], job[1], job[3], job[4], job[5]), []).append(amplitude)
-    looped = ("bqsa (table)", "ppo (onnx)", "bqsa, trained robot=nao (table)")
+    looped = ("bqsa (table)", "ppo (onnx)", NAO_BQSA)
     loops = loop_runs(exports, looped, modes, loop_seconds) \
         if loop_seconds > 0 else []  # fmt: skip
 
@@ -285,30 +396,7 @@ def main(argv: list[str] | None = None) -> int:
             f"swing:{mode}: reference, delay 0, robot options off, seed 0, through this benchmark",
             f"= reference_amplitude() {ideal:.4f} deg (bit for bit)",
             "-" if seed0 is None else f"{seed0:.4f} deg", seed0 == ideal))  # fmt: skip
-        base = median(cells.get((REFERENCE, mode, 0, 0.0, False), []))
-        nao = "bqsa, trained robot=nao (table)"
-        for d in (200, 300):
-            got = median(cells.get((nao, mode, d, 0.0, False), []))
-            if got is None or base is None:
-                continue
-            targets.append(Target(
-                f"swing:{mode}: {nao} at {d} ms (ideal body, no noise), over the ideal "
-                f"reference at 0 ms ({base:.2f} deg)", ">= 0.85 (aim 0.95)",
-                f"{got / base:.3f} ({got:.2f} deg)", got >= 0.85 * base))  # fmt: skip
-            for net in ("ppo, trained robot=nao (onnx)", "es, trained robot=nao (onnx)"):
-                other = median(cells.get((net, mode, d, 0.0, False), []))
-                if other is not None:
-                    targets.append(Target(
-                        f"swing:{mode}: {net} at {d} ms against {nao}", ">= bqsa's",
-                        f"{other:.2f} vs {got:.2f} deg", other >= got))  # fmt: skip
-        worst = max(errors)
-        ideal_body = median(cells.get((nao, mode, 200, 0.0, False), []))
-        off_body = median(cells.get((nao, mode, 200, worst, False), []))
-        if ideal_body and off_body is not None:
-            targets.append(Target(
-                f"swing:{mode}: {nao} at 200 ms, body +-{worst:.0%} against the ideal body",
-                "loses <= 10 %", f"{1 - off_body / ideal_body:+.1%} lost ({off_body:.2f} vs "
-                f"{ideal_body:.2f} deg)", off_body >= 0.9 * ideal_body))  # fmt: skip
+        targets += robot_targets(cells, mode, errors)
     for run in loops:
         ratio = run["amplitude_ratio"]
         targets.append(Target(
@@ -323,7 +411,7 @@ def main(argv: list[str] | None = None) -> int:
     seconds = time.perf_counter() - started
     given = sys.argv[1:] if argv is None else argv
     command = " ".join(["python -m benchmarks.robot", *given])
-    png = RESULTS / f"robot{'-quick' if quick else ''}.png"
+    png = RESULTS / f"{name}{'-quick' if quick else ''}.png"
     plot(cells, labels, modes, delays, errors, png)
     lines = [
         "# The swing on a robot: delay, model error, noise",
@@ -348,9 +436,14 @@ def main(argv: list[str] | None = None) -> int:
             else "Policies trained with their presets' budgets (training seed 0). "
         )
         + "`trained robot=nao`: with `--hp env.robot=nao` (`envs/swing/robot.py`'s NAO-like "
-        "profile); the commands are in `robot.json` (`train_commands`).",
+        "profile); `preset nao`: bqsa with `--preset nao` seated, `--preset nao-standing` "
+        "standing (exported with `--best`, its best evaluated table); the commands are in "
+        f"`robot.json` (`train_commands`). `{TOLD.strip(', ')}`: a predicted-state export "
+        "loaded with each cell's delay (`swingmaze_controller.load(DIR, delay_s=d)`, the "
+        "robot's measured delay told); the row above it is the same export as loaded (its "
+        "trained delay).",
         "",
-        "![amplitude against delay](robot" + ("-quick" if quick else "") + ".png)",
+        f"![amplitude against delay]({name}" + ("-quick" if quick else "") + ".png)",
     ]
     for mode in modes:
         lines += ["", f"## swing:{mode}: ideal body, no noise", "",
@@ -393,9 +486,11 @@ def main(argv: list[str] | None = None) -> int:
               for t in targets]  # fmt: skip
     data = [{"policy": k[0], "mode": k[1], "delay_ms": k[2], "model_error": k[3],
              "noise": k[4], "amplitudes_deg": v} for k, v in cells.items()]  # fmt: skip
-    path = write_results("robot", quick, "\n".join(lines), targets, command, seconds,
+    path = write_results(name, quick, "\n".join(lines), targets, command, seconds,
                          cells=data, loops=loops,
-                         train_commands={f"{m} {label}": "python train.py " + " ".join(a)
+                         train_commands={f"{m} {label}": " ".join(
+                                             ["python train.py", *a, "; python evaluate.py RUN",
+                                              *EXPORT_FLAGS.get((label, m), []), "--export DIR"])
                                          for label, m, (a, _) in train_jobs})  # fmt: skip
     print(f"wrote {path}")
     return 0
