@@ -25,6 +25,7 @@ it can; elsewhere (a laptop) Ray runs on the machine's own network as it would f
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -79,7 +80,7 @@ def reexec_on_loopback(module: str) -> None:
     if shutil.which("unshare") is None or subprocess.run(["unshare", "-n", "true"],
                                                          capture_output=True).returncode:
         return
-    inner = " ".join([sys.executable, "-m", module, *sys.argv[1:]])
+    inner = shlex.join([sys.executable, "-m", module, *sys.argv[1:]])  # arguments kept whole
     env = {**os.environ, INNER: "1"}  # never again, whatever the checks above say
     code = subprocess.call(["unshare", "-n", "sh", "-c", f"ip link set lo up; exec {inner}"],
                            env=env)  # fmt: skip
