@@ -118,6 +118,23 @@ def test_a_fixed_scale_moves_the_small_oscillation_period_as_computed_by_hand():
     assert longer / nominal == pytest.approx(1.1, rel=5e-3)
 
 
+@pytest.mark.parametrize("mode", ["rotational", "parametric"])
+@pytest.mark.parametrize("mass", [0.8, 1.2, 2.0, 5.0])
+@pytest.mark.parametrize(("geometry", "rod"), [(0.8, 1.2), (1.2, 0.8)])
+def test_a_body_unlike_the_model_keeps_its_energy_without_damping(mode, mass, geometry, rod):
+    """Energy is conserved with the friction off and the robot still (the independent truth):
+    60 s of a swing released from 10 deg end within 0.001 J of where they began, for bodies
+    +-20 % and far heavier (the solver's iterations grow above mass x1.1; with the default 10,
+    mass x1.2, geometry 0.8 and rod 1.2 lost 9 J, x5 gained thousands)."""
+    env = SwingEnv(mode, mass_scale=mass, geometry_scale=geometry, rod_length_scale=rod,
+                   damping=False, initial_push_deg=10.0, initial_noise_deg=0.0)  # fmt: skip
+    env.reset(seed=0)
+    start = env.energy()
+    for _ in range(1200):
+        env.step(0)
+    assert abs(env.energy() - start) < 1e-3
+
+
 def test_the_damping_scale_scales_every_coefficient_and_ranges_are_drawn_per_episode():
     base = SwingEnv()
     base.reset(seed=0)

@@ -32,6 +32,15 @@ from safeio.atomic import signals_held
 STATE_OFFSETS = {name: _STRIDE * i for i, name in enumerate(BODY_INERTIA)}
 
 
+# Chipmunk's default 10 solver iterations hold the model's energy to 0.0005 J in 60 s (damping
+# off, the robot still) for every mass scale up to 1.1, but not above: mass x1.2 gains 0.03 J,
+# with the rod x1.2 and geometry x0.8 it loses 9 J, and x3 gains hundreds. 20 iterations hold it
+# to 0.0005 J from x0.2 to x5 and 0.0014 J at x10 (tests/test_swing_robot.py, envs/ROBOT.md).
+# Bodies up to x1.1 (the model, and the nao profile's draws) keep the default, bit for bit.
+HEAVY_BODY_ABOVE = 1.1
+HEAVY_SOLVER_ITERATIONS = 20
+
+
 def passive(constraint: pymunk.Constraint) -> pymunk.Constraint:
     """Make a joint purely velocity-level: no position error correction.
 
@@ -106,6 +115,8 @@ class SwingWorld:
         self.steps = 0
         space = pymunk.Space()
         space.gravity = (0.0, -GRAVITY)
+        if scales.mass > HEAVY_BODY_ABOVE:
+            space.iterations = HEAVY_SOLVER_ITERATIONS
         self.space = space
 
         # Build hanging straight down with every actuator at zero, then turn the whole swing
