@@ -33,6 +33,7 @@ BENCHMARKS = [
     ("controller_latency", "Controller latency", "p50/p99 of the exported controller's act()"),
     ("robot", "The swing on a robot", "delay x model error x noise, and the robot in the loop"),
     ("robot_delay", "Commands that land late", "references and exports at 0-300 ms, model error"),
+    ("robot_bodies", "Bodies unlike the model", "each policy against the best each body allows"),
 ]  # fmt: skip
 
 # Modules with a command line that are not benchmarks: no results/<name>.md of their own, or
@@ -46,7 +47,7 @@ HELPERS = {
     "robot_loop": "one robot-in-the-loop run, called by benchmarks/robot.py",
     "tenstarts": "a study (docs/RELIABILITY.md): PPO runs of minutes each, no --quick",
     "robot_told": "prints robot_delay's told-delay amplitudes for given exports, no report "
-    "(envs/ROBOT.md, Part C)",
+    "(envs/ROBOT-TARGETS.md, Part C)",
 }
 
 NAMES = [name for name, _, _ in BENCHMARKS]
