@@ -52,7 +52,7 @@ from safeio import atomic
 # Trained on the NAO-like profile with a state that knows the commands in flight
 # (envs/swing/robot.py, `in_flight`): the phase advanced by the delay ("predicted", phase states)
 # or the last commands ("history", es's standing harmonics: a Box). bqsa as a user trains it
-# now (envs/ROBOT.md, "Part C"): `--preset nao` seated, `--preset nao-standing` standing,
+# now (envs/ROBOT-TARGETS.md, "Part C"): `--preset nao` seated, `--preset nao-standing` standing,
 # exported with `evaluate.py RUN --best --export DIR` (EXPORT_FLAGS); ppo and es have no nao
 # preset: the profile by --hp.
 NAO = ["--hp", "env.robot=nao", "env.in_flight=predicted"]

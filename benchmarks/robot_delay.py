@@ -132,8 +132,9 @@ BODY_DELAYS = (0.2, 0.3)
 
 
 def drawn_bodies(n: int) -> list[dict[str, float]]:
-    """n bodies, every scale drawn at once (mass within +-10 %: the solver gains energy beyond,
-    envs/ROBOT.md), numpy seed 0, rounded to 0.01."""
+    """n bodies, every scale drawn at once (mass within +-10 %: the solver gained energy beyond
+    before its iterations grew for heavy bodies, and the reports keep the draws; envs/ROBOT.md),
+    numpy seed 0, rounded to 0.01."""
     import numpy as np
 
     rng = np.random.default_rng(0)

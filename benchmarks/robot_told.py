@@ -1,7 +1,7 @@
 """Exported swing policies at 200 and 300 ms, told the delay: `benchmarks.robot_delay`'s
 measurement (one 600 s episode, seed 0, on the ideal swing with every command applied that
 late, through `swingmaze_controller` loaded with ``delay_s``) for many exports at once, without
-its report: for sweeps over training seeds and settings (envs/ROBOT.md, "Part C").
+its report: for sweeps over training seeds and settings (envs/ROBOT-TARGETS.md, "Part C").
 
     python -m benchmarks.robot_told rotational:EXPORT_DIR [parametric:EXPORT_DIR ...]
     python -m benchmarks.robot_told --bodies 8 rotational:EXPORT_DIR ...

@@ -43,7 +43,8 @@ def _rotate(point: tuple[float, float], angle: float) -> tuple[float, float]:
 class BodyScales(NamedTuple):
     """A body that differs from the model (issue 35's model error, ``envs.swing.robot``), each
     part times a factor: the robot's masses, with the seat's (a heavier robot on the same 0.5 kg
-    seat makes Chipmunk's solver pump energy into the seated swing, envs/ROBOT.md);
+    seat made Chipmunk's solver pump energy into the seated swing, envs/ROBOT.md; above x1.1 the
+    world also gives the solver more iterations, `envs.swing.world.HEAVY_SOLVER_ITERATIONS`);
     the rod's length (pivot to hinge; its mass stays); the seat's and the robot's lengths (seat
     width, hip height and offset, torso, thigh and lower leg). ``NOMINAL`` is the model itself;
     every number then is the unscaled one, bit for bit (x * 1.0 is x)."""
