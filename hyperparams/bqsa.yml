@@ -112,21 +112,25 @@ first-wave:
 # The NAO-like robot (issue 35): commands 0.2 s late with jitter, sensor noise and +-5-20 %
 # model error (`robot: nao`, envs/swing/robot.py), and a state that knows what is in flight
 # (`in_flight: predicted`: the phase 0.2 s on, the posture last asked for; envs/ROBOT.md):
-# `train.py --preset nao`. Seated, measured on seeds 0-3 (envs/ROBOT.md, "Part C"):
+# `train.py --preset nao`. Seated, measured on seeds 0-3 (envs/ROBOT-TARGETS.md, "Part C"):
 # * alpha 0.2: the nao world's rewards are noisy (sensor noise, jitter, a body drawn per
 #   episode) and at alpha 0.5 a state's last few visits decide its action: seed 2 learned a
 #   table that keeps 7.08 deg at 200 ms; at 0.2 (and 0.1) all four learn the one that keeps
 #   12.59 deg (95 % of the ideal reference) at 200 ms and 12.58 at 300 ms told the delay.
 # * self_start_s 5: seed 002's self-start script from rest; the own evaluation (from a 0.05 deg
 #   start under 0.5 deg of angle noise) goes from 0.04 (seeds 0, 1) to 0.94-0.95 (seeds 0-3).
+# * phase_bins 14 (part D): with the default 8 every seed's table keeps 12.59 deg told the delay
+#   (and seed 4's own evaluation is 0.04); with 14 all of seeds 0-7 keep 13.45 / 13.46 deg at
+#   200 / 300 ms (101.5 % of the ideal reference) and own 1.00-1.02; 10, 12, 16, 20 and 24 bins
+#   split by seed (envs/ROBOT-TARGETS.md, "Part D"). Standing keeps 8 (nao-standing below).
 nao:
   swing:
     alpha: 0.2
     alpha_b: 0.2
-    env_kwargs: {robot: nao, in_flight: predicted, self_start_s: 5}
+    env_kwargs: {robot: nao, in_flight: predicted, self_start_s: 5, phase_bins: 14}
 # Standing on the NAO-like robot (issue 35): `train.py --preset nao-standing --env
 # swing:parametric`, exported with `evaluate.py RUN --best --export DIR`. Measured on seeds 0-3
-# (envs/ROBOT.md, "Part C"): with the nao preset's gamma 0.3 (or 0.6, 0.9; alpha 0.1, 0.2, 0.5;
+# (envs/ROBOT-TARGETS.md, "Part C"): with the nao preset's gamma 0.3 (or 0.6, 0.9; alpha 0.1, 0.2, 0.5;
 # 300 episodes; a nominal body) at most 1 or 2 seeds of 4 keep 85 % of the ideal 56.04 deg at
 # 200 and 300 ms. The delay drawn per episode from [0, 0.3] s (the state told each episode's)
 # and the run's best evaluated table: all four keep >= 92 % at both, told the delay.

@@ -101,9 +101,10 @@ first-wave:
 # The NAO-like robot (issue 35): commands 0.2 s late with jitter, sensor noise and +-5-20 %
 # model error (`robot: nao`, envs/swing/robot.py), and a state that knows what is in flight
 # (`in_flight: predicted`: the phase 0.2 s on, the posture last asked for; envs/ROBOT.md):
-# `train.py --preset nao`. alpha 0.2 and self_start_s 5 as bqsa's nao preset (hyperparams/bqsa.yml
-# says why; measured for this learner seated on seeds 0-3: envs/ROBOT.md, "Part C").
+# `train.py --preset nao`. alpha 0.2, self_start_s 5 and phase_bins 14 as bqsa's nao preset
+# (hyperparams/bqsa.yml says why; measured for this learner seated on seeds 0-3:
+# envs/ROBOT-TARGETS.md, "Part C" and "Part D").
 nao:
   swing:
     alpha: 0.2
-    env_kwargs: {robot: nao, in_flight: predicted, self_start_s: 5}
+    env_kwargs: {robot: nao, in_flight: predicted, self_start_s: 5, phase_bins: 14}

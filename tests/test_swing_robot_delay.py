@@ -76,7 +76,8 @@ def test_the_controller_told_the_robots_delay_computes_that_delays_state():
     assert policy.memory.shift == omega["omega"] * 0.3 and policy.memory.landing == 4
     world = {"mode": "rotational", "action_delay_s": 0.3, "episode_seconds": 20}
     raw_env = SwingEnv(observation="box", initial_push_deg=8.0, **world)
-    own_env = SwingEnv(observation="phase", in_flight="predicted", initial_push_deg=8.0, **world)
+    own_env = SwingEnv(observation="phase", in_flight="predicted", initial_push_deg=8.0,
+                       phase_bins=omega["bins"], **world)  # fmt: skip
     raw, _ = raw_env.reset(seed=2)
     own, _ = own_env.reset(seed=2)
     policy.reset()
