@@ -49,22 +49,22 @@ from benchmarks.robot_common import (
 )
 from safeio import atomic
 
-# Trained on the NAO-like profile with a state that knows the commands in flight
-# (envs/swing/robot.py, `in_flight`): the phase advanced by the delay ("predicted", phase states)
-# or the last commands ("history", es's standing harmonics: a Box). bqsa as a user trains it
-# now (envs/ROBOT-TARGETS.md, "Part C"): `--preset nao` seated, `--preset nao-standing` standing,
-# exported with `evaluate.py RUN --best --export DIR` (EXPORT_FLAGS); ppo and es have no nao
-# preset: the profile by --hp.
+# Trained on the NAO-like profile with a state that knows the commands in flight (`in_flight`):
+# the phase advanced by the delay ("predicted", phase states) or the last commands ("history",
+# es's standing harmonics: a Box). As a user trains them (envs/ROBOT-TARGETS.md, parts C, D):
+# bqsa and ppo `--preset nao` seated, bqsa `--preset nao-standing` standing, exported with
+# `evaluate.py RUN --best --export DIR` (EXPORT_FLAGS); standing ppo and es by --hp.
 NAO = ["--hp", "env.robot=nao", "env.in_flight=predicted"]
 NAO_BOX = ["--hp", "env.robot=nao", "env.in_flight=history"]
+NAO_PRESET = ["--preset", "nao"]
 NAO_BQSA = "bqsa, preset nao (table)"
 POLICIES = {
     **POLICY_KINDS,
     NAO_BQSA: (
         "bqsa",
-        {"rotational": ["--preset", "nao"], "parametric": ["--preset", "nao-standing"]},
+        {"rotational": NAO_PRESET, "parametric": ["--preset", "nao-standing"]},
     ),  # fmt: skip
-    "ppo, trained robot=nao (onnx)": ("ppo", NAO),
+    "ppo, trained robot=nao (onnx)": ("ppo", {"rotational": NAO_PRESET, "parametric": NAO}),
     "es, trained robot=nao (onnx)": ("es", {"rotational": NAO, "parametric": NAO_BOX}),
 }
 EXPORT_FLAGS = {(NAO_BQSA, "parametric"): ["--best"]}  # (label, mode) -> evaluate.py's flags

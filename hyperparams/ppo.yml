@@ -150,3 +150,11 @@ swing:parametric:
 swing:combined:
   gamma: 0.99         # 67.5 and 71.1 deg (reference 69.2)
   env_kwargs: {random_start_deg: 60}
+# The NAO-like robot seated (issue 35): `train.py --algo ppo --env swing:rotational --preset
+# nao`, the same world as bqsa's nao preset (the profile, the in-flight state, seed 002's
+# self-start, 14 phase bins; hyperparams/bqsa.yml says why). Seeds 0 and 1: 13.45 / 13.46 deg
+# at 200 / 300 ms told the delay, as bqsa's (envs/ROBOT-TARGETS.md, "Part D"). Standing ppo
+# keeps `--hp env.robot=nao env.in_flight=predicted` (8 bins; not tried with this preset).
+nao:
+  swing:
+    env_kwargs: {robot: nao, in_flight: predicted, self_start_s: 5, phase_bins: 14}
