@@ -63,13 +63,14 @@ def train_and_export(job: tuple) -> str:
     """Train `train.py ARGV` into `DIR/run` and export its policy (the learner's default format)
     into `DIR/export`; returns the export directory. `job`: (argv, DIR), (argv, DIR, reuse) or
     (argv, DIR, reuse, export flags: evaluate.py's, e.g. ["--best"]): with reuse, an export that
-    DIR holds already from the same ARGV and flags (`DIR/argv.json`) is kept.
+    DIR holds already from the same ARGV, flags and preset settings (`DIR/argv.json`; an edit of
+    hyperparams/ALGO.yml that changes the run's settings retrains it) is kept.
     Quiet: their output goes nowhere (a module-level function, for `benchmarks.engine.run_all`)."""
     from agents.cli import evaluate, train
 
     argv, where, *rest = job
     export_flags = list(rest[1]) if len(rest) > 1 else []  # e.g. ["--best"]
-    record = argv if not export_flags else {"argv": argv, "export": export_flags}
+    record = {"argv": argv, "export": export_flags, "preset": preset_settings(argv)}
     root = Path(where)
     run_dir, export_dir, recorded = root / "run", root / "export", root / "argv.json"
     if rest and rest[0] and recorded.is_file() and (export_dir / "policy.json").is_file():
@@ -84,6 +85,17 @@ def train_and_export(job: tuple) -> str:
             raise RuntimeError(f"python evaluate.py {run_dir} --export failed")
     recorded.write_text(json.dumps(record))
     return str(export_dir)
+
+
+def preset_settings(argv: list[str]) -> dict[str, Any]:
+    """The settings `train.py ARGV`'s preset gives its run (`--algo`, `--env`, `--preset`),
+    before `--hp`: what a reused export must have been trained with besides ARGV itself."""
+    from agents.runs.presets import resolve_preset
+
+    def flag(name: str) -> str | None:
+        return argv[argv.index(name) + 1] if name in argv else None
+
+    return resolve_preset(flag("--algo"), flag("--env"), name=flag("--preset"))[0]
 
 
 def exported_world(export_dir: str | Path) -> tuple[str, dict[str, Any]]:

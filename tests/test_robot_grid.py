@@ -52,3 +52,26 @@ def test_bodies_where_the_reference_stays_still_are_left_out():
     same = [t for t in robot_targets(cells, "rotational", (0.0, 0.2)) if "same body" in t.what]
     assert len(same) == 1 and "1 where it stays at 0 deg left out" in same[0].what
     assert (same[0].measured, same[0].met) == ("worst 0.900, 2 of 2", True)
+
+
+def test_a_reused_export_must_match_the_runs_preset_settings(tmp_path):
+    """`--reuse-policies` keeps an export trained from the same train.py arguments and the same
+    preset settings; a record whose preset differs (hyperparams/ALGO.yml edited since) is
+    trained again."""
+    import json
+
+    from benchmarks.robot_common import policy_argv, preset_settings, train_and_export
+
+    argv = policy_argv("bqsa (table)", "rotational", quick=True)
+    where = tmp_path / "bqsa"
+    export = train_and_export((argv, str(where), True))
+    record = json.loads((where / "argv.json").read_text())
+    assert record == {"argv": argv, "export": [], "preset": preset_settings(argv)}
+    assert record["preset"]["env_kwargs"]["phase_bins"] == 8  # hyperparams/bqsa.yml's swing
+    marker = where / "run" / "kept"
+    marker.write_text("")
+    assert train_and_export((argv, str(where), True)) == export and marker.exists()
+    record["preset"]["alpha"] = 0.123  # as if trained before an edit of the preset
+    (where / "argv.json").write_text(json.dumps(record))
+    assert train_and_export((argv, str(where), True)) == export and not marker.exists()
+    assert json.loads((where / "argv.json").read_text())["preset"] == preset_settings(argv)
