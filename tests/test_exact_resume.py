@@ -194,7 +194,13 @@ def interrupted_at(monkeypatch, k: int, where: str, argv: list[str]) -> int:
             self.after_eval.append(lambda monitor, m: signal.raise_signal(signal.SIGINT))
 
     monkeypatch.setattr(TrainingMonitor, "_log_and_save", then_interrupt)
-    status = quietly(argv)
+    # A shell's background job (nohup, some CI runners) inherits SIGINT ignored, and Python then
+    # installs no KeyboardInterrupt handler: give this process the one a terminal's run has.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        status = quietly(argv)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     monkeypatch.undo()
     assert count[0] == k  # interrupted there, no later evaluation
     return status
