@@ -46,6 +46,8 @@ HELPERS = {
     "render_swing": "draws the swing's pictures in docs/ (make docs)",
     "robot_loop": "one robot-in-the-loop run, called by benchmarks/robot.py",
     "tenstarts": "a study (docs/RELIABILITY.md): PPO runs of minutes each, no --quick",
+    "robot_hold": "prints a seated table's grid cells as trained and with hold=False, no "
+    "report (envs/ROBOT-TARGETS.md, Part D)",
     "robot_told": "prints robot_delay's told-delay amplitudes for given exports, no report "
     "(envs/ROBOT-TARGETS.md, Part C)",
 }

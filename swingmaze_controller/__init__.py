@@ -109,12 +109,17 @@ __all__ = [
 ]
 
 
-def load(path: str | Path, delay_s: float | None = None) -> Policy:
+def load(path: str | Path, delay_s: float | None = None, hold: bool | None = None) -> Policy:
     """The policy in `path`: an export directory, its `policy.json`, or a `policy.onnx`.
-    `delay_s`: the robot's command delay, for a policy that keeps its commands (memory.py)."""
+    `delay_s`: the robot's command delay, for a policy that keeps its commands (memory.py).
+    `hold=False`: a table trained holding each command until its state changed decides at every
+    call instead (robust to sensor noise at small swings; envs/ROBOT-TARGETS.md, part D);
+    None or True: as trained."""
     policy = _load(Path(path))
     if delay_s is not None:
         policy.tell_delay(delay_s)
+    if hold is not None:
+        policy.tell_hold(hold)
     return policy
 
 

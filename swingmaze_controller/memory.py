@@ -66,7 +66,7 @@ class CommandMemory:
         # A table trained holding each action until its state changed (hold_until_change):
         # a new command is held until it lands (`landing` decisions), then until the state
         # differs from the one at its landing, as the training world held it.
-        self.hold = spec.get("hold", False) is True
+        self.hold = self.trained_hold = spec.get("hold", False) is True
         landing = spec.get("landing", 1)
         if isinstance(landing, bool) or not isinstance(landing, int) or not 1 <= landing <= 20:
             raise error(f"{where}: observation.in_flight.landing must be 1..20 decisions")

@@ -171,6 +171,11 @@ class PlannerPolicy:
         """A planner keeps no commands in flight: a delay is refused, as for any such policy."""
         raise ControllerError(f"{self.where}: delay_s: this policy keeps no commands in flight")
 
+    def tell_hold(self, hold: bool) -> None:
+        """A planner decides at every call: ``False`` changes nothing, ``True`` is refused."""
+        if hold is not False:
+            raise ControllerError(f"{self.where}: hold: this policy was trained without the hold")
+
     def reset(self) -> None:
         """A new episode (the controller contract's other call): a planner keeps no history;
         its cached plan is of a maze, not of an episode, and stays."""

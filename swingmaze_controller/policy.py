@@ -237,6 +237,18 @@ class Policy:
             raise ControllerError(f"{self.where}: delay_s: this policy keeps no commands in flight")
         self.memory.tell(delay_s, self.meta, self.where)
 
+    def tell_hold(self, hold: bool) -> None:
+        """``False``: decide at every call, not holding a command as the training world held
+        it; ``True``: as trained (refused for a policy trained without the hold)."""
+        if not isinstance(hold, bool):
+            raise ControllerError(f"{self.where}: hold must be true or false, not {hold!r}")
+        trained = self.memory is not None and self.memory.trained_hold
+        if hold and not trained:
+            raise ControllerError(f"{self.where}: hold: this policy was trained without the hold")
+        if trained:
+            self.memory.hold = hold
+            self.memory.reset()
+
     def reset(self) -> None:
         """A new episode (the robot seated and lowered): forget the commands sent."""
         if self.memory is not None:

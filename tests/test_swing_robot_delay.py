@@ -210,3 +210,33 @@ def test_robot_told_refuses_a_bad_body_count(capsys):
 
     assert robot_told.main(["--bodies", "0", "rotational:" + str(EXPORTS)]) == 2
     assert capsys.readouterr().err.startswith("error: --bodies N")
+
+
+def test_hold_false_decides_at_every_call_and_bad_holds_are_refused():
+    """As trained, the nao table holds a changed command for its landing and then while the
+    state stays (memory.py); with hold=False every act() after the self-start is the table's
+    greedy action in that observation's state. A policy trained without the hold cannot be
+    told hold=True."""
+    path = EXPORTS / "bqsa-rotational-nao-s0"
+    rng = np.random.default_rng(0)
+    observations = [np.array([rng.uniform(-0.3, 0.3), rng.uniform(-1.0, 1.0), 0.0, 0.0])
+                    for _ in range(300)]  # fmt: skip
+    start = json.loads((path / "policy.json").read_text())["observation"]["start"]["decisions"]
+    kept = {}
+    for hold in (None, False):
+        policy = controller.load(path, delay_s=0.2, hold=hold)
+        policy.reset()
+        pairs = []
+        for i, obs in enumerate(observations):
+            greedy = int(policy._act(np.int64(policy.memory.table_state(policy, obs))))
+            action = policy.act(obs)
+            if i >= start:
+                pairs.append(action == greedy)
+        kept[hold] = pairs
+    assert all(kept[False]) and len(kept[False]) == 300 - start
+    assert not all(kept[None])  # the trained hold kept some command past its state
+    with pytest.raises(controller.ControllerError, match="trained without the hold"):
+        controller.load(EXPORTS / "bqsa-rotational-ideal-s0", hold=True)
+    assert controller.load(EXPORTS / "bqsa-rotational-ideal-s0", hold=False).memory is None
+    with pytest.raises(controller.ControllerError, match="hold must be true or false"):
+        controller.load(path, hold="no")
