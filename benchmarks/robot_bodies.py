@@ -17,10 +17,11 @@ the controller hold it? Beside the policies, in the same world:
   the model's small-oscillation frequency and with the body's own (`small_oscillation_omega`).
 
 "Best known" in a body is the highest amplitude any of these reached there, the policies
-included. Two readings of issue 35's "loses at most 10 % of its ideal-model amplitude":
-against the policy's own amplitude on the model (what the words say, and the physics moves:
-the best known changes with the body as well), and against the best known in the same body
-(what a policy can be asked). The amplitude is `envs.swing.control`'s (the settled swing).
+included. Three readings of issue 35's "loses at most 10 % of its ideal-model amplitude":
+against the policy's own amplitude on the model (what the words say; the physics moves it,
+the best known changes with the body as well); the same, asked only in the bodies where the
+best known keeps 90 % of its own; and against the best known in the same body. The amplitude
+is `envs.swing.control`'s (the settled swing).
 Writes results/robot_bodies.md, .json and .png (robot_bodies-quick.* with --quick).
 """
 
