@@ -43,7 +43,7 @@ from benchmarks.robot_common import (
     POLICY_KINDS,
     RUNS,
     controller_rollout,
-    exported_world,
+    export_amplitude,
     policy_argv,
     train_and_export,
 )
@@ -129,22 +129,15 @@ def predicted(export: str) -> bool:
 def evaluate_cell(job: tuple) -> float:
     """One episode's settled amplitude (deg). `job`: (label, mode, export dir or None, delay
     ms, error, noise, seed, episode s); a label ending in TOLD loads the export told the delay."""
-    import swingmaze_controller as controller
     from envs.swing import REFERENCE_POLICIES
 
     label, mode, export, delay_ms, error, noise, seed, episode = job
     options = world_options(delay_ms, error, noise)
-    if export is None:
-        world: dict = {}
-        policy = (
-            REFERENCE_POLICIES[mode] if label == REFERENCE else delay_aware(mode, delay_ms / 1000)
-        )
-    else:
-        exported_mode, world = exported_world(export)
-        assert exported_mode == mode
+    if export is not None:
         told = delay_ms / 1000 if label.endswith(TOLD) else None
-        policy = controller.load(export, delay_s=told)
-    world = {**world, **options, "episode_seconds": episode}
+        return export_amplitude(export, mode, options, seed, episode, delay_s=told)
+    policy = REFERENCE_POLICIES[mode] if label == REFERENCE else delay_aware(mode, delay_ms / 1000)
+    world = {**options, "episode_seconds": episode}
     return controller_rollout(policy, mode, seed=seed, **world)["amplitude_deg"]
 
 

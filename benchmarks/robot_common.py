@@ -126,6 +126,20 @@ def controller_rollout(policy, mode: str, seed: int = 0, **env_kwargs: Any) -> d
     return rollout(act, mode, seed=seed, observation="box", **env_kwargs)
 
 
+def export_amplitude(export: str, mode: str, options: dict, seed: int, episode: float,
+                     delay_s: float | None = None, hold: bool | None = None) -> float:
+    """One episode's settled amplitude (deg) of the exported controller in `export`, loaded
+    with `delay_s` / `hold` (`swingmaze_controller.load`), in its judged world plus the robot
+    `options`: one cell of `benchmarks.robot`'s grid."""
+    import swingmaze_controller as controller
+
+    exported_mode, world = exported_world(export)
+    assert exported_mode == mode
+    policy = controller.load(export, delay_s=delay_s, hold=hold)
+    world = {**world, **options, "episode_seconds": episode}
+    return controller_rollout(policy, mode, seed=seed, **world)["amplitude_deg"]
+
+
 def reference_policy(mode: str):
     """The reference controller of `mode` as an `act`-er (it keeps no history)."""
     from envs.swing import REFERENCE_POLICIES

@@ -26,16 +26,13 @@ SEEDS = (0, 1, 2)
 
 
 def one_cell(job) -> float:
-    """One 600 s episode's settled amplitude (deg), as `benchmarks.robot.evaluate_cell`."""
-    import swingmaze_controller as controller
+    """One 600 s episode's settled amplitude (deg): a cell of `benchmarks.robot`'s grid."""
     from benchmarks.robot import world_options
-    from benchmarks.robot_common import controller_rollout, exported_world
+    from benchmarks.robot_common import export_amplitude
 
     mode, export, hold, delay_ms, error, noise, seed = job
-    _, world = exported_world(export)
-    policy = controller.load(export, delay_s=delay_ms / 1000, hold=hold)
-    world = {**world, **world_options(delay_ms, error, noise), "episode_seconds": 600.0}
-    return controller_rollout(policy, mode, seed=seed, **world)["amplitude_deg"]
+    options = world_options(delay_ms, error, noise)
+    return export_amplitude(export, mode, options, seed, 600.0, delay_s=delay_ms / 1000, hold=hold)
 
 
 def main(argv: list[str] | None = None) -> int:
