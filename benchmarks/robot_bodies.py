@@ -73,12 +73,12 @@ def one_body(job) -> dict:
     """One (mode, delay, body): every controller's amplitude there (a Ray task / worker)."""
     from benchmarks.robot_delay import RobotSide, amplitude, told
     from envs.swing.control import ReferenceController, delay_aware_policy
-    from envs.swing.geometry import BodyScales, small_oscillation_omega
+    from envs.swing.geometry import small_oscillation_omega
+    from envs.swing.robot import robot_settings
 
     mode, delay, body, paths, seconds, leads = job
     world = {"action_delay_s": delay, "initial_push_deg": HOLD_FROM_DEG[mode], **body}
-    scales = BodyScales(*(body.get(k, 1.0) for k in ("mass_scale", "rod_length_scale",
-                                                      "geometry_scale")))  # fmt: skip
+    scales, _ = robot_settings(body).draw_scales(None)  # fixed scales: nothing is drawn
     omegas = {"model": None, "body": small_oscillation_omega(scales=scales)}
     retuned = []
     for lead in leads:

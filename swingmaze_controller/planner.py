@@ -173,7 +173,9 @@ class PlannerPolicy:
 
     def tell_hold(self, hold: bool) -> None:
         """A planner decides at every call: ``False`` changes nothing, ``True`` is refused."""
-        if hold is not False:
+        if not isinstance(hold, bool):
+            raise ControllerError(f"{self.where}: hold must be true or false, not {hold!r}")
+        if hold:
             raise ControllerError(f"{self.where}: hold: this policy was trained without the hold")
 
     def reset(self) -> None:
